@@ -1,0 +1,54 @@
+cmake_minimum_required(VERSION 3.20)
+project(volshadow VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(VOLSHADOW_DOUBLE "Run the reference math in double precision" OFF)
+option(VOLSHADOW_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(VOLSHADOW_TESTS "Build the test suites" ON)
+
+# Warnings and the floating-point contract live in one INTERFACE target every target links.
+add_library(volshadow_options INTERFACE)
+target_compile_options(volshadow_options INTERFACE -Wall -Wextra -Wno-deprecated-declarations
+  # No FMA contraction: the shaders' arithmetic is what the reference must reproduce.
+  -ffp-contract=off
+  # No errno from libm: lets sqrt inline and log2(0) skip the error path; values are unchanged.
+  -fno-math-errno)
+# x86-64-v2 (SSE4.2) gives floor() as one instruction; the march loop calls it per sample.
+set(VOLSHADOW_ARCH "x86-64-v2" CACHE STRING "-march value for x86-64 builds (empty: compiler default)")
+if(VOLSHADOW_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
+  target_compile_options(volshadow_options INTERFACE -march=${VOLSHADOW_ARCH})
+endif()
+if(VOLSHADOW_DOUBLE)
+  target_compile_definitions(volshadow_options INTERFACE VOLSHADOW_DOUBLE=1)
+endif()
+if(VOLSHADOW_SANITIZE)
+  target_compile_options(volshadow_options INTERFACE -fsanitize=address,undefined
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(volshadow_options INTERFACE -fsanitize=address,undefined)
+endif()
+
+# Dependencies: Debian packages only.
+find_package(TBB CONFIG REQUIRED)
+list(APPEND CMAKE_MODULE_PATH /usr/lib/x86_64-linux-gnu/cmake/OpenVDB
+  /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/cmake/OpenVDB)
+find_package(OpenVDB REQUIRED)
+find_package(OpenImageIO CONFIG REQUIRED)
+find_package(glm CONFIG QUIET)
+find_package(nlohmann_json CONFIG REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(fmt CONFIG REQUIRED)
+find_package(ZLIB REQUIRED)
+
+add_subdirectory(reference)
+add_subdirectory(tools)
+if(VOLSHADOW_TESTS)
+  enable_testing()
+  find_package(GTest CONFIG REQUIRED)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,39 @@
+// @brief Empty-space skipping: a coarse grid of blocks marked empty when no lookup inside them
+// can return a non-zero transfer-function alpha. Skipping such a block changes no pixel: a
+// sample with alpha 0 composites nothing, so images are bitwise identical with skipping off.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "common.h"
+#include "transfer_function.h"
+#include "volume.h"
+
+namespace vs {
+
+struct EmptySpaceGrid {
+  int blockSize = 8;  // texels per block side
+  ivec3 blocks{0};
+  std::vector<uint8_t> empty;  // 1: every lookup in the block has alpha 0
+
+  bool valid() const { return !empty.empty(); }
+  // Block of continuous texel coordinate u (texel centres at integers), clamped to the grid.
+  ivec3 blockOf(vec3 u) const {
+    ivec3 b = ivec3(glm::floor(u / Real(blockSize)));
+    return glm::clamp(b, ivec3(0), blocks - 1);
+  }
+  bool isEmpty(ivec3 b) const {
+    return empty[size_t(b.x) + size_t(blocks.x) * (size_t(b.y) + size_t(blocks.y) * b.z)] != 0;
+  }
+  size_t emptyCount() const;
+};
+
+// A block covering texel coordinates [kB, (k+1)B) is empty when the transfer-function alpha is
+// 0 over the value range of texels [kB - 1, (k+1)B + 1]: that is the trilinear footprint of
+// the block widened by one texel, so a sample whose position rounding puts it up to one texel
+// outside the block still reads only texels that were checked.
+EmptySpaceGrid buildEmptySpaceGrid(const Volume& volume, const TransferTable& table,
+                                   int blockSize = 8);
+
+}  // namespace vs

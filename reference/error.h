@@ -1,0 +1,34 @@
+// @brief The one exception type for bad input: it names the file and the field at fault.
+//
+// Library code never terminates the application; the command-line tool turns this into a
+// message and a non-zero exit code.
+#pragma once
+
+#include <stdexcept>
+#include <string>
+
+namespace vs {
+
+class InputError : public std::runtime_error {
+ public:
+  // `file` is the scene or data file ("<command line>" for flags); `field` is the dotted scene
+  // path ("render.width") or a header field ("sizes"), empty when the whole file is at fault.
+  InputError(std::string file, std::string field, const std::string& message)
+      : std::runtime_error(format(file, field, message)),
+        file_(std::move(file)),
+        field_(std::move(field)) {}
+
+  const std::string& file() const { return file_; }
+  const std::string& field() const { return field_; }
+
+ private:
+  static std::string format(const std::string& file, const std::string& field,
+                            const std::string& message) {
+    std::string out = file.empty() ? std::string("<input>") : file;
+    if (!field.empty()) out += ": " + field;
+    return out + ": " + message;
+  }
+  std::string file_, field_;
+};
+
+}  // namespace vs

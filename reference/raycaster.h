@@ -1,0 +1,145 @@
+// @brief The GPU-raycasting model on the CPU: ray entry and exit against the volume box,
+// samples at t0 + i * dt, trilinear sampling, transfer function, opacity correction, Phong
+// shading with a shadow-factor slot, front-to-back compositing and early ray termination.
+//
+// castRay() is the function the fragment shader of shaders/raycaster.glsl mirrors; the shadow
+// techniques plug in through the `shadow` callable, which returns S in [0,1] for a world point.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+
+#include "common.h"
+#include "empty_space.h"
+#include "volume.h"
+
+namespace vs {
+
+struct LightSetup {
+  bool directional = true;
+  vec3 toLightWorld{0, 1, 0};  // directional: unit vector from the scene towards the light
+  vec3 positionWorld{0};       // point
+  vec3 radiance{1};            // colour * intensity
+  vec3 toLight(vec3 pWorld) const {
+    return directional ? toLightWorld : glm::normalize(positionWorld - pWorld);
+  }
+};
+
+// Everything a ray needs, resolved once per frame; the GPU path uploads the same values as its
+// uniform block.
+struct RaycastSetup {
+  VolumeTexture volume;
+  TransferTexture transfer;
+  vec3 boxMinWorld{0}, boxMaxWorld{0};
+  vec3 invExtentWorld{1};  // 1 / (boxMax - boxMin): texture coordinates per world unit
+  vec3 spacingWorld{1};    // world size of one texel
+  vec3 dimsReal{0};        // dims as Real
+  Real stepWorld = 1;      // dt
+  Real stepRatio = 1;      // dt / dt_ref, for opacity correction
+  Real terminationOpacity = 1;
+  PhongParams phong{};
+  LightSetup light;
+  vec4 background{0};
+  const EmptySpaceGrid* skip = nullptr;  // null: no empty-space skipping
+
+  vec3 texFromWorld(vec3 pWorld) const { return (pWorld - boxMinWorld) * invExtentWorld; }
+};
+
+// Per-pixel outputs beside colour: the EXR channels.
+struct PixelResult {
+  vec4 rgba{0};
+  Real depth = -1;   // world distance of the first sample with non-zero opacity; -1: none
+  Real samples = 0;  // sample positions up to termination (index of the last one + 1)
+  Real opacity = 0;  // accumulated opacity before the background
+};
+
+struct RayCounters {
+  uint64_t evaluated = 0;  // samples fetched
+  uint64_t skipped = 0;    // sample positions jumped over in empty blocks
+  uint64_t shaded = 0;     // samples with non-zero alpha (gradient and shading evaluated)
+};
+
+// Sample-count rounding: a sample landing within this fraction of a step of the exit face is
+// not taken, so the count does not flip with the last bit of (tExit - tEntry) / dt.
+constexpr Real kSampleCountEpsilon = Real(1e-4);
+
+// Index of the first sample at or after `tWorld` (the ray leaving an empty block).
+inline int firstSampleAfter(Real tWorld, Real tEntry, Real dt) {
+  return int(std::ceil((tWorld - tEntry) / dt));
+}
+
+// Parameter where the ray leaves empty block `b`, in texel coordinates u(t) = uO + t * uD.
+inline Real blockExit(const EmptySpaceGrid& g, ivec3 b, vec3 uO, vec3 uD) {
+  Real tExit = Real(1e30);
+  for (int a = 0; a < 3; ++a) {
+    // The first and last block own the clamped border, so their outer faces are far away.
+    Real lo = b[a] == 0 ? Real(-1e30) : Real(b[a] * g.blockSize);
+    Real hi = b[a] == g.blocks[a] - 1 ? Real(1e30) : Real((b[a] + 1) * g.blockSize);
+    if (uD[a] > 0) tExit = std::min(tExit, (hi - uO[a]) / uD[a]);
+    if (uD[a] < 0) tExit = std::min(tExit, (lo - uO[a]) / uD[a]);
+  }
+  return tExit;
+}
+
+template <class ShadowFn>
+PixelResult castRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, RayCounters& counters,
+                    ShadowFn&& shadow) {
+  PixelResult out;
+  vec4 dst(0);
+  // Step 1: entry and exit against the volume box.
+  Real tNear, tFar;
+  if (intersectBox(originWorld, dirWorld, s.boxMinWorld, s.boxMaxWorld, tNear, tFar)) {
+    Real tEntry = std::max(tNear, Real(0));
+    int n = int(std::ceil((tFar - tEntry) / s.stepWorld - kSampleCountEpsilon));
+    // Texel-coordinate ray for the empty-space grid.
+    vec3 uO = s.texFromWorld(originWorld) * s.dimsReal - Real(0.5);
+    vec3 uD = dirWorld * s.invExtentWorld * s.dimsReal;
+    vec3 toEye = -dirWorld;
+    int i = 0;
+    for (; i < n; ++i) {
+      // Step 2: sample position t0 + i * dt (never accumulated, so no drift).
+      Real t = tEntry + Real(i) * s.stepWorld;
+      vec3 pWorld = originWorld + t * dirWorld;
+      vec3 texCoord = s.texFromWorld(pWorld);
+      if (s.skip) {
+        ivec3 b = s.skip->blockOf(texCoord * s.dimsReal - Real(0.5));
+        if (s.skip->isEmpty(b)) {
+          int next =
+              std::max(i + 1, firstSampleAfter(blockExit(*s.skip, b, uO, uD), tEntry, s.stepWorld));
+          next = std::min(next, n);
+          counters.skipped += uint64_t(next - i);
+          i = next - 1;
+          continue;
+        }
+      }
+      // Step 3: field value and transfer function.
+      ++counters.evaluated;
+      Real intensity = sampleVolume(s.volume, texCoord);
+      vec4 rgba = sampleTransfer(s.transfer, intensity);
+      if (rgba.a <= Real(0)) continue;
+      // Step 4: opacity correction for the step length.
+      Real alpha = correctOpacity(rgba.a, s.stepRatio);
+      if (alpha <= Real(0)) continue;
+      ++counters.shaded;
+      if (out.depth < 0) out.depth = t;
+      // Step 5: shadow factor and Phong shading.
+      vec3 gradient = s.phong.enabled ? gradientWorld(s.volume, texCoord, s.spacingWorld) : vec3(0);
+      Real shadowFactor = shadow(pWorld);
+      vec3 color = shadePhong(s.phong, vec3(rgba), gradient, s.light.toLight(pWorld), toEye,
+                              s.light.radiance, shadowFactor);
+      // Step 6: front-to-back compositing and early ray termination.
+      compositeFrontToBack(dst, color, alpha);
+      if (dst.a >= s.terminationOpacity) {
+        ++i;
+        break;
+      }
+    }
+    out.samples = Real(i);
+  }
+  out.opacity = dst.a;
+  // Step 7: the background, composited under the ray.
+  out.rgba = dst + (Real(1) - dst.a) * s.background;
+  return out;
+}
+
+}  // namespace vs

@@ -1,0 +1,146 @@
+#include "renderer.h"
+
+#include <tbb/blocked_range.h>
+#include <tbb/combinable.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <atomic>
+#include <chrono>
+
+#include "builtin_scenes.h"
+#include "camera.h"
+
+namespace vs {
+namespace {
+
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+int Image::channelIndex(const std::string& name) const {
+  for (size_t i = 0; i < channels.size(); ++i)
+    if (channels[i] == name) return int(i);
+  return -1;
+}
+
+PreparedScene prepareScene(const Scene& scene) {
+  auto t0 = std::chrono::steady_clock::now();
+  const VolumeSource& src = scene.volume.source;
+  RawGrid grid = src.builtin.empty() ? loadRawGrid(src) : generateBuiltinVolume(src.builtin);
+  double loadMs = msSince(t0);
+  PreparedScene p = prepareScene(scene, std::move(grid));
+  p.loadMs = loadMs;
+  return p;
+}
+
+PreparedScene prepareScene(const Scene& scene, RawGrid grid) {
+  PreparedScene p;
+  p.scene = scene;
+  auto t1 = std::chrono::steady_clock::now();
+  if (scene.volume.spacing) grid.spacing = *scene.volume.spacing;
+  p.window = scene.volume.window ? *scene.volume.window : defaultWindow(grid);
+  p.volume = applyWindow(grid, p.window);
+  p.table.entries = scene.transfer.buildTable();
+  if (scene.render.emptySpaceSkipping) p.skip = buildEmptySpaceGrid(p.volume, p.table);
+  p.buildMs = msSince(t1);
+  return p;
+}
+
+RaycastSetup makeRaycastSetup(const PreparedScene& p) {
+  const Scene& sc = p.scene;
+  const Volume& v = p.volume;
+  RaycastSetup s;
+  s.volume.texels = v.intensity.data();
+  s.volume.dims = v.dims;
+  s.volume.strideY = v.dims.x;
+  s.volume.strideZ = int64_t(v.dims.x) * v.dims.y;
+  s.transfer.texels = p.table.entries.data();
+  s.transfer.size = p.table.size();
+  s.boxMinWorld = vec3(v.boxMinWorld());
+  s.boxMaxWorld = vec3(v.boxMaxWorld());
+  s.invExtentWorld = Real(1) / (s.boxMaxWorld - s.boxMinWorld);
+  s.dimsReal = vec3(v.dims);
+  s.spacingWorld = vec3(v.spacing);
+  s.stepWorld = Real(sc.render.stepVoxels * v.minSpacing());
+  s.stepRatio = Real(sc.render.stepVoxels / sc.render.referenceStepVoxels);
+  s.terminationOpacity = Real(sc.render.terminationOpacity);
+  s.phong = {Real(sc.shading.ambient), Real(sc.shading.diffuse), Real(sc.shading.specular),
+             Real(sc.shading.shininess), sc.shading.enabled};
+  s.light.directional = sc.light.type == "directional";
+  s.light.toLightWorld = vec3(glm::normalize(sc.light.direction));
+  s.light.positionWorld = vec3(sc.light.position);
+  s.light.radiance = vec3(sc.light.color * sc.light.intensity);
+  glm::dvec4 bg = sc.render.background;
+  s.background = vec4(bg.r * bg.a, bg.g * bg.a, bg.b * bg.a, bg.a);
+  s.skip = p.skip.valid() ? &p.skip : nullptr;
+  return s;
+}
+
+Image renderFrame(const PreparedScene& p, const RenderOptions& options, RenderStats& stats) {
+  Image img;
+  renderFrameInto(p, options, img, stats);
+  return img;
+}
+
+void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image& img,
+                     RenderStats& stats) {
+  const RenderDesc& rd = p.scene.render;
+  img.width = rd.width;
+  img.height = rd.height;
+  img.channels = {"R", "G", "B", "A", "depth", "samples", "opacity"};
+  img.pixels.resize(size_t(img.width) * img.height * img.channels.size());
+  const Camera camera = makeCamera(p.scene.camera, p.volume.extentWorld(), rd.width, rd.height,
+                                   options.azimuthOffsetDeg);
+  const RaycastSetup setup = makeRaycastSetup(p);
+
+  const int tile = rd.tileSize;
+  const int tilesX = (rd.width + tile - 1) / tile, tilesY = (rd.height + tile - 1) / tile;
+  const size_t tileCount = size_t(tilesX) * tilesY;
+  tbb::combinable<RayCounters> counters;
+  std::atomic<size_t> tilesDone{0};
+
+  auto t0 = std::chrono::steady_clock::now();
+  tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
+  stats.threads = arena.max_concurrency();
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, tileCount, 1), [&](const auto& range) {
+      RayCounters& c = counters.local();
+      for (size_t ti = range.begin(); ti != range.end(); ++ti) {
+        int x0 = int(ti % size_t(tilesX)) * tile, y0 = int(ti / size_t(tilesX)) * tile;
+        int x1 = std::min(x0 + tile, rd.width), y1 = std::min(y0 + tile, rd.height);
+        for (int y = y0; y < y1; ++y)
+          for (int x = x0; x < x1; ++x) {
+            vec3 o, d;
+            camera.generateRay(x, y, o, d);
+            PixelResult r = castRay(setup, o, d, c, [](vec3) { return Real(1); });
+            float* px = &img.at(x, y, 0);
+            px[0] = float(r.rgba.r);
+            px[1] = float(r.rgba.g);
+            px[2] = float(r.rgba.b);
+            px[3] = float(r.rgba.a);
+            px[4] = float(r.depth);
+            px[5] = float(r.samples);
+            px[6] = float(r.opacity);
+          }
+        size_t done = ++tilesDone;
+        if (options.progress) options.progress(done, tileCount);
+      }
+    });
+  });
+  stats.renderMs = msSince(t0);
+  stats.rays = uint64_t(rd.width) * uint64_t(rd.height);
+  RayCounters total;
+  counters.combine_each([&](const RayCounters& c) {
+    total.evaluated += c.evaluated;
+    total.skipped += c.skipped;
+    total.shaded += c.shaded;
+  });
+  stats.samplesEvaluated = total.evaluated;
+  stats.samplesSkipped = total.skipped;
+  stats.samplesShaded = total.shaded;
+}
+
+}  // namespace vs

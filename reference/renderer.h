@@ -1,0 +1,76 @@
+// @brief The CPU reference renderer: prepares a scene (volume, window, transfer table,
+// empty-space grid) and renders frames over tiles with TBB. Every pixel is a pure function of
+// the prepared scene, so the output is bitwise identical for any thread count.
+#pragma once
+
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "empty_space.h"
+#include "raycaster.h"
+#include "scene.h"
+#include "transfer_function.h"
+#include "volume.h"
+
+namespace vs {
+
+struct PreparedScene {
+  Scene scene;
+  Volume volume;
+  glm::dvec2 window{0, 1};  // the window applied (resolved default if the scene gave none)
+  TransferTable table;
+  EmptySpaceGrid skip;  // empty when render.empty_space_skipping is off
+  double loadMs = 0;    // reading or generating the volume
+  double buildMs = 0;   // window, transfer table, empty-space grid
+};
+
+// Loads the volume (file or built-in), applies spacing and window, builds the tables.
+PreparedScene prepareScene(const Scene& scene);
+// The same with the volume's data given (tests, callers that generate data in memory).
+PreparedScene prepareScene(const Scene& scene, RawGrid grid);
+
+// A float image with named channels, interleaved, row 0 at the top.
+struct Image {
+  int width = 0, height = 0;
+  std::vector<std::string> channels;
+  std::vector<float> pixels;
+  float& at(int x, int y, int c) {
+    return pixels[(size_t(y) * size_t(width) + size_t(x)) * channels.size() + size_t(c)];
+  }
+  float at(int x, int y, int c) const {
+    return pixels[(size_t(y) * size_t(width) + size_t(x)) * channels.size() + size_t(c)];
+  }
+  int channelIndex(const std::string& name) const;  // -1 if absent
+};
+
+struct RenderStats {
+  double renderMs = 0;
+  int threads = 0;
+  uint64_t rays = 0;
+  uint64_t samplesEvaluated = 0;  // samples fetched and classified
+  uint64_t samplesSkipped = 0;    // sample positions in empty blocks, never fetched
+  uint64_t samplesShaded = 0;     // samples with non-zero alpha
+  double samplesPerSecond() const {
+    return renderMs > 0 ? double(samplesEvaluated) / (renderMs * 1e-3) : 0.0;
+  }
+};
+
+struct RenderOptions {
+  int threads = 0;              // 0: all hardware threads
+  double azimuthOffsetDeg = 0;  // turns the camera's orbit (frame animations)
+  // Called after each tile with (tiles done, tiles in all), from worker threads.
+  std::function<void(size_t, size_t)> progress;
+};
+
+// The uniform values of one frame.
+RaycastSetup makeRaycastSetup(const PreparedScene& prepared);
+
+// Renders channels R, G, B, A (premultiplied over the background), depth, samples, opacity.
+Image renderFrame(const PreparedScene& prepared, const RenderOptions& options, RenderStats& stats);
+// The same into `image`, reusing its storage when the size matches (frame loops, benchmarks):
+// every pixel is overwritten.
+void renderFrameInto(const PreparedScene& prepared, const RenderOptions& options, Image& image,
+                     RenderStats& stats);
+
+}  // namespace vs

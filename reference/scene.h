@@ -1,0 +1,105 @@
+// @brief The scene model: volume source, transfer function, camera, light, shading, render
+// settings, meshes and technique. Parsed from JSON (or a built-in name) with every value
+// checked, every default documented here, and `--set key=value` overrides applied first.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "real.h"
+#include "transfer_function.h"
+#include "volume.h"
+
+namespace vs {
+
+struct VolumeDesc {
+  VolumeSource source;
+  std::optional<glm::dvec3> spacing;  // default: from the file, else 1 (world units per voxel)
+  std::optional<glm::dvec2> window;   // default: defaultWindow() of the data
+};
+
+struct CameraDesc {
+  std::string type = "perspective";  // perspective | orthographic
+  double fovDeg = 30.0;              // vertical field of view, degrees (perspective)
+  std::optional<double> orthoWidth;  // world units (orthographic); default: fits the volume
+  // Explicit placement, used when `position` is given ...
+  std::optional<glm::dvec3> position;  // world space
+  glm::dvec3 lookAt{0.0};              // world space; the volume centre is the origin
+  glm::dvec3 up{0.0, 1.0, 0.0};
+  // ... otherwise an orbit around the volume centre.
+  double azimuthDeg = 30.0;        // about +y, 0 looks along -z
+  double elevationDeg = 20.0;      // above the xz plane
+  std::optional<double> distance;  // world units; default: the bounding sphere fills the view
+};
+
+struct LightDesc {
+  std::string type = "directional";  // directional | point
+  glm::dvec3 direction{0.5, 0.8,
+                       0.6};  // directional: from the scene towards the light (normalized)
+  glm::dvec3 position{0.0, 200.0, 200.0};  // point: world space
+  glm::dvec3 color{1.0};
+  double intensity = 1.0;
+};
+
+struct ShadingDesc {
+  bool enabled = true;  // off: a sample's colour is its transfer-function colour
+  double ambient = 0.25, diffuse = 0.75, specular = 0.35, shininess = 32.0;
+};
+
+struct RenderDesc {
+  int width = 512, height = 512;
+  double stepVoxels = 0.5;           // primary-ray step, in units of the smallest voxel spacing
+  double referenceStepVoxels = 1.0;  // step the transfer function's alpha is defined for
+  double terminationOpacity = 0.99;  // early ray termination; 1 turns it off
+  glm::dvec4 background{0.0, 0.0, 0.0, 1.0};  // premultiplied-over background, RGBA
+  bool emptySpaceSkipping = true;             // skip blocks whose transfer-function alpha is 0
+  int tileSize = 16;                          // pixels per tile side for the thread scheduler
+};
+
+struct MeshDesc {
+  std::string file;     // .obj or .ply
+  std::string builtin;  // plane | box | torus
+  glm::dvec3 color{0.8};
+  glm::dvec3 translate{0.0};  // world units
+  glm::dvec3 rotateDeg{0.0};  // Euler angles about x, then y, then z
+  glm::dvec3 scale{1.0};
+};
+
+struct TechniqueDesc {
+  std::string name = "none";
+  nlohmann::json params = nlohmann::json::object();  // technique-specific, validated by it
+};
+
+struct Scene {
+  std::string sourceName;  // file path or builtin:<name>, for messages
+  VolumeDesc volume;
+  TransferFunction transfer;
+  CameraDesc camera;
+  LightDesc light;
+  ShadingDesc shading;
+  RenderDesc render;
+  std::vector<MeshDesc> meshes;
+  TechniqueDesc technique;
+};
+
+// One `--set key=value` override. The value is read as JSON when it parses as JSON, as a list
+// of numbers when it is comma-separated numbers ("0.5,0.8,0.3"), else as a string.
+struct Override {
+  std::string key, value;
+};
+Override parseOverride(const std::string& text);  // "render.width=256"
+
+// Loads a scene file or `builtin:<name>`, applies the overrides in order, and validates.
+// Throws InputError naming the file and the dotted field.
+Scene loadScene(const std::string& nameOrPath, const std::vector<Override>& overrides = {});
+// Parses an already-read JSON document (`sourceName` names it in errors).
+Scene parseScene(const nlohmann::json& doc, const std::string& sourceName);
+// The scene with every default filled in, as `volshadow info` prints it.
+nlohmann::json sceneToJson(const Scene& scene);
+
+// Techniques this build renders (`technique.name`).
+const std::vector<std::string>& knownTechniques();
+
+}  // namespace vs

@@ -1,0 +1,62 @@
+// Each built-in scene renders an image that is neither empty nor saturated.
+#include <map>
+
+#include "builtin_scenes.h"
+#include "error.h"
+#include "test_util.h"
+
+namespace vs::test {
+namespace {
+
+TEST(BuiltinScenes, EachRendersAnImageNeitherEmptyNorSaturated) {
+  for (const auto& info : builtinScenes()) {
+    SCOPED_TRACE(info.name);
+    Scene s = loadScene("builtin:" + info.name, {{"render.width", "64"}, {"render.height", "64"}});
+    Image img = render(s, generateBuiltinVolume(info.name));
+    const int op = img.channelIndex("opacity");
+    size_t covered = 0, saturated = 0;
+    double sum = 0, sumSq = 0;
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x) {
+        if (img.at(x, y, op) > 0.05f) ++covered;
+        float lum = (img.at(x, y, 0) + img.at(x, y, 1) + img.at(x, y, 2)) / 3.0f;
+        if (lum >= 0.999f) ++saturated;
+        sum += lum;
+        sumSq += double(lum) * lum;
+      }
+    const double n = double(img.width) * img.height;
+    const double mean = sum / n, stddev = std::sqrt(std::max(0.0, sumSq / n - mean * mean));
+    EXPECT_GT(covered / n, 0.05);  // the volume is in view
+    EXPECT_LT(covered / n, 0.98);  // and does not fill it all
+    EXPECT_LT(saturated / n, 0.05);
+    EXPECT_GT(stddev, 0.02);  // not a flat image
+  }
+}
+
+TEST(BuiltinScenes, VolumesHaveTheDocumentedSizeAndRange) {
+  const std::map<std::string, ivec3> dims = {{"synthetic", {128, 128, 128}},
+                                             {"balls", {256, 256, 256}},
+                                             {"engine", {256, 256, 128}},
+                                             {"cloud", {160, 128, 128}}};
+  for (const auto& [name, d] : dims) {
+    RawGrid g = generateBuiltinVolume(name);
+    EXPECT_EQ(g.dims, d) << name;
+    auto [lo, hi] = std::minmax_element(g.values.begin(), g.values.end());
+    EXPECT_GE(*lo, 0.0f);
+    EXPECT_LE(*hi, 1.0f);
+    EXPECT_GT(*hi, 0.3f) << name;
+  }
+}
+
+TEST(BuiltinScenes, UnknownNameIsAnInputError) {
+  try {
+    loadScene("builtin:nope");
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("builtin:nope"), std::string::npos);
+    EXPECT_NE(std::string(e.what()).find("synthetic"), std::string::npos);  // lists the known
+  }
+}
+
+}  // namespace
+}  // namespace vs::test

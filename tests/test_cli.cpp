@@ -1,0 +1,159 @@
+// The command-line tool end to end: outputs, JSON statistics, and bad input that exits non-zero
+// with one message naming file and field, and never creates or clobbers an output.
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "test_util.h"
+
+namespace vs::test {
+namespace {
+
+struct CliRun {
+  int exitCode;
+  std::string output;  // stdout and stderr
+};
+
+CliRun run(const std::string& args) {
+  std::string cmd = std::string(VOLSHADOW_CLI) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, pipe)) > 0) out.append(buf, n);
+  int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+std::string readFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void writeFile(const std::string& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir = outputDir("cli/" +
+                    std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+  }
+  // Expects a failing run with exit code 1, a message naming `file` and `field`, and the
+  // pre-existing output left byte for byte as it was.
+  void expectRejected(const std::string& sceneArgs, const std::string& file,
+                      const std::string& field) {
+    std::string out = dir + "/out.png";
+    writeFile(out, "previous image");
+    CliRun r = run("render " + sceneArgs + " -o " + out);
+    EXPECT_EQ(r.exitCode, 1) << r.output;
+    EXPECT_NE(r.output.find(file), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(field), std::string::npos) << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+    EXPECT_EQ(readFile(out), "previous image");
+    for (const auto& e : std::filesystem::directory_iterator(dir))
+      EXPECT_EQ(e.path().filename().string().find(".tmp"), std::string::npos) << e.path();
+  }
+  std::string dir;
+};
+
+TEST_F(Cli, RenderWritesExrWithEveryChannelAndPrintsJsonStatistics) {
+  std::string exr = dir + "/s.exr", png = dir + "/s.png";
+  CliRun r = run("render builtin:synthetic --set render.width=48 --set render.height=40 -o " + exr +
+                 " -o " + png + " --json");
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  nlohmann::json j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["stats"]["rays"], 48 * 40);
+  EXPECT_GT(j["stats"]["samples_per_second"].get<double>(), 0);
+  for (const char* k : {"load", "build", "render", "write", "total"})
+    EXPECT_TRUE(j["timings_ms"].contains(k)) << k;
+  Image img = readImage(exr);
+  EXPECT_EQ(img.width, 48);
+  EXPECT_EQ(img.height, 40);
+  for (const char* c : {"R", "G", "B", "A", "depth", "samples", "opacity"})
+    EXPECT_GE(img.channelIndex(c), 0) << c;
+  Image p = readImage(png);
+  EXPECT_EQ(p.channels.size(), 4u);
+}
+
+TEST_F(Cli, InfoPrintsTheResolvedScene) {
+  CliRun r = run("info builtin:engine --set render.width=100");
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  nlohmann::json j = nlohmann::json::parse(r.output);
+  EXPECT_EQ(j["render"]["width"], 100);
+  EXPECT_EQ(j["volume"]["resolved"]["dims"], nlohmann::json({256, 256, 128}));
+  EXPECT_TRUE(j["shading"].contains("shininess"));
+}
+
+TEST_F(Cli, ScenesListsTheBuiltins) {
+  CliRun r = run("scenes");
+  EXPECT_EQ(r.exitCode, 0);
+  for (const char* n : {"synthetic", "balls", "engine", "cloud"})
+    EXPECT_NE(r.output.find(std::string("builtin:") + n), std::string::npos);
+}
+
+TEST_F(Cli, MalformedJsonIsRejected) {
+  writeFile(dir + "/bad.json", "{\"volume\": {\"builtin\": \"synthetic\"},, }");
+  expectRejected(dir + "/bad.json", dir + "/bad.json", "malformed JSON");
+}
+
+TEST_F(Cli, UnknownKeyIsRejected) {
+  writeFile(dir + "/s.json", R"({"volume": {"builtin": "synthetic"}, "render": {"widht": 5}})");
+  expectRejected(dir + "/s.json", "s.json", "render.widht");
+}
+
+TEST_F(Cli, WrongTypeAndOutOfRangeAreRejected) {
+  expectRejected("builtin:synthetic --set render.width=wide", "builtin:synthetic", "render.width");
+  expectRejected("builtin:synthetic --set render.step=-1", "builtin:synthetic", "render.step");
+}
+
+TEST_F(Cli, MissingVolumeFileIsRejected) {
+  writeFile(dir + "/s.json", R"({"volume": {"file": "nowhere_8x8x8_uint8.raw"}})");
+  expectRejected(dir + "/s.json", "nowhere_8x8x8_uint8.raw", "volume.file");
+}
+
+TEST_F(Cli, RawFileOfTheWrongSizeIsRejected) {
+  writeFile(dir + "/v_4x4x4_uint8.raw", std::string(63, '\x10'));
+  writeFile(dir + "/s.json", R"({"volume": {"file": "v_4x4x4_uint8.raw"}})");
+  expectRejected(dir + "/s.json", "v_4x4x4_uint8.raw", "volume.dims");
+}
+
+TEST_F(Cli, NanVoxelIsRejected) {
+  std::vector<float> v(8, 0.5f);
+  v[5] = std::numeric_limits<float>::quiet_NaN();
+  writeFile(dir + "/v_2x2x2_float32.raw", std::string(reinterpret_cast<char*>(v.data()), 32));
+  writeFile(dir + "/s.json", R"({"volume": {"file": "v_2x2x2_float32.raw"}})");
+  expectRejected(dir + "/s.json", "v_2x2x2_float32.raw", "voxel (1,0,1) is nan");
+}
+
+TEST_F(Cli, AbsurdDimensionsAreRejected) {
+  writeFile(dir + "/s.json",
+            R"({"volume": {"file": "v.raw", "dims": [0, 4, 4], "type": "uint8"}})");
+  writeFile(dir + "/v.raw", "");
+  expectRejected(dir + "/s.json", "v.raw", "dims");
+}
+
+TEST_F(Cli, UnwritableOutputIsRejectedBeforeRendering) {
+  CliRun r = run("render builtin:synthetic -o " + dir + "/no/such/dir/out.exr");
+  EXPECT_EQ(r.exitCode, 1) << r.output;
+  EXPECT_NE(r.output.find("does not exist"), std::string::npos) << r.output;
+  r = run("render builtin:synthetic -o " + dir + "/out.tiff");
+  EXPECT_EQ(r.exitCode, 1) << r.output;
+  EXPECT_NE(r.output.find("unsupported image extension"), std::string::npos) << r.output;
+}
+
+TEST_F(Cli, UsageErrorsExitWithTwo) {
+  EXPECT_EQ(run("render").exitCode, 2);
+  EXPECT_EQ(run("frobnicate").exitCode, 2);
+  EXPECT_EQ(run("render builtin:synthetic -o x.png --threads -3").exitCode, 2);
+}
+
+}  // namespace
+}  // namespace vs::test

@@ -1,0 +1,58 @@
+// Bitwise determinism: thread count and empty-space skipping change no byte of the output.
+#include "test_util.h"
+
+namespace vs::test {
+namespace {
+
+Scene smallScene(const std::string& name, int size) {
+  return loadScene("builtin:" + name, {{"render.width", std::to_string(size)},
+                                       {"render.height", std::to_string(size + 8)},
+                                       {"render.tile_size", "8"}});
+}
+
+Image renderWith(const PreparedScene& p, int threads) {
+  RenderOptions opt;
+  opt.threads = threads;
+  RenderStats st;
+  return renderFrame(p, opt, st);
+}
+
+TEST(Determinism, OneThreadAndAllThreadsGiveIdenticalBytes) {
+  for (const char* name : {"synthetic", "cloud"}) {
+    PreparedScene p = prepareScene(smallScene(name, 96));
+    Image one = renderWith(p, 1);
+    EXPECT_TRUE(imagesIdentical(renderWith(p, 0), one, std::string(name) + "_all_threads"));
+    EXPECT_TRUE(imagesIdentical(renderWith(p, 3), one, std::string(name) + "_3_threads"));
+  }
+}
+
+TEST(Determinism, EmptySpaceSkippingChangesNoPixel) {
+  for (const char* name : {"synthetic", "engine"}) {
+    Scene s = smallScene(name, 80);
+    PreparedScene skipping = prepareScene(s);
+    ASSERT_GT(skipping.skip.emptyCount(), 0u) << name;  // the test would be vacuous otherwise
+    s.render.emptySpaceSkipping = false;
+    PreparedScene plain = prepareScene(s);
+    RenderOptions opt;
+    RenderStats a, b;
+    Image withSkip = renderFrame(skipping, opt, a);
+    Image without = renderFrame(plain, opt, b);
+    EXPECT_GT(a.samplesSkipped, 0u);
+    EXPECT_LT(a.samplesEvaluated, b.samplesEvaluated);
+    EXPECT_EQ(a.samplesEvaluated + a.samplesSkipped, b.samplesEvaluated);
+    EXPECT_TRUE(imagesIdentical(withSkip, without, std::string(name) + "_skipping"));
+  }
+}
+
+TEST(Determinism, AWrongEmptyBlockIsCaught) {
+  // Marking every block empty must change the image: the identity above is not vacuous.
+  Scene s = smallScene("synthetic", 48);
+  PreparedScene p = prepareScene(s);
+  Image good = renderWith(p, 0);
+  std::fill(p.skip.empty.begin(), p.skip.empty.end(), uint8_t(1));
+  Image bad = renderWith(p, 0);
+  EXPECT_NE(std::memcmp(good.pixels.data(), bad.pixels.data(), good.pixels.size() * 4), 0);
+}
+
+}  // namespace
+}  // namespace vs::test

@@ -1,0 +1,89 @@
+// Helpers shared by the test suites: in-memory volumes, small scenes, image comparison that
+// writes the image, the reference and their difference to a folder when they do not match.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <filesystem>
+#include <functional>
+#include <string>
+
+#include "image_io.h"
+#include "renderer.h"
+#include "scene.h"
+
+namespace vs::test {
+
+inline std::string outputDir(const std::string& name) {
+  std::filesystem::path p = std::filesystem::path(VOLSHADOW_TEST_OUTPUT_DIR) / name;
+  std::filesystem::create_directories(p);
+  return p.string();
+}
+
+inline RawGrid makeGrid(ivec3 dims, const std::function<float(int, int, int)>& f) {
+  RawGrid g;
+  g.dims = dims;
+  g.type = VoxelType::Float32;
+  g.values.resize(size_t(dims.x) * dims.y * dims.z);
+  for (int z = 0; z < dims.z; ++z)
+    for (int y = 0; y < dims.y; ++y)
+      for (int x = 0; x < dims.x; ++x)
+        g.values[size_t(x) + size_t(dims.x) * (size_t(y) + size_t(dims.y) * z)] = f(x, y, z);
+  return g;
+}
+
+// A scene that looks head-on down -z at the volume with an orthographic camera narrower than
+// the volume (every ray crosses the full depth), unshaded, no early termination, clear
+// background, and a transfer function of constant colour white and alpha `alpha`.
+inline Scene headOnScene(double alpha, int pixels = 8) {
+  Scene s;
+  s.transfer.keys = {{0.0, {1, 1, 1, alpha}}, {1.0, {1, 1, 1, alpha}}};
+  s.camera.type = "orthographic";
+  s.camera.position = glm::dvec3(0, 0, 1000);
+  s.camera.orthoWidth = 4.0;
+  s.shading.enabled = false;
+  s.render.width = s.render.height = pixels;
+  s.render.stepVoxels = 1.0;
+  s.render.terminationOpacity = 1.0;
+  s.render.background = glm::dvec4(0.0);
+  s.volume.window = glm::dvec2(0.0, 1.0);
+  return s;
+}
+
+inline Image render(const Scene& scene, const RawGrid& grid, int threads = 0,
+                    RenderStats* statsOut = nullptr) {
+  PreparedScene p = prepareScene(scene, grid);
+  RenderOptions opt;
+  opt.threads = threads;
+  RenderStats st;
+  Image img = renderFrame(p, opt, st);
+  if (statsOut) *statsOut = st;
+  return img;
+}
+
+// Bitwise comparison; on mismatch writes <dir>/<name>_{image,reference,difference}.exr.
+inline ::testing::AssertionResult imagesIdentical(const Image& image, const Image& reference,
+                                                  const std::string& name) {
+  if (image.width == reference.width && image.height == reference.height &&
+      image.channels == reference.channels &&
+      std::memcmp(image.pixels.data(), reference.pixels.data(),
+                  image.pixels.size() * sizeof(float)) == 0)
+    return ::testing::AssertionSuccess();
+  std::string dir = outputDir("mismatch");
+  size_t differing = 0;
+  if (image.pixels.size() == reference.pixels.size()) {
+    Image diff = image;
+    for (size_t i = 0; i < diff.pixels.size(); ++i) {
+      diff.pixels[i] = std::abs(image.pixels[i] - reference.pixels[i]);
+      if (image.pixels[i] != reference.pixels[i]) ++differing;
+    }
+    writeImage(dir + "/" + name + "_difference.exr", diff);
+  }
+  writeImage(dir + "/" + name + "_image.exr", image);
+  writeImage(dir + "/" + name + "_reference.exr", reference);
+  return ::testing::AssertionFailure()
+         << name << ": " << differing << " values differ; images written to " << dir;
+}
+
+}  // namespace vs::test

@@ -1,0 +1,287 @@
+// volshadow: the command-line tool. Library errors arrive as exceptions; this file turns them
+// into one message on stderr and an exit code (1: bad input, 2: usage, 3: internal error).
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+
+#include "atomic_file.h"
+#include "builtin_scenes.h"
+#include "error.h"
+#include "image_io.h"
+#include "renderer.h"
+#include "scene.h"
+
+namespace {
+
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// A progress line on stderr when it is a terminal and the render has run over a second.
+class Progress {
+ public:
+  explicit Progress(std::string label) : label_(std::move(label)), start_(Clock::now()) {
+    enabled_ = ::isatty(STDERR_FILENO) != 0;
+  }
+  ~Progress() {
+    if (printed_) std::fprintf(stderr, "\n");
+  }
+  void operator()(size_t done, size_t total) {
+    if (!enabled_) return;
+    std::unique_lock<std::mutex> lock(mutex_, std::try_to_lock);
+    if (!lock.owns_lock()) return;
+    double ms = msSince(start_);
+    if (ms < 1000.0 || (ms - lastMs_ < 100.0 && done != total)) return;
+    lastMs_ = ms;
+    printed_ = true;
+    std::fprintf(stderr, "\r%s: %5.1f%% (%zu/%zu tiles) %.1f s", label_.c_str(),
+                 100.0 * double(done) / double(total), done, total, ms * 1e-3);
+    std::fflush(stderr);
+  }
+
+ private:
+  std::string label_;
+  Clock::time_point start_;
+  std::mutex mutex_;
+  bool enabled_ = false, printed_ = false;
+  double lastMs_ = 0;
+};
+
+std::vector<vs::Override> parseOverrides(const std::vector<std::string>& sets) {
+  std::vector<vs::Override> out;
+  for (const auto& s : sets) out.push_back(vs::parseOverride(s));
+  return out;
+}
+
+json statsJson(const vs::PreparedScene& p, const vs::RenderStats& st) {
+  return {{"rays", st.rays},
+          {"samples_evaluated", st.samplesEvaluated},
+          {"samples_skipped", st.samplesSkipped},
+          {"samples_shaded", st.samplesShaded},
+          {"samples_per_second", st.samplesPerSecond()},
+          {"empty_blocks", p.skip.emptyCount()},
+          {"blocks", p.skip.empty.size()},
+          {"threads", st.threads}};
+}
+
+struct RenderResult {
+  vs::PreparedScene prepared;
+  vs::RenderStats stats;
+  vs::Image image;
+};
+
+RenderResult renderScene(const std::string& sceneName, const std::vector<vs::Override>& overrides,
+                         int threads, const std::string& label) {
+  RenderResult r;
+  r.prepared = vs::prepareScene(vs::loadScene(sceneName, overrides));
+  vs::RenderOptions opt;
+  opt.threads = threads;
+  Progress progress(label);
+  opt.progress = [&](size_t d, size_t t) { progress(d, t); };
+  r.image = vs::renderFrame(r.prepared, opt, r.stats);
+  return r;
+}
+
+int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
+              const std::vector<std::string>& sets, int threads, bool asJson) {
+  auto t0 = Clock::now();
+  auto overrides = parseOverrides(sets);
+  // Refuse bad output paths before spending time on the render.
+  for (const auto& o : outputs) {
+    if (!vs::isSupportedImagePath(o))
+      throw vs::InputError(o, "output", "unsupported image extension (use .exr or .png)");
+    vs::checkWritable(o, "output");
+  }
+  RenderResult r = renderScene(scene, overrides, threads, "render");
+  auto tw = Clock::now();
+  for (const auto& o : outputs) vs::writeImage(o, r.image);
+  double writeMs = msSince(tw);
+  if (asJson) {
+    json j = {{"command", "render"},
+              {"scene", scene},
+              {"outputs", outputs},
+              {"technique", r.prepared.scene.technique.name},
+              {"width", r.image.width},
+              {"height", r.image.height},
+              {"timings_ms",
+               {{"load", r.prepared.loadMs},
+                {"build", r.prepared.buildMs},
+                {"render", r.stats.renderMs},
+                {"write", writeMs},
+                {"total", msSince(t0)}}},
+              {"stats", statsJson(r.prepared, r.stats)}};
+    std::cout << j.dump(2) << "\n";
+  }
+  return 0;
+}
+
+int cmdInfo(const std::string& scene, const std::vector<std::string>& sets) {
+  vs::Scene s = vs::loadScene(scene, parseOverrides(sets));
+  json j = vs::sceneToJson(s);
+  // Resolve what only the data can tell: dims, spacing, window.
+  vs::PreparedScene p = vs::prepareScene(s);
+  j["volume"]["resolved"] = {
+      {"dims", {p.volume.dims.x, p.volume.dims.y, p.volume.dims.z}},
+      {"spacing", {p.volume.spacing.x, p.volume.spacing.y, p.volume.spacing.z}},
+      {"window", {p.window.x, p.window.y}},
+      {"extent_world",
+       {p.volume.extentWorld().x, p.volume.extentWorld().y, p.volume.extentWorld().z}}};
+  std::cout << j.dump(2) << "\n";
+  return 0;
+}
+
+int cmdScenes() {
+  for (const auto& s : vs::builtinScenes())
+    std::cout << "builtin:" << s.name << "  " << s.description << "\n";
+  return 0;
+}
+
+int cmdDemo(const std::string& outDir, const std::vector<std::string>& sets, int threads,
+            bool asJson) {
+  std::error_code ec;
+  std::filesystem::create_directories(outDir, ec);
+  if (ec) throw vs::InputError(outDir, "--out", "cannot create directory: " + ec.message());
+  auto overrides = parseOverrides(sets);
+  json all = json::array();
+  std::printf("%-12s %9s %9s %10s %12s %10s  %s\n", "scene", "load ms", "build ms", "render ms",
+              "samples", "Msamples/s", "output");
+  for (const auto& info : vs::builtinScenes()) {
+    std::string name = "builtin:" + info.name;
+    RenderResult r = renderScene(name, overrides, threads, info.name);
+    std::string png = (std::filesystem::path(outDir) / (info.name + ".png")).string();
+    std::string exr = (std::filesystem::path(outDir) / (info.name + ".exr")).string();
+    vs::writeImage(png, r.image);
+    vs::writeImage(exr, r.image);
+    std::printf("%-12s %9.1f %9.1f %10.1f %12llu %10.1f  %s\n", info.name.c_str(),
+                r.prepared.loadMs, r.prepared.buildMs, r.stats.renderMs,
+                (unsigned long long)r.stats.samplesEvaluated, r.stats.samplesPerSecond() * 1e-6,
+                png.c_str());
+    std::fflush(stdout);
+    all.push_back({{"scene", name},
+                   {"outputs", {png, exr}},
+                   {"timings_ms",
+                    {{"load", r.prepared.loadMs},
+                     {"build", r.prepared.buildMs},
+                     {"render", r.stats.renderMs}}},
+                   {"stats", statsJson(r.prepared, r.stats)}});
+  }
+  if (asJson) std::cout << all.dump(2) << "\n";
+  return 0;
+}
+
+int cmdBench(const std::string& scene, const std::vector<std::string>& sets, int threads,
+             int frames, bool asJson) {
+  std::vector<vs::Override> overrides = {
+      {"render.width", "512"}, {"render.height", "512"}, {"render.step", "0.5"}};
+  for (auto& o : parseOverrides(sets)) overrides.push_back(o);
+  vs::PreparedScene p = vs::prepareScene(vs::loadScene(scene, overrides));
+  vs::RenderOptions opt;
+  opt.threads = threads;
+  std::vector<double> ms;
+  vs::RenderStats st;
+  vs::Image image;
+  vs::renderFrameInto(p, opt, image, st);  // warm-up: page in the volume, spin up the workers
+  for (int f = 0; f < frames; ++f) {
+    vs::renderFrameInto(p, opt, image, st);
+    ms.push_back(st.renderMs);
+  }
+  std::sort(ms.begin(), ms.end());
+  double median = ms[ms.size() / 2];
+  double sps = double(st.samplesEvaluated) / (median * 1e-3);
+  if (asJson) {
+    std::cout << json({{"command", "bench"},
+                       {"scene", scene},
+                       {"width", p.scene.render.width},
+                       {"height", p.scene.render.height},
+                       {"step", p.scene.render.stepVoxels},
+                       {"frames", frames},
+                       {"ms_per_frame_median", median},
+                       {"ms_per_frame_min", ms.front()},
+                       {"samples_per_frame", st.samplesEvaluated},
+                       {"samples_skipped_per_frame", st.samplesSkipped},
+                       {"samples_per_second", sps},
+                       {"threads", st.threads}})
+                     .dump(2)
+              << "\n";
+  } else {
+    std::printf("%s %dx%d step %.2g voxel, %d frames, %d threads\n", scene.c_str(),
+                p.scene.render.width, p.scene.render.height, p.scene.render.stepVoxels, frames,
+                st.threads);
+    std::printf("  ms/frame: median %.1f, min %.1f\n", median, ms.front());
+    std::printf("  samples/frame: %llu evaluated, %llu skipped as empty\n",
+                (unsigned long long)st.samplesEvaluated, (unsigned long long)st.samplesSkipped);
+    std::printf("  throughput: %.1f M samples/s\n", sps * 1e-6);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"volshadow: CPU reference renderer for shadows in direct volume rendering"};
+  app.require_subcommand(1);
+  std::string scene, outDir = ".build/demo";
+  std::vector<std::string> outputs, sets;
+  int threads = 0, frames = 5;
+  bool asJson = false;
+
+  auto* render = app.add_subcommand("render", "render a scene to EXR and/or PNG");
+  render->add_option("scene", scene, "scene JSON file or builtin:<name>")->required();
+  render->add_option("-o,--output", outputs, "output file(s): .exr (all channels) or .png")
+      ->required();
+  render->add_option("--set", sets, "override a scene value: key=value (repeatable)");
+  render->add_option("--threads", threads, "worker threads (0: all)")->check(CLI::Range(0, 4096));
+  render->add_flag("--json", asJson, "print timings and statistics as JSON");
+
+  auto* info = app.add_subcommand("info", "print the resolved scene, every default filled in");
+  info->add_option("scene", scene, "scene JSON file or builtin:<name>")->required();
+  info->add_option("--set", sets, "override a scene value: key=value (repeatable)");
+
+  app.add_subcommand("scenes", "list the built-in scenes");
+
+  auto* demo = app.add_subcommand("demo", "render every built-in scene and print timings");
+  demo->add_option("--out", outDir, "output folder")->capture_default_str();
+  demo->add_option("--set", sets, "override a value in every scene: key=value (repeatable)");
+  demo->add_option("--threads", threads, "worker threads (0: all)")->check(CLI::Range(0, 4096));
+  demo->add_flag("--json", asJson, "also print the results as JSON");
+
+  std::string benchScene = "builtin:engine";
+  auto* bench = app.add_subcommand("bench", "time frames: 512x512, step 0.5 voxel by default");
+  bench->add_option("scene", benchScene, "scene")->capture_default_str();
+  bench->add_option("--set", sets, "override a scene value: key=value (repeatable)");
+  bench->add_option("--threads", threads, "worker threads (0: all)")->check(CLI::Range(0, 4096));
+  bench->add_option("--frames", frames, "timed frames")
+      ->check(CLI::Range(1, 10000))
+      ->capture_default_str();
+  bench->add_flag("--json", asJson, "print the result as JSON");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
+  try {
+    if (render->parsed()) return cmdRender(scene, outputs, sets, threads, asJson);
+    if (info->parsed()) return cmdInfo(scene, sets);
+    if (app.got_subcommand("scenes")) return cmdScenes();
+    if (demo->parsed()) return cmdDemo(outDir, sets, threads, asJson);
+    if (bench->parsed()) return cmdBench(benchScene, sets, threads, frames, asJson);
+  } catch (const vs::InputError& e) {
+    std::fprintf(stderr, "volshadow: error: %s\n", e.what());
+    return 1;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "volshadow: internal error: %s\n", e.what());
+    return 3;
+  }
+  return 2;
+}
