@@ -17,6 +17,7 @@ namespace vs {
 struct VolumeTexture {
   const float* texels = nullptr;
   ivec3 dims{0};
+  vec3 size{0};  // dims as Real
   int64_t strideY = 0, strideZ = 0;
 };
 
@@ -37,7 +38,7 @@ inline Real texelFetch(const VolumeTexture& tex, int x, int y, int z) {
 // Outside the box the edge texels repeat (GL_CLAMP_TO_EDGE).
 inline Real sampleVolume(const VolumeTexture& tex, vec3 texCoord) {
   // Step 1: continuous texel coordinate, texel centres at integers.
-  vec3 u = texCoord * vec3(tex.dims) - Real(0.5);
+  vec3 u = texCoord * tex.size - Real(0.5);
   vec3 base = glm::floor(u);
   vec3 f = u - base;
   int x0 = int(base.x), y0 = int(base.y), z0 = int(base.z);
@@ -79,7 +80,7 @@ inline Real correctOpacity(Real alpha, Real stepRatio) {
 // which is what the shader fetches too; this equals six independent sampleVolume() calls up to
 // the rounding of the shifted coordinates (a few ulp).
 inline vec3 gradientWorld(const VolumeTexture& tex, vec3 texCoord, vec3 spacingWorld) {
-  vec3 u = texCoord * vec3(tex.dims) - Real(0.5);
+  vec3 u = texCoord * tex.size - Real(0.5);
   vec3 base = glm::floor(u);
   vec3 f = u - base;
   // Step 1: clamped texel offsets of the footprint, base - 1 .. base + 2 on each axis.

@@ -13,6 +13,7 @@ size_t EmptySpaceGrid::emptyCount() const {
 EmptySpaceGrid buildEmptySpaceGrid(const Volume& v, const TransferTable& table, int blockSize) {
   EmptySpaceGrid g;
   g.blockSize = blockSize;
+  g.invBlockSize = Real(1) / Real(blockSize);
   g.blocks = (v.dims + blockSize - 1) / blockSize;
   g.empty.assign(size_t(g.blocks.x) * g.blocks.y * g.blocks.z, 0);
   tbb::parallel_for(0, g.blocks.z, [&](int bz) {

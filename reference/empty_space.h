@@ -13,14 +13,15 @@
 namespace vs {
 
 struct EmptySpaceGrid {
-  int blockSize = 8;  // texels per block side
+  int blockSize = 8;                      // texels per block side
+  Real invBlockSize = Real(1) / Real(8);  // exact for a power of two
   ivec3 blocks{0};
   std::vector<uint8_t> empty;  // 1: every lookup in the block has alpha 0
 
   bool valid() const { return !empty.empty(); }
   // Block of continuous texel coordinate u (texel centres at integers), clamped to the grid.
   ivec3 blockOf(vec3 u) const {
-    ivec3 b = ivec3(glm::floor(u / Real(blockSize)));
+    ivec3 b = ivec3(glm::floor(u * invBlockSize));
     return glm::clamp(b, ivec3(0), blocks - 1);
   }
   bool isEmpty(ivec3 b) const {

@@ -81,65 +81,108 @@ inline Real blockExit(const EmptySpaceGrid& g, ivec3 b, vec3 uO, vec3 uD) {
   return tExit;
 }
 
+// The state of one ray between samples. Splitting the march into beginRay / marchStep / endRay
+// lets the renderer advance several independent rays in one loop, so the processor overlaps
+// their dependency chains (a ray's samples are latency-bound); each ray's arithmetic is the
+// same as when it is cast alone.
+struct RayMarch {
+  vec3 originWorld{0}, dirWorld{0};
+  vec3 uO{0}, uD{0};  // the ray in continuous texel coordinates (centres at integers)
+  Real tEntry = 0;
+  int n = 0;    // sample count
+  int i = 0;    // next sample index
+  vec4 dst{0};  // premultiplied colour and opacity so far
+  PixelResult out;
+};
+
+// Step 1: entry and exit against the volume box, and the sample count.
+inline void beginRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, RayMarch& r) {
+  r = RayMarch{};
+  r.originWorld = originWorld;
+  r.dirWorld = dirWorld;
+  Real tNear, tFar;
+  if (!intersectBox(originWorld, dirWorld, s.boxMinWorld, s.boxMaxWorld, tNear, tFar)) return;
+  r.tEntry = std::max(tNear, Real(0));
+  r.n = int(std::ceil((tFar - r.tEntry) / s.stepWorld - kSampleCountEpsilon));
+  r.uO = s.texFromWorld(originWorld) * s.dimsReal - Real(0.5);
+  r.uD = dirWorld * s.invExtentWorld * s.dimsReal;
+}
+
+// One sample (or one jump over an empty block). Returns false when the ray has finished.
+template <class ShadowFn>
+inline bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counters, ShadowFn& shadow) {
+  if (r.i >= r.n) return false;
+  // Step 2: sample position t0 + i * dt (never accumulated, so no drift).
+  const int i = r.i++;
+  Real t = r.tEntry + Real(i) * s.stepWorld;
+  vec3 pWorld = r.originWorld + t * r.dirWorld;
+  vec3 texCoord = s.texFromWorld(pWorld);
+  if (s.skip) {
+    ivec3 b = s.skip->blockOf(texCoord * s.dimsReal - Real(0.5));
+    if (s.skip->isEmpty(b)) {
+      int next = std::max(
+          i + 1, firstSampleAfter(blockExit(*s.skip, b, r.uO, r.uD), r.tEntry, s.stepWorld));
+      r.i = std::min(next, r.n);
+      counters.skipped += uint64_t(r.i - i);
+      return r.i < r.n;
+    }
+  }
+  // Step 3: field value and transfer function.
+  ++counters.evaluated;
+  Real intensity = sampleVolume(s.volume, texCoord);
+  vec4 rgba = sampleTransfer(s.transfer, intensity);
+  if (rgba.a <= Real(0)) return r.i < r.n;
+  // Step 4: opacity correction for the step length.
+  Real alpha = correctOpacity(rgba.a, s.stepRatio);
+  if (alpha <= Real(0)) return r.i < r.n;
+  ++counters.shaded;
+  if (r.out.depth < 0) r.out.depth = t;
+  // Step 5: shadow factor and Phong shading.
+  vec3 gradient = s.phong.enabled ? gradientWorld(s.volume, texCoord, s.spacingWorld) : vec3(0);
+  Real shadowFactor = shadow(pWorld);
+  vec3 color = shadePhong(s.phong, vec3(rgba), gradient, s.light.toLight(pWorld), -r.dirWorld,
+                          s.light.radiance, shadowFactor);
+  // Step 6: front-to-back compositing and early ray termination.
+  compositeFrontToBack(r.dst, color, alpha);
+  if (r.dst.a >= s.terminationOpacity) r.n = r.i;
+  return r.i < r.n;
+}
+
+// Step 7: the background, composited under the ray.
+inline PixelResult endRay(const RaycastSetup& s, RayMarch& r) {
+  r.out.samples = Real(r.i);
+  r.out.opacity = r.dst.a;
+  r.out.rgba = r.dst + (Real(1) - r.dst.a) * s.background;
+  return r.out;
+}
+
 template <class ShadowFn>
 PixelResult castRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, RayCounters& counters,
                     ShadowFn&& shadow) {
-  PixelResult out;
-  vec4 dst(0);
-  // Step 1: entry and exit against the volume box.
-  Real tNear, tFar;
-  if (intersectBox(originWorld, dirWorld, s.boxMinWorld, s.boxMaxWorld, tNear, tFar)) {
-    Real tEntry = std::max(tNear, Real(0));
-    int n = int(std::ceil((tFar - tEntry) / s.stepWorld - kSampleCountEpsilon));
-    // Texel-coordinate ray for the empty-space grid.
-    vec3 uO = s.texFromWorld(originWorld) * s.dimsReal - Real(0.5);
-    vec3 uD = dirWorld * s.invExtentWorld * s.dimsReal;
-    vec3 toEye = -dirWorld;
-    int i = 0;
-    for (; i < n; ++i) {
-      // Step 2: sample position t0 + i * dt (never accumulated, so no drift).
-      Real t = tEntry + Real(i) * s.stepWorld;
-      vec3 pWorld = originWorld + t * dirWorld;
-      vec3 texCoord = s.texFromWorld(pWorld);
-      if (s.skip) {
-        ivec3 b = s.skip->blockOf(texCoord * s.dimsReal - Real(0.5));
-        if (s.skip->isEmpty(b)) {
-          int next =
-              std::max(i + 1, firstSampleAfter(blockExit(*s.skip, b, uO, uD), tEntry, s.stepWorld));
-          next = std::min(next, n);
-          counters.skipped += uint64_t(next - i);
-          i = next - 1;
-          continue;
-        }
-      }
-      // Step 3: field value and transfer function.
-      ++counters.evaluated;
-      Real intensity = sampleVolume(s.volume, texCoord);
-      vec4 rgba = sampleTransfer(s.transfer, intensity);
-      if (rgba.a <= Real(0)) continue;
-      // Step 4: opacity correction for the step length.
-      Real alpha = correctOpacity(rgba.a, s.stepRatio);
-      if (alpha <= Real(0)) continue;
-      ++counters.shaded;
-      if (out.depth < 0) out.depth = t;
-      // Step 5: shadow factor and Phong shading.
-      vec3 gradient = s.phong.enabled ? gradientWorld(s.volume, texCoord, s.spacingWorld) : vec3(0);
-      Real shadowFactor = shadow(pWorld);
-      vec3 color = shadePhong(s.phong, vec3(rgba), gradient, s.light.toLight(pWorld), toEye,
-                              s.light.radiance, shadowFactor);
-      // Step 6: front-to-back compositing and early ray termination.
-      compositeFrontToBack(dst, color, alpha);
-      if (dst.a >= s.terminationOpacity) {
-        ++i;
-        break;
-      }
-    }
-    out.samples = Real(i);
+  RayMarch r;
+  beginRay(s, originWorld, dirWorld, r);
+  while (marchStep(s, r, counters, shadow)) {
   }
-  out.opacity = dst.a;
-  // Step 7: the background, composited under the ray.
-  out.rgba = dst + (Real(1) - dst.a) * s.background;
-  return out;
+  return endRay(s, r);
+}
+
+// Casts kRays rays side by side: the same results as castRay on each, in less time.
+template <int kRays, class ShadowFn>
+void castRays(const RaycastSetup& s, const vec3* originsWorld, const vec3* dirsWorld,
+              PixelResult* results, RayCounters& counters, ShadowFn&& shadow) {
+  RayMarch r[kRays];
+  bool active[kRays];
+  for (int k = 0; k < kRays; ++k) {
+    beginRay(s, originsWorld[k], dirsWorld[k], r[k]);
+    active[k] = true;
+  }
+  bool any = true;
+  while (any) {
+    any = false;
+    for (int k = 0; k < kRays; ++k)
+      if (active[k]) any |= (active[k] = marchStep(s, r[k], counters, shadow));
+  }
+  for (int k = 0; k < kRays; ++k) results[k] = endRay(s, r[k]);
 }
 
 }  // namespace vs

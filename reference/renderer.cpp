@@ -14,6 +14,9 @@
 namespace vs {
 namespace {
 
+// Rays marched side by side by one thread (see castRays).
+constexpr int kRayGroup = 4;
+
 double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -55,6 +58,7 @@ RaycastSetup makeRaycastSetup(const PreparedScene& p) {
   RaycastSetup s;
   s.volume.texels = v.intensity.data();
   s.volume.dims = v.dims;
+  s.volume.size = vec3(v.dims);
   s.volume.strideY = v.dims.x;
   s.volume.strideZ = int64_t(v.dims.x) * v.dims.y;
   s.transfer.texels = p.table.entries.data();
@@ -100,6 +104,7 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   const int tilesX = (rd.width + tile - 1) / tile, tilesY = (rd.height + tile - 1) / tile;
   const size_t tileCount = size_t(tilesX) * tilesY;
   tbb::combinable<RayCounters> counters;
+  auto noShadow = [](vec3) { return Real(1); };
   std::atomic<size_t> tilesDone{0};
 
   auto t0 = std::chrono::steady_clock::now();
@@ -111,20 +116,38 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
       for (size_t ti = range.begin(); ti != range.end(); ++ti) {
         int x0 = int(ti % size_t(tilesX)) * tile, y0 = int(ti / size_t(tilesX)) * tile;
         int x1 = std::min(x0 + tile, rd.width), y1 = std::min(y0 + tile, rd.height);
-        for (int y = y0; y < y1; ++y)
-          for (int x = x0; x < x1; ++x) {
-            vec3 o, d;
-            camera.generateRay(x, y, o, d);
-            PixelResult r = castRay(setup, o, d, c, [](vec3) { return Real(1); });
-            float* px = &img.at(x, y, 0);
-            px[0] = float(r.rgba.r);
-            px[1] = float(r.rgba.g);
-            px[2] = float(r.rgba.b);
-            px[3] = float(r.rgba.a);
-            px[4] = float(r.depth);
-            px[5] = float(r.samples);
-            px[6] = float(r.opacity);
+        // The tile's pixels in groups of kRayGroup rays marched side by side.
+        const int tw = x1 - x0, count = tw * (y1 - y0);
+        for (int first = 0; first < count; first += kRayGroup) {
+          vec3 o[kRayGroup], d[kRayGroup];
+          PixelResult r[kRayGroup];
+          const int group = std::min(kRayGroup, count - first);
+          for (int k = 0; k < kRayGroup; ++k) {
+            int q = first + std::min(k, group - 1);  // a short group repeats its last ray
+            camera.generateRay(x0 + q % tw, y0 + q / tw, o[k], d[k]);
           }
+          RayCounters groupCounters;
+          castRays<kRayGroup>(setup, o, d, r, groupCounters, noShadow);
+          if (group == kRayGroup) {
+            c.evaluated += groupCounters.evaluated;
+            c.skipped += groupCounters.skipped;
+            c.shaded += groupCounters.shaded;
+          } else {
+            // Count each ray once: recast the short group's rays alone.
+            for (int k = 0; k < group; ++k) r[k] = castRay(setup, o[k], d[k], c, noShadow);
+          }
+          for (int k = 0; k < group; ++k) {
+            int q = first + k;
+            float* px = &img.at(x0 + q % tw, y0 + q / tw, 0);
+            px[0] = float(r[k].rgba.r);
+            px[1] = float(r[k].rgba.g);
+            px[2] = float(r[k].rgba.b);
+            px[3] = float(r[k].rgba.a);
+            px[4] = float(r[k].depth);
+            px[5] = float(r[k].samples);
+            px[6] = float(r[k].opacity);
+          }
+        }
         size_t done = ++tilesDone;
         if (options.progress) options.progress(done, tileCount);
       }

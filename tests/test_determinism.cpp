@@ -44,6 +44,29 @@ TEST(Determinism, EmptySpaceSkippingChangesNoPixel) {
   }
 }
 
+TEST(Determinism, RaysMarchedSideBySideEqualRaysCastAlone) {
+  PreparedScene p = prepareScene(smallScene("engine", 32));
+  RaycastSetup setup = makeRaycastSetup(p);
+  auto noShadow = [](vec3) { return Real(1); };
+  const vec3 eye(300, 200, 250);
+  for (int g = 0; g < 64; ++g) {
+    vec3 o[4], d[4];
+    PixelResult grouped[4];
+    for (int k = 0; k < 4; ++k) {
+      o[k] = eye;
+      d[k] = glm::normalize(-eye + vec3(Real(3 * g - 96), Real(7 * k - 10), Real(g % 5)));
+    }
+    RayCounters cg, ca;
+    castRays<4>(setup, o, d, grouped, cg, noShadow);
+    for (int k = 0; k < 4; ++k) {
+      PixelResult alone = castRay(setup, o[k], d[k], ca, noShadow);
+      EXPECT_EQ(std::memcmp(&alone, &grouped[k], sizeof(PixelResult)), 0) << g << " " << k;
+    }
+    EXPECT_EQ(cg.evaluated, ca.evaluated);
+    EXPECT_EQ(cg.skipped, ca.skipped);
+  }
+}
+
 TEST(Determinism, AWrongEmptyBlockIsCaught) {
   // Marking every block empty must change the image: the identity above is not vacuous.
   Scene s = smallScene("synthetic", 48);

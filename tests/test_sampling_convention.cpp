@@ -15,6 +15,7 @@ struct TextureFixture {
       : grid(makeGrid(dims, f)) {
     tex.texels = grid.values.data();
     tex.dims = dims;
+    tex.size = vec3(dims);
     tex.strideY = dims.x;
     tex.strideZ = int64_t(dims.x) * dims.y;
   }
