@@ -51,6 +51,10 @@ struct PixelResult {
   Real depth = -1;   // world distance of the first sample with non-zero opacity; -1: none
   Real samples = 0;  // sample positions up to termination (index of the last one + 1)
   Real opacity = 0;  // accumulated opacity before the background
+  // At the first sample with non-zero opacity (the channels the parity oracle compares):
+  Real shadowFirst = 1;  // its shadow factor S
+  Real layersFirst = 0;  // deep shadow map layers at its texel
+  vec3 firstWorld{0};    // its position (valid when depth >= 0)
 };
 
 struct RayCounters {
@@ -136,10 +140,17 @@ inline bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counters,
   Real alpha = correctOpacity(rgba.a, s.stepRatio);
   if (alpha <= Real(0)) return r.i < r.n;
   ++counters.shaded;
-  if (r.out.depth < 0) r.out.depth = t;
   // Step 5: shadow factor and Phong shading.
+  const bool first = r.out.depth < 0;
+  int layers = 0;
+  Real shadowFactor = shadow(pWorld, first ? &layers : nullptr);
+  if (first) {
+    r.out.depth = t;
+    r.out.shadowFirst = shadowFactor;
+    r.out.layersFirst = Real(layers);
+    r.out.firstWorld = pWorld;
+  }
   vec3 gradient = s.phong.enabled ? gradientWorld(s.volume, texCoord, s.spacingWorld) : vec3(0);
-  Real shadowFactor = shadow(pWorld);
   vec3 color = shadePhong(s.phong, vec3(rgba), gradient, s.light.toLight(pWorld), -r.dirWorld,
                           s.light.radiance, shadowFactor);
   // Step 6: front-to-back compositing and early ray termination.

@@ -10,6 +10,7 @@
 
 #include "builtin_scenes.h"
 #include "camera.h"
+#include "shadow_technique.h"
 
 namespace vs {
 namespace {
@@ -89,68 +90,98 @@ Image renderFrame(const PreparedScene& p, const RenderOptions& options, RenderSt
   return img;
 }
 
+std::shared_ptr<const ShadowState> ShadowCache::get(const PreparedScene& p,
+                                                    const RaycastSetup& setup, ShadowMode mode,
+                                                    bool forceRebuild, bool& built) {
+  std::string key = shadowCacheKey(p.scene, mode);
+  built = forceRebuild || !state_ || key != key_;
+  if (built) {
+    state_ = buildShadowState(p, setup, mode);
+    key_ = std::move(key);
+  }
+  return state_;
+}
+
 void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image& img,
                      RenderStats& stats) {
   const RenderDesc& rd = p.scene.render;
   img.width = rd.width;
   img.height = rd.height;
-  img.channels = {"R", "G", "B", "A", "depth", "samples", "opacity"};
+  img.channels = {"R",     "G", "B", "A", "depth", "samples", "opacity", "shadow", "light_distance",
+                  "layers"};
   img.pixels.resize(size_t(img.width) * img.height * img.channels.size());
   const Camera camera = makeCamera(p.scene.camera, p.volume.extentWorld(), rd.width, rd.height,
                                    options.azimuthOffsetDeg);
   const RaycastSetup setup = makeRaycastSetup(p);
 
+  // Shadow data: reused from the cache when nothing it depends on changed.
+  std::shared_ptr<const ShadowState> shadow;
+  if (options.cache) {
+    shadow =
+        options.cache->get(p, setup, options.mode, options.recomputeShadows, stats.shadowBuilt);
+  } else {
+    shadow = buildShadowState(p, setup, options.mode);
+    stats.shadowBuilt = true;
+  }
+  stats.shadowBuildMs = stats.shadowBuilt ? shadow->buildMs : 0.0;
+  stats.shadowBuiltWhat = shadow->builtWhat;
+
   const int tile = rd.tileSize;
   const int tilesX = (rd.width + tile - 1) / tile, tilesY = (rd.height + tile - 1) / tile;
   const size_t tileCount = size_t(tilesX) * tilesY;
   tbb::combinable<RayCounters> counters;
-  auto noShadow = [](vec3) { return Real(1); };
   std::atomic<size_t> tilesDone{0};
+  const LightSpace& lightSpace = shadow->lightSpace;
 
   auto t0 = std::chrono::steady_clock::now();
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
   stats.threads = arena.max_concurrency();
-  arena.execute([&] {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, tileCount, 1), [&](const auto& range) {
-      RayCounters& c = counters.local();
-      for (size_t ti = range.begin(); ti != range.end(); ++ti) {
-        int x0 = int(ti % size_t(tilesX)) * tile, y0 = int(ti / size_t(tilesX)) * tile;
-        int x1 = std::min(x0 + tile, rd.width), y1 = std::min(y0 + tile, rd.height);
-        // The tile's pixels in groups of kRayGroup rays marched side by side.
-        const int tw = x1 - x0, count = tw * (y1 - y0);
-        for (int first = 0; first < count; first += kRayGroup) {
-          vec3 o[kRayGroup], d[kRayGroup];
-          PixelResult r[kRayGroup];
-          const int group = std::min(kRayGroup, count - first);
-          for (int k = 0; k < kRayGroup; ++k) {
-            int q = first + std::min(k, group - 1);  // a short group repeats its last ray
-            camera.generateRay(x0 + q % tw, y0 + q / tw, o[k], d[k]);
+  withShadowFunction(*shadow, setup, [&](auto shadowFn) {
+    arena.execute([&] {
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, tileCount, 1), [&](const auto& range) {
+        RayCounters& c = counters.local();
+        for (size_t ti = range.begin(); ti != range.end(); ++ti) {
+          int x0 = int(ti % size_t(tilesX)) * tile, y0 = int(ti / size_t(tilesX)) * tile;
+          int x1 = std::min(x0 + tile, rd.width), y1 = std::min(y0 + tile, rd.height);
+          // The tile's pixels in groups of kRayGroup rays marched side by side.
+          const int tw = x1 - x0, count = tw * (y1 - y0);
+          for (int first = 0; first < count; first += kRayGroup) {
+            vec3 o[kRayGroup], d[kRayGroup];
+            PixelResult r[kRayGroup];
+            const int group = std::min(kRayGroup, count - first);
+            for (int k = 0; k < kRayGroup; ++k) {
+              int q = first + std::min(k, group - 1);  // a short group repeats its last ray
+              camera.generateRay(x0 + q % tw, y0 + q / tw, o[k], d[k]);
+            }
+            RayCounters groupCounters;
+            castRays<kRayGroup>(setup, o, d, r, groupCounters, shadowFn);
+            if (group == kRayGroup) {
+              c.evaluated += groupCounters.evaluated;
+              c.skipped += groupCounters.skipped;
+              c.shaded += groupCounters.shaded;
+            } else {
+              // Count each ray once: recast the short group's rays alone.
+              for (int k = 0; k < group; ++k) r[k] = castRay(setup, o[k], d[k], c, shadowFn);
+            }
+            for (int k = 0; k < group; ++k) {
+              int q = first + k;
+              float* px = &img.at(x0 + q % tw, y0 + q / tw, 0);
+              px[0] = float(r[k].rgba.r);
+              px[1] = float(r[k].rgba.g);
+              px[2] = float(r[k].rgba.b);
+              px[3] = float(r[k].rgba.a);
+              px[4] = float(r[k].depth);
+              px[5] = float(r[k].samples);
+              px[6] = float(r[k].opacity);
+              px[7] = float(r[k].shadowFirst);
+              px[8] = r[k].depth >= 0 ? float(lightSpace.lightDistance(r[k].firstWorld)) : -1.0f;
+              px[9] = float(r[k].layersFirst);
+            }
           }
-          RayCounters groupCounters;
-          castRays<kRayGroup>(setup, o, d, r, groupCounters, noShadow);
-          if (group == kRayGroup) {
-            c.evaluated += groupCounters.evaluated;
-            c.skipped += groupCounters.skipped;
-            c.shaded += groupCounters.shaded;
-          } else {
-            // Count each ray once: recast the short group's rays alone.
-            for (int k = 0; k < group; ++k) r[k] = castRay(setup, o[k], d[k], c, noShadow);
-          }
-          for (int k = 0; k < group; ++k) {
-            int q = first + k;
-            float* px = &img.at(x0 + q % tw, y0 + q / tw, 0);
-            px[0] = float(r[k].rgba.r);
-            px[1] = float(r[k].rgba.g);
-            px[2] = float(r[k].rgba.b);
-            px[3] = float(r[k].rgba.a);
-            px[4] = float(r[k].depth);
-            px[5] = float(r[k].samples);
-            px[6] = float(r[k].opacity);
-          }
+          size_t done = ++tilesDone;
+          if (options.progress) options.progress(done, tileCount);
         }
-        size_t done = ++tilesDone;
-        if (options.progress) options.progress(done, tileCount);
-      }
+      });
     });
   });
   stats.renderMs = msSince(t0);

@@ -10,6 +10,7 @@
 #include "empty_space.h"
 #include "raycaster.h"
 #include "scene.h"
+#include "shadow_technique.h"
 #include "transfer_function.h"
 #include "volume.h"
 
@@ -51,14 +52,33 @@ struct RenderStats {
   uint64_t samplesEvaluated = 0;  // samples fetched and classified
   uint64_t samplesSkipped = 0;    // sample positions in empty blocks, never fetched
   uint64_t samplesShaded = 0;     // samples with non-zero alpha
+  bool shadowBuilt = false;       // the technique's data was built (not reused) for this frame
+  double shadowBuildMs = 0;       // time building it (0 when reused)
+  std::string shadowBuiltWhat;    // "shadow map", "deep shadow map + shadow volume", ...
   double samplesPerSecond() const {
     return renderMs > 0 ? double(samplesEvaluated) / (renderMs * 1e-3) : 0.0;
   }
 };
 
+// Holds one technique's precomputed shadow data between frames, with the key it was built for:
+// a frame reuses it unless the key changed (light, transfer function, threshold, volume,
+// technique parameters, mode) or a rebuild is forced (the paper's RC column).
+class ShadowCache {
+ public:
+  std::shared_ptr<const ShadowState> get(const PreparedScene& prepared, const RaycastSetup& setup,
+                                         ShadowMode mode, bool forceRebuild, bool& built);
+
+ private:
+  std::string key_;
+  std::shared_ptr<const ShadowState> state_;
+};
+
 struct RenderOptions {
   int threads = 0;              // 0: all hardware threads
   double azimuthOffsetDeg = 0;  // turns the camera's orbit (frame animations)
+  ShadowMode mode = ShadowMode::Discrete;
+  ShadowCache* cache = nullptr;   // null: shadow data is built for this frame alone
+  bool recomputeShadows = false;  // rebuild cached data even when its key is unchanged
   // Called after each tile with (tiles done, tiles in all), from worker threads.
   std::function<void(size_t, size_t)> progress;
 };
@@ -66,7 +86,8 @@ struct RenderOptions {
 // The uniform values of one frame.
 RaycastSetup makeRaycastSetup(const PreparedScene& prepared);
 
-// Renders channels R, G, B, A (premultiplied over the background), depth, samples, opacity.
+// Renders channels R, G, B, A (premultiplied over the background), depth, samples, opacity,
+// and at the first sample with non-zero opacity: shadow (S), light_distance, layers.
 Image renderFrame(const PreparedScene& prepared, const RenderOptions& options, RenderStats& stats);
 // The same into `image`, reusing its storage when the size matches (frame loops, benchmarks):
 // every pixel is overwritten.

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <set>
 #include <sstream>
 
@@ -313,14 +314,49 @@ MeshDesc parseMesh(Reader r) {
   return m;
 }
 
+// The keys each technique takes beside `name`.
+const std::map<std::string, std::vector<std::string>>& techniqueKeys() {
+  static const std::map<std::string, std::vector<std::string>> keys = {
+      {"none", {}},
+      {"rays-opaque", {"tau", "feeler_step", "offset", "exact_tolerance"}},
+      {"rays", {"feeler_step", "offset", "exact_tolerance"}},
+      {"rays-opaque-cached",
+       {"tau", "feeler_step", "offset", "shadow_volume_resolution", "exact_tolerance"}},
+      {"rays-cached", {"feeler_step", "offset", "shadow_volume_resolution", "exact_tolerance"}},
+      {"shadow-map", {"tau", "feeler_step", "bias", "pcf", "resolution", "exact_tolerance"}},
+      {"deep-shadow-map",
+       {"tau", "feeler_step", "bias", "epsilon", "layers", "max_segment_samples", "resolution",
+        "exact_tolerance"}},
+      {"deep-shadow-map-cached",
+       {"tau", "feeler_step", "bias", "epsilon", "layers", "max_segment_samples", "resolution",
+        "shadow_volume_resolution", "exact_tolerance"}},
+  };
+  return keys;
+}
+
 TechniqueDesc parseTechnique(Reader r) {
   TechniqueDesc t;
   t.name = r.string("name", t.name, knownTechniques());
-  // Parameters are every other key; each technique validates its own (`none` takes none).
+  const auto& allowed = techniqueKeys().at(t.name);
   for (auto it = r.object().begin(); it != r.object().end(); ++it)
-    if (it.key() != "name") t.params[it.key()] = it.value();
-  if (t.name == "none" && !t.params.empty())
-    r.fail(t.params.begin().key(), "unknown key (technique 'none' takes no parameters)");
+    if (it.key() != "name" && std::find(allowed.begin(), allowed.end(), it.key()) == allowed.end())
+      r.fail(it.key(), "unknown key for technique '" + t.name + "'");
+  t.tau = r.number("tau", t.tau, 0, 1);
+  t.feelerStepVoxels = r.number("feeler_step", t.feelerStepVoxels, 1e-3, 100);
+  t.offsetVoxels = r.number("offset", t.offsetVoxels, 1e-3, 100);
+  t.biasVoxels = r.number("bias", t.biasVoxels, 0, 1000);
+  t.pcf = r.integer("pcf", t.pcf, 1, 15);
+  t.mapResolution = r.integer("resolution", t.mapResolution, 1, 8192);
+  t.epsilon = r.number("epsilon", t.epsilon, 0, 1);
+  t.layers = r.integer("layers", t.layers, 1, 4096);
+  t.maxSegmentSamples = r.integer("max_segment_samples", t.maxSegmentSamples, 1, 1 << 20);
+  if (auto v = r.optVector<3>("shadow_volume_resolution", 1, 2048)) {
+    for (int a = 0; a < 3; ++a)
+      if ((*v)[a] != std::floor((*v)[a])) r.fail("shadow_volume_resolution", "expected integers");
+    t.shadowVolumeResolution = glm::ivec3(*v);
+  }
+  t.exactTolerance = r.number("exact_tolerance", t.exactTolerance, 1e-15, 1e-2);
+  r.finish();
   return t;
 }
 
@@ -379,7 +415,14 @@ json readJsonFile(const std::string& path) {
 }  // namespace
 
 const std::vector<std::string>& knownTechniques() {
-  static const std::vector<std::string> names = {"none"};
+  static const std::vector<std::string> names = {"none",
+                                                 "rays-opaque",
+                                                 "rays",
+                                                 "rays-opaque-cached",
+                                                 "rays-cached",
+                                                 "shadow-map",
+                                                 "deep-shadow-map",
+                                                 "deep-shadow-map-cached"};
   return names;
 }
 
@@ -519,8 +562,24 @@ json sceneToJson(const Scene& s) {
     meshes.push_back(mj);
   }
   j["meshes"] = meshes;
-  json t = s.technique.params;
-  t["name"] = s.technique.name;
+  const TechniqueDesc& td = s.technique;
+  json t = {{"name", td.name}};
+  const json all = {{"tau", td.tau},
+                    {"feeler_step", td.feelerStepVoxels},
+                    {"offset", td.offsetVoxels},
+                    {"bias", td.biasVoxels},
+                    {"pcf", td.pcf},
+                    {"resolution", td.mapResolution},
+                    {"epsilon", td.epsilon},
+                    {"layers", td.layers},
+                    {"max_segment_samples", td.maxSegmentSamples},
+                    {"shadow_volume_resolution",
+                     td.shadowVolumeResolution
+                         ? json::array({td.shadowVolumeResolution->x, td.shadowVolumeResolution->y,
+                                        td.shadowVolumeResolution->z})
+                         : json("volume dims")},
+                    {"exact_tolerance", td.exactTolerance}};
+  for (const auto& k : techniqueKeys().at(td.name)) t[k] = all[k];
   j["technique"] = t;
   return j;
 }

@@ -67,9 +67,21 @@ struct MeshDesc {
   glm::dvec3 scale{1.0};
 };
 
+// The shadow technique and its parameters (`technique.*`). Each technique accepts only the keys
+// it uses; distances are in voxels (of the smallest spacing).
 struct TechniqueDesc {
   std::string name = "none";
-  nlohmann::json params = nlohmann::json::object();  // technique-specific, validated by it
+  double tau = 0.5;               // `tau`: shadow threshold on intensity (opaque tests, first hit)
+  double feelerStepVoxels = 0.5;  // `feeler_step`: feeler and map-ray step
+  double offsetVoxels = 2.0;      // `offset`: from a sample to its first feeler sample
+  double biasVoxels = 2.0;        // `bias`: shadow-map / deep-shadow-map lookup depth bias
+  int pcf = 1;                    // `pcf`: PCF kernel side k (1: hard shadow)
+  int mapResolution = 512;        // `resolution`: shadow / deep shadow map side, texels
+  double epsilon = 0.01;          // `epsilon`: deep shadow map error value
+  int layers = 8;                 // `layers`: deep shadow map layers
+  int maxSegmentSamples = 255;    // `max_segment_samples`: longest deep shadow map segment
+  std::optional<glm::ivec3> shadowVolumeResolution;  // `shadow_volume_resolution`: default dims
+  double exactTolerance = 1e-9;  // `exact_tolerance`: optical depth per world unit (exact mode)
 };
 
 struct Scene {

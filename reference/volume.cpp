@@ -51,8 +51,9 @@ void checkDims(const ivec3& dims, const std::string& file, const std::string& fi
   static const char* kAxis[3] = {"x", "y", "z"};
   for (int a = 0; a < 3; ++a) {
     if (dims[a] < 1)
-      throw InputError(file, field,
-                       fmt::format("dims {}: {} is {}, must be at least 1", shown, kAxis[a], dims[a]));
+      throw InputError(
+          file, field,
+          fmt::format("dims {}: {} is {}, must be at least 1", shown, kAxis[a], dims[a]));
     if (dims[a] > kMaxVolumeAxis)
       throw InputError(file, field,
                        fmt::format("dims {}: {} is {}, above the limit of {} per axis", shown,
@@ -61,9 +62,9 @@ void checkDims(const ivec3& dims, const std::string& file, const std::string& fi
   // Each axis is <= 2^14 here, so the product fits in 64 bits.
   const uint64_t voxels = uint64_t(dims.x) * uint64_t(dims.y) * uint64_t(dims.z);
   if (voxels > kMaxVolumeVoxels)
-    throw InputError(file, field,
-                     fmt::format("dims {}: {} voxels, above the limit of {}", shown, voxels,
-                                 kMaxVolumeVoxels));
+    throw InputError(
+        file, field,
+        fmt::format("dims {}: {} voxels, above the limit of {}", shown, voxels, kMaxVolumeVoxels));
 }
 
 void checkFinite(const RawGrid& grid, const std::string& file) {
@@ -80,18 +81,17 @@ void checkFinite(const RawGrid& grid, const std::string& file) {
 
 Volume applyWindow(const RawGrid& grid, glm::dvec2 window) {
   if (!std::isfinite(window.x) || !std::isfinite(window.y) || !(window.y > window.x))
-    throw InputError("", "volume.window",
-                     fmt::format("window [{}, {}] must be finite with lo < hi", window.x,
-                                 window.y));
+    throw InputError(
+        "", "volume.window",
+        fmt::format("window [{}, {}] must be finite with lo < hi", window.x, window.y));
   Volume vol;
   vol.dims = grid.dims;
   vol.spacing = grid.spacing;
   vol.intensity.resize(grid.values.size());
   // Double arithmetic keeps a [0,65535] window exact on uint16 data.
   const double lo = window.x, scale = 1.0 / (window.y - window.x);
-  std::transform(grid.values.begin(), grid.values.end(), vol.intensity.begin(), [&](float v) {
-    return float(std::clamp((double(v) - lo) * scale, 0.0, 1.0));
-  });
+  std::transform(grid.values.begin(), grid.values.end(), vol.intensity.begin(),
+                 [&](float v) { return float(std::clamp((double(v) - lo) * scale, 0.0, 1.0)); });
   return vol;
 }
 

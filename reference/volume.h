@@ -59,21 +59,22 @@ void checkFinite(const RawGrid& grid, const std::string& file);
 
 // What the scene says about where the volume comes from (the scene's "volume" object).
 struct VolumeSource {
-  std::string file;       // path; empty for a built-in volume
-  std::string builtin;    // name of a procedural volume
-  std::string format = "auto";  // auto | vdb | raw | dat | nrrd
-  std::string grid;       // VDB grid name; empty: the first float grid
-  ivec3 dims{0};          // raw: explicit dims (0: parse from the file name)
-  std::string type;       // raw: uint8 | uint16 | float32 (empty: from the file name)
+  std::string file;               // path; empty for a built-in volume
+  std::string builtin;            // name of a procedural volume
+  std::string format = "auto";    // auto | vdb | raw | dat | nrrd
+  std::string grid;               // VDB grid name; empty: the first float grid
+  ivec3 dims{0};                  // raw: explicit dims (0: parse from the file name)
+  std::string type;               // raw: uint8 | uint16 | float32 (empty: from the file name)
   std::string endian = "little";  // raw: little | big
-  std::string sceneFile;  // for error messages
+  std::string sceneFile;          // for error messages
 };
 
 // Readers. Each throws InputError naming `path` and the offending field.
 RawGrid readRaw(const std::string& path, ivec3 dims, VoxelType type, bool bigEndian);
-RawGrid readRawAuto(const VolumeSource& src);  // dims/type from src or the `name_WxHxD_type.raw` name
-RawGrid readDat(const std::string& path);      // Voreen .dat header and its raw file
-RawGrid readNrrd(const std::string& path);     // .nrrd (attached) or .nhdr (detached); raw or gzip
+RawGrid readRawAuto(
+    const VolumeSource& src);               // dims/type from src or the `name_WxHxD_type.raw` name
+RawGrid readDat(const std::string& path);   // Voreen .dat header and its raw file
+RawGrid readNrrd(const std::string& path);  // .nrrd (attached) or .nhdr (detached); raw or gzip
 RawGrid readVdb(const std::string& path, const std::string& gridName);  // level sets -> fog
 
 // Writers, used by tests and `volshadow export`. They write to a temporary name and rename.

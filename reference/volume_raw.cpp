@@ -1,5 +1,6 @@
 // Raw, Voreen .dat and NRRD readers and writers. Every header is parsed with checked conversions
 // so a malformed or binary file becomes an InputError, never a crash or a huge allocation.
+#include <fmt/format.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -14,8 +15,6 @@
 #include <string_view>
 #include <system_error>
 
-#include <fmt/format.h>
-
 #include "atomic_file.h"
 #include "error.h"
 #include "volume.h"
@@ -23,7 +22,8 @@
 namespace vs {
 namespace fs = std::filesystem;
 
-static_assert(std::endian::native == std::endian::little, "the loaders assume a little-endian host");
+static_assert(std::endian::native == std::endian::little,
+              "the loaders assume a little-endian host");
 
 namespace {
 
@@ -117,9 +117,9 @@ std::vector<uint8_t> readBlock(const std::string& path, uint64_t offset, uint64_
 uint64_t fileSize(const std::string& path, const std::string& errFile, const std::string& field) {
   std::error_code ec;
   if (!fs::exists(path, ec))
-    throw InputError(errFile, field,
-                     path == errFile ? std::string("file not found")
-                                     : "data file '" + path + "' not found");
+    throw InputError(
+        errFile, field,
+        path == errFile ? std::string("file not found") : "data file '" + path + "' not found");
   if (!fs::is_regular_file(path, ec))
     throw InputError(errFile, field, "'" + path + "' is not a regular file");
   const uintmax_t size = fs::file_size(path, ec);
@@ -275,9 +275,8 @@ bool parseRawName(const std::string& stem, std::optional<ivec3>& dims,
     const size_t x = a < 2 ? d.find('x') : d.size();
     if (x == std::string_view::npos) return true;
     const std::string_view digits = d.substr(0, x);
-    if (digits.empty() || !std::all_of(digits.begin(), digits.end(), [](char c) {
-          return c >= '0' && c <= '9';
-        }))
+    if (digits.empty() ||
+        !std::all_of(digits.begin(), digits.end(), [](char c) { return c >= '0' && c <= '9'; }))
       return true;
     const auto v = parseNumber<int>(digits);
     if (!v) return false;
@@ -384,8 +383,8 @@ RawGrid readDat(const std::string& path) {
   bool spacingFromFile = false;
   if (const auto it = keys.find("slicethickness"); it != keys.end()) {
     const auto s = parseNumbers<double>(it->second, 3);
-    if (!s || !std::all_of(s->begin(), s->end(),
-                           [](double v) { return std::isfinite(v) && v > 0.0; }))
+    if (!s ||
+        !std::all_of(s->begin(), s->end(), [](double v) { return std::isfinite(v) && v > 0.0; }))
       throw InputError(path, "SliceThickness",
                        "expected 3 positive numbers, got " + quote(it->second));
     spacing = glm::dvec3((*s)[0], (*s)[1], (*s)[2]);
@@ -428,12 +427,16 @@ void writeDat(const std::string& datPath, const RawGrid& grid) {
 namespace {
 
 std::optional<VoxelType> parseNrrdType(const std::string& t) {
-  static const std::map<std::string, VoxelType> kTypes = {
-      {"uchar", VoxelType::UInt8},         {"unsigned char", VoxelType::UInt8},
-      {"uint8", VoxelType::UInt8},         {"uint8_t", VoxelType::UInt8},
-      {"ushort", VoxelType::UInt16},       {"unsigned short", VoxelType::UInt16},
-      {"unsigned short int", VoxelType::UInt16}, {"uint16", VoxelType::UInt16},
-      {"uint16_t", VoxelType::UInt16},     {"float", VoxelType::Float32}};
+  static const std::map<std::string, VoxelType> kTypes = {{"uchar", VoxelType::UInt8},
+                                                          {"unsigned char", VoxelType::UInt8},
+                                                          {"uint8", VoxelType::UInt8},
+                                                          {"uint8_t", VoxelType::UInt8},
+                                                          {"ushort", VoxelType::UInt16},
+                                                          {"unsigned short", VoxelType::UInt16},
+                                                          {"unsigned short int", VoxelType::UInt16},
+                                                          {"uint16", VoxelType::UInt16},
+                                                          {"uint16_t", VoxelType::UInt16},
+                                                          {"float", VoxelType::Float32}};
   const auto it = kTypes.find(t);
   return it == kTypes.end() ? std::nullopt : std::optional<VoxelType>(it->second);
 }
@@ -557,7 +560,8 @@ std::vector<uint8_t> deflateGzip(std::string_view in, const std::string& path) {
 RawGrid readNrrd(const std::string& path) {
   const std::string text = readHeaderFile(path, kMaxHeaderBytes);
   const uint64_t fileBytes = fileSize(path, path, "volume.file");
-  const std::string_view magic = trim(std::string_view(text).substr(0, std::min<size_t>(text.find('\n'), 64)));
+  const std::string_view magic =
+      trim(std::string_view(text).substr(0, std::min<size_t>(text.find('\n'), 64)));
   if (magic.size() != 8 || magic.substr(0, 7) != "NRRD000" || magic[7] < '1' || magic[7] > '5')
     throw InputError(path, "magic",
                      "not a NRRD file: expected NRRD0001..NRRD0005, got " + quote(magic));
@@ -623,8 +627,7 @@ RawGrid readNrrd(const std::string& path) {
 
   const std::string encoding = lower(require("encoding"));
   if (encoding != "raw" && encoding != "gzip" && encoding != "gz")
-    throw InputError(path, "encoding",
-                     "unsupported encoding " + quote(encoding) + " (raw, gzip)");
+    throw InputError(path, "encoding", "unsupported encoding " + quote(encoding) + " (raw, gzip)");
 
   // Binary multi-byte data is ambiguous without a byte order, whatever the compression.
   bool bigEndian = false;
@@ -645,8 +648,8 @@ RawGrid readNrrd(const std::string& path) {
   bool spacingFromFile = false;
   if (const std::string* s = field("spacings")) {
     const auto v = parseNumbers<double>(*s, 3);
-    if (!v || !std::all_of(v->begin(), v->end(),
-                           [](double x) { return std::isfinite(x) && x > 0.0; }))
+    if (!v ||
+        !std::all_of(v->begin(), v->end(), [](double x) { return std::isfinite(x) && x > 0.0; }))
       throw InputError(path, "spacings", "expected 3 positive numbers, got " + quote(*s));
     spacing = glm::dvec3((*v)[0], (*v)[1], (*v)[2]);
     spacingFromFile = true;
@@ -681,14 +684,13 @@ RawGrid readNrrd(const std::string& path) {
     const uint64_t have = size >= offset ? size - offset : 0;
     if (have != byteCount(dims, *type))
       throw InputError(path, "sizes", "data " + sizeMismatch(have, dims, *type, "sizes"));
-    grid = decodeGrid(readBlock(dataPath, offset, have, path, "data file"), dims, *type,
-                      bigEndian);
+    grid = decodeGrid(readBlock(dataPath, offset, have, path, "data file"), dims, *type, bigEndian);
   } else {
     const uint64_t size = fileSize(dataPath, path, "data file");
     const uint64_t have = size >= offset ? size - offset : 0;
     const auto packed = readBlock(dataPath, offset, have, path, "data file");
-    grid = decodeGrid(inflateExact(packed, byteCount(dims, *type), path, dims, *type), dims,
-                      *type, bigEndian);
+    grid = decodeGrid(inflateExact(packed, byteCount(dims, *type), path, dims, *type), dims, *type,
+                      bigEndian);
   }
   grid.spacing = spacing;
   grid.spacingFromFile = spacingFromFile;

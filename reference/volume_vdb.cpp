@@ -1,14 +1,14 @@
 // OpenVDB reader and writer. The OpenVDB headers stay in this file: they are slow to compile.
 #include <fmt/format.h>
+#include <openvdb/openvdb.h>
+#include <openvdb/tools/Dense.h>
+#include <openvdb/tools/LevelSetUtil.h>
 
 #include <climits>
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
 #include <mutex>
-#include <openvdb/openvdb.h>
-#include <openvdb/tools/Dense.h>
-#include <openvdb/tools/LevelSetUtil.h>
 #include <system_error>
 
 #include "atomic_file.h"
@@ -35,16 +35,17 @@ openvdb::FloatGrid::Ptr selectGrid(openvdb::io::File& file, const std::string& p
   const openvdb::GridPtrVecPtr metas = file.readAllGridMetadata();
   std::string available;
   for (const auto& g : *metas)
-    available += (available.empty() ? "" : ", ") + ("'" + g->getName() + "' (" + g->valueType() + ")");
+    available +=
+        (available.empty() ? "" : ", ") + ("'" + g->getName() + "' (" + g->valueType() + ")");
   if (available.empty()) available = "none";
 
   if (!gridName.empty()) {
     for (const auto& g : *metas) {
       if (g->getName() != gridName) continue;
       if (!g->isType<openvdb::FloatGrid>())
-        throw InputError(path, "volume.grid",
-                         "grid '" + gridName + "' holds " + g->valueType() +
-                             "; only float grids are supported");
+        throw InputError(
+            path, "volume.grid",
+            "grid '" + gridName + "' holds " + g->valueType() + "; only float grids are supported");
       return openvdb::gridPtrCast<openvdb::FloatGrid>(file.readGrid(gridName));
     }
     throw InputError(path, "volume.grid",

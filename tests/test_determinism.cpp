@@ -47,7 +47,7 @@ TEST(Determinism, EmptySpaceSkippingChangesNoPixel) {
 TEST(Determinism, RaysMarchedSideBySideEqualRaysCastAlone) {
   PreparedScene p = prepareScene(smallScene("engine", 32));
   RaycastSetup setup = makeRaycastSetup(p);
-  auto noShadow = [](vec3) { return Real(1); };
+  auto noShadow = [](vec3, int*) { return Real(1); };
   const vec3 eye(300, 200, 250);
   for (int g = 0; g < 64; ++g) {
     vec3 o[4], d[4];

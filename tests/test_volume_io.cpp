@@ -31,8 +31,7 @@ fs::path testDir(const std::string& name) {
 
 // A gradient whose x == 0 and x == max planes are 0, so the non-zero voxels cover less than the
 // box (which a VDB's active bounding box alone would lose).
-RawGrid makeGrid(VoxelType type, ivec3 dims = {7, 5, 3},
-                 glm::dvec3 spacing = {0.5, 1.25, 2.0}) {
+RawGrid makeGrid(VoxelType type, ivec3 dims = {7, 5, 3}, glm::dvec3 spacing = {0.5, 1.25, 2.0}) {
   RawGrid g;
   g.dims = dims;
   g.spacing = spacing;
@@ -120,8 +119,8 @@ TEST(VolumeDims, AcceptsLimitsRejectsZeroAndAbsurd) {
                      "0x5x3");
   EXPECT_INPUT_ERROR(vs::checkDims({7, -1, 3}, "f.raw", "volume.dims"), "f.raw", "volume.dims",
                      "7x-1x3");
-  EXPECT_INPUT_ERROR(vs::checkDims({100000, 1, 1}, "f.raw", "volume.dims"), "f.raw",
-                     "volume.dims", "100000x1x1");
+  EXPECT_INPUT_ERROR(vs::checkDims({100000, 1, 1}, "f.raw", "volume.dims"), "f.raw", "volume.dims",
+                     "100000x1x1");
   EXPECT_INPUT_ERROR(vs::checkDims({4096, 4096, 4096}, "f.nrrd", "sizes"), "f.nrrd", "sizes",
                      "4096x4096x4096");
 }
@@ -295,8 +294,8 @@ TEST(VolumeRoundTrip, NrrdHandWrittenBigEndianSpaceDirections) {
 
 TEST(VolumeErrors, MissingFile) {
   const fs::path dir = testDir("missing");
-  for (const char* name : {"none.raw", "none_7x5x3_uint8.raw", "none.dat", "none.nrrd",
-                           "none.nhdr", "none.vdb"}) {
+  for (const char* name :
+       {"none.raw", "none_7x5x3_uint8.raw", "none.dat", "none.nrrd", "none.nhdr", "none.vdb"}) {
     const std::string path = (dir / name).string();
     EXPECT_INPUT_ERROR(vs::loadRawGrid(sourceFor(path)), path, "volume.file", "file not found");
   }
@@ -330,14 +329,12 @@ TEST(VolumeErrors, WrongRawSize) {
   const fs::path dir = testDir("raw_size");
   const std::string path = (dir / "ct.raw").string();
   writeText(path, std::string(1000, '\x01'));
-  EXPECT_INPUT_ERROR(vs::readRaw(path, {10, 10, 11}, VoxelType::UInt8, false), path,
-                     "volume.dims",
+  EXPECT_INPUT_ERROR(vs::readRaw(path, {10, 10, 11}, VoxelType::UInt8, false), path, "volume.dims",
                      "size 1000 bytes does not match dims 10x10x11 uint8 (1100 bytes)");
-  EXPECT_INPUT_ERROR(vs::readRaw(path, {10, 10, 9}, VoxelType::UInt8, false), path,
-                     "volume.dims",
+  EXPECT_INPUT_ERROR(vs::readRaw(path, {10, 10, 9}, VoxelType::UInt8, false), path, "volume.dims",
                      "size 1000 bytes does not match dims 10x10x9 uint8 (900 bytes)");
-  EXPECT_INPUT_ERROR(vs::readRaw(path, {10, 10, 3}, VoxelType::Float32, false), path,
-                     "volume.dims", "(1200 bytes)");
+  EXPECT_INPUT_ERROR(vs::readRaw(path, {10, 10, 3}, VoxelType::Float32, false), path, "volume.dims",
+                     "(1200 bytes)");
 }
 
 TEST(VolumeErrors, WrongRawSizeAcceptsExact) {
@@ -363,13 +360,13 @@ TEST(VolumeErrors, DatWrongSizeAndMissingKeys) {
   writeText(dir / "noformat.dat", "ObjectFileName: short.raw\nResolution: 10 10 10\n");
   EXPECT_INPUT_ERROR(vs::readDat((dir / "noformat.dat").string()), "noformat.dat", "Format",
                      "missing");
-  writeText(dir / "badres.dat", "ObjectFileName: short.raw\nResolution: 10 ten 10\nFormat: UCHAR\n");
+  writeText(dir / "badres.dat",
+            "ObjectFileName: short.raw\nResolution: 10 ten 10\nFormat: UCHAR\n");
   EXPECT_INPUT_ERROR(vs::readDat((dir / "badres.dat").string()), "badres.dat", "Resolution",
                      "3 integers");
   writeText(dir / "model.dat",
             "ObjectFileName: short.raw\nResolution: 10 10 10\nFormat: UCHAR\nObjectModel: RGBA\n");
-  EXPECT_INPUT_ERROR(vs::readDat((dir / "model.dat").string()), "model.dat", "ObjectModel",
-                     "RGBA");
+  EXPECT_INPUT_ERROR(vs::readDat((dir / "model.dat").string()), "model.dat", "ObjectModel", "RGBA");
   writeText(dir / "fmt.dat", "ObjectFileName: short.raw\nResolution: 10 10 10\nFormat: DOUBLE\n");
   EXPECT_INPUT_ERROR(vs::readDat((dir / "fmt.dat").string()), "fmt.dat", "Format", "DOUBLE");
   // Binary garbage fed to the .dat reader.
@@ -419,8 +416,7 @@ TEST(VolumeErrors, NrrdTruncatedAndWrongSizes) {
 
 TEST(VolumeErrors, NrrdGzipGarbage) {
   const fs::path dir = testDir("nrrd_garbage");
-  std::string text =
-      "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 4 4 4\nencoding: gzip\n\n";
+  std::string text = "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 4 4 4\nencoding: gzip\n\n";
   for (int i = 0; i < 200; ++i) text += char((i * 37 + 11) & 0xff);
   writeText(dir / "g.nrrd", text);
   EXPECT_INPUT_ERROR(vs::readNrrd((dir / "g.nrrd").string()), "g.nrrd", "encoding", "gzip");
@@ -444,18 +440,16 @@ TEST(VolumeErrors, NrrdHeaderFields) {
   check("skip.nrrd", "NRRD0004\n" + ok + "byte skip: 4\n", "byte skip", "only 0");
   check("endian.nrrd", "NRRD0004\ntype: ushort\ndimension: 3\nsizes: 2 2 1\nencoding: raw\n",
         "endian", "missing");
-  check("nosizes.nrrd", "NRRD0004\ntype: uchar\ndimension: 3\nencoding: raw\n", "sizes",
-        "missing");
+  check("nosizes.nrrd", "NRRD0004\ntype: uchar\ndimension: 3\nencoding: raw\n", "sizes", "missing");
   check("badsizes.nrrd", "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 x 2\nencoding: raw\n",
         "sizes", "3 integers");
-  check("huge.nrrd",
-        "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 4096 4096 4096\nencoding: raw\n", "sizes",
-        "4096x4096x4096");
-  check("zero.nrrd", "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 0 2\nencoding: raw\n",
-        "sizes", "2x0x2");
+  check("huge.nrrd", "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 4096 4096 4096\nencoding: raw\n",
+        "sizes", "4096x4096x4096");
+  check("zero.nrrd", "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 0 2\nencoding: raw\n", "sizes",
+        "2x0x2");
   check("spacing.nrrd", "NRRD0004\n" + ok + "spacings: 1 -2 1\n", "spacings", "-2");
-  check("dirs.nrrd", "NRRD0004\n" + ok + "space directions: (1,0,0) (0,1,0)\n",
-        "space directions", "(0,1,0)");
+  check("dirs.nrrd", "NRRD0004\n" + ok + "space directions: (1,0,0) (0,1,0)\n", "space directions",
+        "(0,1,0)");
   check("nofield.nrrd", "NRRD0004\n" + ok + "this line has no separator\n", "line 6",
         "field: value");
   // Random binary bytes are not a NRRD.

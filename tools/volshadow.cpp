@@ -92,8 +92,27 @@ RenderResult renderScene(const std::string& sceneName, const std::vector<vs::Ove
   return r;
 }
 
+// `out.exr` -> `out_0003.exr` for frame 3 of an animation.
+std::string framePath(const std::string& path, int frame, int frames) {
+  if (frames <= 1) return path;
+  std::filesystem::path p(path);
+  char suffix[16];
+  std::snprintf(suffix, sizeof suffix, "_%04d", frame);
+  return (p.parent_path() / (p.stem().string() + suffix + p.extension().string())).string();
+}
+
+json shadowJson(const vs::RenderStats& st) {
+  return {{"built", st.shadowBuilt}, {"what", st.shadowBuiltWhat}, {"build_ms", st.shadowBuildMs}};
+}
+
+struct RenderFlags {
+  int threads = 0, frames = 1;
+  bool asJson = false, recompute = false;
+  std::string mode = "discrete";
+};
+
 int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
-              const std::vector<std::string>& sets, int threads, bool asJson) {
+              const std::vector<std::string>& sets, const RenderFlags& flags) {
   auto t0 = Clock::now();
   auto overrides = parseOverrides(sets);
   // Refuse bad output paths before spending time on the render.
@@ -102,24 +121,57 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
       throw vs::InputError(o, "output", "unsupported image extension (use .exr or .png)");
     vs::checkWritable(o, "output");
   }
-  RenderResult r = renderScene(scene, overrides, threads, "render");
-  auto tw = Clock::now();
-  for (const auto& o : outputs) vs::writeImage(o, r.image);
-  double writeMs = msSince(tw);
-  if (asJson) {
+  vs::PreparedScene prepared = vs::prepareScene(vs::loadScene(scene, overrides));
+  vs::ShadowCache cache;
+  vs::RenderOptions opt;
+  opt.threads = flags.threads;
+  opt.mode = flags.mode == "exact" ? vs::ShadowMode::Exact : vs::ShadowMode::Discrete;
+  opt.cache = &cache;
+  opt.recomputeShadows = flags.recompute;
+  json frames = json::array();
+  double renderMs = 0, shadowMs = 0, writeMs = 0;
+  vs::RenderStats st;
+  vs::Image image;
+  for (int f = 0; f < flags.frames; ++f) {
+    // An orbit around the volume with the light fixed, as the paper's benchmark.
+    opt.azimuthOffsetDeg = 360.0 * double(f) / double(flags.frames);
+    Progress progress(flags.frames > 1 ? "frame " + std::to_string(f) : "render");
+    opt.progress = [&](size_t d, size_t t) { progress(d, t); };
+    vs::renderFrameInto(prepared, opt, image, st);
+    auto tw = Clock::now();
+    for (const auto& o : outputs) vs::writeImage(framePath(o, f, flags.frames), image);
+    writeMs += msSince(tw);
+    renderMs += st.renderMs;
+    shadowMs += st.shadowBuildMs;
+    frames.push_back({{"frame", f},
+                      {"azimuth_offset", opt.azimuthOffsetDeg},
+                      {"render_ms", st.renderMs},
+                      {"shadow", shadowJson(st)},
+                      {"samples_evaluated", st.samplesEvaluated},
+                      {"samples_skipped", st.samplesSkipped}});
+  }
+  if (flags.asJson) {
     json j = {{"command", "render"},
               {"scene", scene},
               {"outputs", outputs},
-              {"technique", r.prepared.scene.technique.name},
-              {"width", r.image.width},
-              {"height", r.image.height},
+              {"technique", prepared.scene.technique.name},
+              {"mode", flags.mode},
+              {"recompute_every_frame", flags.recompute},
+              {"width", image.width},
+              {"height", image.height},
               {"timings_ms",
-               {{"load", r.prepared.loadMs},
-                {"build", r.prepared.buildMs},
-                {"render", r.stats.renderMs},
+               {{"load", prepared.loadMs},
+                {"build", prepared.buildMs},
+                {"shadow_build", shadowMs},
+                {"render", renderMs},
+                {"per_frame", (renderMs + shadowMs) / flags.frames},
                 {"write", writeMs},
                 {"total", msSince(t0)}}},
-              {"stats", statsJson(r.prepared, r.stats)}};
+              {"stats", statsJson(prepared, st)}};
+    if (flags.frames > 1)
+      j["frames"] = frames;
+    else
+      j["shadow"] = shadowJson(st);
     std::cout << j.dump(2) << "\n";
   }
   return 0;
@@ -240,8 +292,17 @@ int main(int argc, char** argv) {
   render->add_option("-o,--output", outputs, "output file(s): .exr (all channels) or .png")
       ->required();
   render->add_option("--set", sets, "override a scene value: key=value (repeatable)");
-  render->add_option("--threads", threads, "worker threads (0: all)")->check(CLI::Range(0, 4096));
-  render->add_flag("--json", asJson, "print timings and statistics as JSON");
+  RenderFlags flags;
+  render->add_option("--threads", flags.threads, "worker threads (0: all)")
+      ->check(CLI::Range(0, 4096));
+  render->add_flag("--json", flags.asJson, "print timings and statistics as JSON");
+  render->add_option("--mode", flags.mode, "discrete (what a shader runs) or exact (its ideal)")
+      ->check(CLI::IsMember({"discrete", "exact"}))
+      ->capture_default_str();
+  render->add_option("--frames", flags.frames, "frames of an orbit around the volume, light fixed")
+      ->check(CLI::Range(1, 100000));
+  render->add_flag("--recompute-every-frame", flags.recompute,
+                   "rebuild shadow maps and volumes every frame (the paper's RC)");
 
   auto* info = app.add_subcommand("info", "print the resolved scene, every default filled in");
   info->add_option("scene", scene, "scene JSON file or builtin:<name>")->required();
@@ -271,7 +332,7 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   try {
-    if (render->parsed()) return cmdRender(scene, outputs, sets, threads, asJson);
+    if (render->parsed()) return cmdRender(scene, outputs, sets, flags);
     if (info->parsed()) return cmdInfo(scene, sets);
     if (app.got_subcommand("scenes")) return cmdScenes();
     if (demo->parsed()) return cmdDemo(outDir, sets, threads, asJson);

@@ -1,0 +1,76 @@
+// @brief Deep shadow maps for semi-transparent occluders (the paper's section 3.3). Per map
+// texel the accumulated-alpha function along the light ray is approximated by a polyline of at
+// most `layers` vertices (distance, alpha):
+// - vertex 0 is the first hit (the first sample with intensity >= tau) with the alpha
+//   accumulated in front of it since the ray entered the volume;
+// - walking on, the segment from the last vertex grows sample by sample while the chord from
+//   that vertex to the current sample stays within +-epsilon of every sample in between (an
+//   O(1) test: the chord's slope must lie in the running window of admissible slopes); when it
+//   no longer does, or the segment would exceed `max_segment_samples`, the previous sample
+//   becomes the next vertex;
+// - the last sample of the ray closes the polyline if layers remain; past the last vertex alpha
+//   stays constant (the paper's Figure 5 artifacts when layers run out).
+// Alpha at a sample is the opacity between the light and that sample (the sample itself not
+// included), so 1 - alpha is what a feeler from that sample would see. Lookup: the texel
+// containing the point, linear interpolation between the vertices around its light distance
+// less the bias, S = 1 - alpha. The GPU writes the layers into 4 RGBA targets, two (distance,
+// alpha) a target.
+#pragma once
+
+#include <vector>
+
+#include "light_space.h"
+#include "shadow_rays.h"
+
+namespace vs {
+
+struct DeepShadowParams {
+  Real epsilon = Real(0.01);
+  int layers = 8;
+  int maxSegmentSamples = 255;
+};
+
+struct DeepShadowMap {
+  ivec3 res{0};
+  int layers = 0;
+  std::vector<glm::vec2> vertices;  // [texel][layer]: (light distance, alpha)
+  std::vector<uint16_t> count;      // vertices used per texel
+  const glm::vec2* texel(int i, int j) const {
+    return &vertices[(size_t(j) * size_t(res.x) + size_t(i)) * size_t(layers)];
+  }
+  int countAt(int i, int j) const { return count[size_t(j) * size_t(res.x) + size_t(i)]; }
+};
+
+// Builds the polyline of one texel into `out` (room for p.layers vertices); returns its length.
+int buildDeepShadowTexel(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
+                         const DeepShadowParams& p, ivec3 res, int i, int j, glm::vec2* out);
+
+DeepShadowMap buildDeepShadowMap(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
+                                 const DeepShadowParams& p, ivec3 res);
+
+// Alpha of a polyline at light distance d.
+inline Real deepShadowAlpha(const glm::vec2* v, int count, Real d) {
+  if (count == 0) return Real(0);
+  if (d <= Real(v[0].x)) return Real(v[0].y);
+  for (int k = 1; k < count; ++k)
+    if (d < Real(v[k].x)) {
+      Real w = (d - Real(v[k - 1].x)) / (Real(v[k].x) - Real(v[k - 1].x));
+      return lerp(Real(v[k - 1].y), Real(v[k].y), w);
+    }
+  return Real(v[count - 1].y);
+}
+
+// `biasWorld` moves the lookup towards the light, out of the receiver's own surface shell.
+inline Real deepShadowLookup(const DeepShadowMap& map, const LightSpace& ls, Real biasWorld,
+                             vec3 pWorld, int* layersUsed = nullptr) {
+  // Step 1: the texel containing the point.
+  vec2 xy = ls.mapFromWorld(pWorld, map.res);
+  int i = std::clamp(int(std::floor(xy.x)), 0, map.res.x - 1);
+  int j = std::clamp(int(std::floor(xy.y)), 0, map.res.y - 1);
+  // Step 2: interpolate the polyline at the point's light distance.
+  int count = map.countAt(i, j);
+  if (layersUsed) *layersUsed = count;
+  return Real(1) - deepShadowAlpha(map.texel(i, j), count, ls.lightDistance(pWorld) - biasWorld);
+}
+
+}  // namespace vs

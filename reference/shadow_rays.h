@@ -1,0 +1,64 @@
+// @brief Shadow rays (the paper's section 3.1): from a sample, a feeler marches towards the light
+// with its own step. Opaque occluders ("B", `rays-opaque`): S = 0 at the first feeler sample
+// with intensity >= tau, else 1. Semi-transparent occluders ("A", `rays`): S = prod(1 - a_k)
+// over the feeler samples, a_k the opacity-corrected transfer-function alpha.
+//
+// Feeler samples sit at p + (offset + (j - 1) * dt_s) * L for j = 1 .. n, n =
+// floor((len - offset) / dt_s + 1e-4) + 1, len the light path inside the volume box: the first
+// sample is `offset` away from p, which keeps a surface sample from shadowing itself through its
+// own partial-volume shell (acne); with offset = dt_s the samples are p + j * dt_s * L and the
+// last one is the box face when len is a whole number of steps. shaders/shadow_rays.glsl
+// mirrors this.
+#pragma once
+
+#include "common.h"
+#include "light_space.h"
+#include "raycaster.h"
+
+namespace vs {
+
+struct FeelerSetup {
+  Real offsetWorld = 1;  // distance from the sample to the first feeler sample
+  Real stepWorld = 1;    // dt_s
+  Real stepRatio = 1;    // dt_s / dt_ref
+  Real tau = 0.5;        // shadow threshold on intensity
+};
+
+inline int feelerSampleCount(const FeelerSetup& f, Real lengthWorld) {
+  if (lengthWorld < f.offsetWorld) return 0;
+  return int(std::floor((lengthWorld - f.offsetWorld) / f.stepWorld + kSampleCountEpsilon)) + 1;
+}
+
+inline Real shadowRayOpaque(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
+                            vec3 pWorld) {
+  // Step 1: the light path from the sample.
+  vec3 dirWorld;
+  Real lengthWorld;
+  ls.lightPath(s, pWorld, dirWorld, lengthWorld);
+  const int n = feelerSampleCount(f, lengthWorld);
+  // Step 2: march to the first sample at or above the threshold.
+  for (int j = 1; j <= n; ++j) {
+    vec3 qWorld = pWorld + (f.offsetWorld + Real(j - 1) * f.stepWorld) * dirWorld;
+    if (sampleVolume(s.volume, s.texFromWorld(qWorld)) >= f.tau) return Real(0);
+  }
+  return Real(1);
+}
+
+inline Real shadowRayTransmittance(const RaycastSetup& s, const LightSpace& ls,
+                                   const FeelerSetup& f, vec3 pWorld) {
+  // Step 1: the light path from the sample.
+  vec3 dirWorld;
+  Real lengthWorld;
+  ls.lightPath(s, pWorld, dirWorld, lengthWorld);
+  const int n = feelerSampleCount(f, lengthWorld);
+  // Step 2: accumulate absorption; no early stop until nothing is left.
+  Real transmittance = Real(1);
+  for (int j = 1; j <= n && transmittance > Real(0); ++j) {
+    vec3 qWorld = pWorld + (f.offsetWorld + Real(j - 1) * f.stepWorld) * dirWorld;
+    Real a = sampleTransfer(s.transfer, sampleVolume(s.volume, s.texFromWorld(qWorld))).a;
+    if (a > Real(0)) transmittance *= Real(1) - correctOpacity(a, f.stepRatio);
+  }
+  return transmittance;
+}
+
+}  // namespace vs

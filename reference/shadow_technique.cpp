@@ -1,0 +1,109 @@
+#include "shadow_technique.h"
+
+#include <chrono>
+
+#include "error.h"
+#include "renderer.h"
+
+namespace vs {
+
+Technique parseTechniqueName(const std::string& n) {
+  if (n == "none") return Technique::None;
+  if (n == "rays-opaque") return Technique::RaysOpaque;
+  if (n == "rays") return Technique::Rays;
+  if (n == "rays-opaque-cached") return Technique::RaysOpaqueCached;
+  if (n == "rays-cached") return Technique::RaysCached;
+  if (n == "shadow-map") return Technique::ShadowMap;
+  if (n == "deep-shadow-map") return Technique::DeepShadowMap;
+  if (n == "deep-shadow-map-cached") return Technique::DeepShadowMapCached;
+  throw InputError("", "technique.name", "unknown technique '" + n + "'");
+}
+
+bool isCached(Technique t) {
+  return t == Technique::RaysOpaqueCached || t == Technique::RaysCached ||
+         t == Technique::DeepShadowMapCached;
+}
+
+bool usesMap(Technique t) {
+  return t == Technique::ShadowMap || t == Technique::DeepShadowMap ||
+         t == Technique::DeepShadowMapCached;
+}
+
+std::string shadowCacheKey(const Scene& scene, ShadowMode mode) {
+  nlohmann::json all = sceneToJson(scene);
+  nlohmann::json key = {{"mode", mode == ShadowMode::Exact ? "exact" : "discrete"},
+                        {"volume", all["volume"]},
+                        {"transfer_function", all["transfer_function"]},
+                        {"light", all["light"]},
+                        {"meshes", all["meshes"]},
+                        {"technique", all["technique"]},
+                        {"reference_step", scene.render.referenceStepVoxels}};
+  return key.dump();
+}
+
+Real uncachedShadow(const ShadowState& st, const RaycastSetup& s, vec3 pWorld, int* layers) {
+  switch (st.technique) {
+    case Technique::RaysOpaque:
+    case Technique::RaysOpaqueCached:
+      return shadowRayOpaque(s, st.lightSpace, st.feeler, pWorld);
+    case Technique::Rays:
+    case Technique::RaysCached:
+      return shadowRayTransmittance(s, st.lightSpace, st.feeler, pWorld);
+    case Technique::ShadowMap:
+      return shadowMapLookup(st.map, st.lightSpace, st.pcf, st.biasWorld, pWorld);
+    case Technique::DeepShadowMap:
+    case Technique::DeepShadowMapCached:
+      return deepShadowLookup(st.deepMap, st.lightSpace, st.biasWorld, pWorld, layers);
+    case Technique::None:
+      break;
+  }
+  return Real(1);
+}
+
+std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const RaycastSetup& s,
+                                              ShadowMode mode) {
+  auto t0 = std::chrono::steady_clock::now();
+  auto st = std::make_shared<ShadowState>();
+  const TechniqueDesc& td = p.scene.technique;
+  const double voxel = p.volume.minSpacing();
+  st->technique = parseTechniqueName(td.name);
+  st->mode = mode;
+  st->lightSpace = makeLightSpace(s.light, s.boxMinWorld, s.boxMaxWorld,
+                                  usesMap(st->technique) && mode == ShadowMode::Discrete);
+  st->feeler.offsetWorld = Real(td.offsetVoxels * voxel);
+  st->feeler.stepWorld = Real(td.feelerStepVoxels * voxel);
+  st->feeler.stepRatio = Real(td.feelerStepVoxels / p.scene.render.referenceStepVoxels);
+  st->feeler.tau = Real(td.tau);
+  st->exact.tau = td.tau;
+  st->exact.referenceStepWorld = p.scene.render.referenceStepVoxels * voxel;
+  st->exact.toleranceWorld = td.exactTolerance;
+  st->deep.epsilon = Real(td.epsilon);
+  st->deep.layers = td.layers;
+  st->deep.maxSegmentSamples = td.maxSegmentSamples;
+  st->pcf = td.pcf;
+  st->biasWorld = Real(td.biasVoxels * voxel);
+  if (mode == ShadowMode::Exact || st->technique == Technique::None) return st;
+
+  const ivec3 mapRes(td.mapResolution, td.mapResolution, 1);
+  if (st->technique == Technique::ShadowMap) {
+    st->map = buildShadowMap(s, st->lightSpace, st->feeler, mapRes);
+    st->builtWhat = "shadow map";
+  }
+  if (st->technique == Technique::DeepShadowMap ||
+      st->technique == Technique::DeepShadowMapCached) {
+    st->deepMap = buildDeepShadowMap(s, st->lightSpace, st->feeler, st->deep, mapRes);
+    st->builtWhat = "deep shadow map";
+  }
+  if (isCached(st->technique)) {
+    ivec3 res = td.shadowVolumeResolution ? *td.shadowVolumeResolution : p.volume.dims;
+    const ShadowState& ref = *st;
+    st->volume = buildShadowVolume(s, res, [&](vec3 q) { return uncachedShadow(ref, s, q); });
+    st->volumeTexture = st->volume.texture();
+    st->builtWhat += st->builtWhat.empty() ? "shadow volume" : " + shadow volume";
+  }
+  st->buildMs =
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return st;
+}
+
+}  // namespace vs

@@ -1,0 +1,21 @@
+#include "shadow_volume.h"
+
+#include <tbb/parallel_for.h>
+
+namespace vs {
+
+ShadowVolume buildShadowVolume(const RaycastSetup& s, ivec3 res,
+                               const std::function<Real(vec3)>& shadowAt) {
+  ShadowVolume v;
+  v.res = res;
+  v.factor.resize(size_t(res.x) * size_t(res.y) * size_t(res.z));
+  tbb::parallel_for(0, res.z, [&](int z) {
+    for (int y = 0; y < res.y; ++y)
+      for (int x = 0; x < res.x; ++x)
+        v.factor[size_t(x) + size_t(res.x) * (size_t(y) + size_t(res.y) * size_t(z))] =
+            float(shadowAt(shadowCellWorld(s, res, x, y, z)));
+  });
+  return v;
+}
+
+}  // namespace vs

@@ -1,0 +1,44 @@
+// @brief The paper's "PP" caching: a technique's shadow factor computed once per cell centre of
+// a 3D shadow volume over the volume box and fetched with trilinear interpolation (texel
+// centres, clamp-to-edge, as the GPU's render-to-3D-texture result is sampled). At cell centres
+// the cached factor equals the uncached technique's.
+#pragma once
+
+#include <functional>
+#include <vector>
+
+#include "common.h"
+#include "raycaster.h"
+
+namespace vs {
+
+struct ShadowVolume {
+  ivec3 res{0};
+  std::vector<float> factor;  // S per cell, x fastest
+  VolumeTexture texture() const {
+    VolumeTexture t;
+    t.texels = factor.data();
+    t.dims = res;
+    t.size = vec3(res);
+    t.strideY = res.x;
+    t.strideZ = int64_t(res.x) * res.y;
+    return t;
+  }
+};
+
+// World position of cell (x, y, z)'s centre.
+inline vec3 shadowCellWorld(const RaycastSetup& s, ivec3 res, int x, int y, int z) {
+  vec3 texCoord = (vec3(Real(x), Real(y), Real(z)) + Real(0.5)) / vec3(res);
+  return s.boxMinWorld + texCoord * (s.boxMaxWorld - s.boxMinWorld);
+}
+
+// Fills every cell with shadowAt(cell centre), in parallel over slices.
+ShadowVolume buildShadowVolume(const RaycastSetup& s, ivec3 res,
+                               const std::function<Real(vec3)>& shadowAt);
+
+inline Real shadowVolumeLookup(const VolumeTexture& shadowTexture, const RaycastSetup& s,
+                               vec3 pWorld) {
+  return sampleVolume(shadowTexture, s.texFromWorld(pWorld));
+}
+
+}  // namespace vs
