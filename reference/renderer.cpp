@@ -10,6 +10,7 @@
 
 #include "builtin_scenes.h"
 #include "camera.h"
+#include "exact_raycast.h"
 #include "shadow_technique.h"
 
 namespace vs {
@@ -132,6 +133,9 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   tbb::combinable<RayCounters> counters;
   std::atomic<size_t> tilesDone{0};
   const LightSpace& lightSpace = shadow->lightSpace;
+  ExactRaycastSetup exactSetup;
+  exactSetup.referenceStepWorld = p.scene.render.referenceStepVoxels * p.volume.minSpacing();
+  exactSetup.toleranceWorld = p.scene.technique.exactTolerance * 100;
 
   auto t0 = std::chrono::steady_clock::now();
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
@@ -154,13 +158,24 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
               camera.generateRay(x0 + q % tw, y0 + q / tw, o[k], d[k]);
             }
             RayCounters groupCounters;
-            castRays<kRayGroup>(setup, o, d, r, groupCounters, shadowFn);
-            if (group == kRayGroup) {
+            if (options.mode == ShadowMode::Exact) {
+              // The continuous integral, ray by ray, with the technique's exact shadow.
+              auto S = [&](vec3 q) { return double(shadowFn(q, nullptr)); };
+              for (int k = 0; k < group; ++k) {
+                r[k] = castRayExact(setup, exactSetup, o[k], d[k], S);
+                if (r[k].depth >= 0) {
+                  r[k].firstWorld = o[k] + r[k].depth * d[k];
+                  r[k].shadowFirst = shadowFn(r[k].firstWorld, nullptr);
+                }
+                c.evaluated += uint64_t(r[k].samples);
+              }
+            } else if (group == kRayGroup) {
+              castRays<kRayGroup>(setup, o, d, r, groupCounters, shadowFn);
               c.evaluated += groupCounters.evaluated;
               c.skipped += groupCounters.skipped;
               c.shaded += groupCounters.shaded;
             } else {
-              // Count each ray once: recast the short group's rays alone.
+              // A short group: cast its rays alone.
               for (int k = 0; k < group; ++k) r[k] = castRay(setup, o[k], d[k], c, shadowFn);
             }
             for (int k = 0; k < group; ++k) {
