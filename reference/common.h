@@ -11,6 +11,10 @@
 
 #include "real.h"
 
+// The march loop's kernels must inline into it whatever else the caller instantiates (the
+// renderer compiles one loop per technique); GCC's heuristics alone stop doing so.
+#define VS_INLINE inline __attribute__((always_inline))
+
 namespace vs {
 
 // A 3D float texture: x fastest, sampled with the texel-centre convention and clamp-to-edge.
@@ -27,16 +31,16 @@ struct TransferTexture {
   int size = 0;
 };
 
-inline Real lerp(Real a, Real b, Real t) { return a + t * (b - a); }
-inline vec4 lerp(vec4 a, vec4 b, Real t) { return a + t * (b - a); }
+VS_INLINE Real lerp(Real a, Real b, Real t) { return a + t * (b - a); }
+VS_INLINE vec4 lerp(vec4 a, vec4 b, Real t) { return a + t * (b - a); }
 
-inline Real texelFetch(const VolumeTexture& tex, int x, int y, int z) {
+VS_INLINE Real texelFetch(const VolumeTexture& tex, int x, int y, int z) {
   return Real(tex.texels[int64_t(x) + int64_t(y) * tex.strideY + int64_t(z) * tex.strideZ]);
 }
 
 // Trilinear interpolation at `texCoord` in [0,1]^3; texel (i,j,k) sits at ((i,j,k)+0.5)/dims.
 // Outside the box the edge texels repeat (GL_CLAMP_TO_EDGE).
-inline Real sampleVolume(const VolumeTexture& tex, vec3 texCoord) {
+VS_INLINE Real sampleVolume(const VolumeTexture& tex, vec3 texCoord) {
   // Step 1: continuous texel coordinate, texel centres at integers.
   vec3 u = texCoord * tex.size - Real(0.5);
   vec3 base = glm::floor(u);
@@ -59,7 +63,7 @@ inline Real sampleVolume(const VolumeTexture& tex, vec3 texCoord) {
 }
 
 // Linear filtering between table entries at entry centres, clamp-to-edge: a GL 1D texture.
-inline vec4 sampleTransfer(const TransferTexture& tf, Real intensity) {
+VS_INLINE vec4 sampleTransfer(const TransferTexture& tf, Real intensity) {
   Real u = intensity * Real(tf.size) - Real(0.5);
   Real base = std::floor(u);
   Real f = u - base;
@@ -70,7 +74,7 @@ inline vec4 sampleTransfer(const TransferTexture& tf, Real intensity) {
 
 // Opacity correction for a step of `stepRatio` reference steps: 1 - (1 - alpha)^stepRatio,
 // written with exp2/log2 as the shader's pow is. Exact for alpha = 1 (log2(0) = -inf).
-inline Real correctOpacity(Real alpha, Real stepRatio) {
+VS_INLINE Real correctOpacity(Real alpha, Real stepRatio) {
   return Real(1) - std::exp2(stepRatio * std::log2(Real(1) - alpha));
 }
 
@@ -79,7 +83,7 @@ inline Real correctOpacity(Real alpha, Real stepRatio) {
 // samples share the fractional weights of u and read one 4x4x4 footprint (32 distinct texels),
 // which is what the shader fetches too; this equals six independent sampleVolume() calls up to
 // the rounding of the shifted coordinates (a few ulp).
-inline vec3 gradientWorld(const VolumeTexture& tex, vec3 texCoord, vec3 spacingWorld) {
+VS_INLINE vec3 gradientWorld(const VolumeTexture& tex, vec3 texCoord, vec3 spacingWorld) {
   vec3 u = texCoord * tex.size - Real(0.5);
   vec3 base = glm::floor(u);
   vec3 f = u - base;
@@ -92,8 +96,10 @@ inline vec3 gradientWorld(const VolumeTexture& tex, vec3 texCoord, vec3 spacingW
   }
   // Step 2: trilinear interpolation of the 2x2x2 cell with corner (i,j,k) of the footprint,
   // lerping along x, then y, then z, as sampleVolume does.
-  auto texel = [&](int i, int j, int k) { return Real(tex.texels[ox[i] + oy[j] + oz[k]]); };
-  auto cell = [&](int i, int j, int k) {
+  auto texel = [&](int i, int j, int k) __attribute__((always_inline)) {
+    return Real(tex.texels[ox[i] + oy[j] + oz[k]]);
+  };
+  auto cell = [&](int i, int j, int k) __attribute__((always_inline)) {
     Real c00 = lerp(texel(i, j, k), texel(i + 1, j, k), f.x);
     Real c10 = lerp(texel(i, j + 1, k), texel(i + 1, j + 1, k), f.x);
     Real c01 = lerp(texel(i, j, k + 1), texel(i + 1, j, k + 1), f.x);
@@ -116,8 +122,8 @@ struct PhongParams {
 constexpr Real kMinGradientMagnitude = Real(1e-4);
 
 // Phong: ambient is never shadowed; `shadow` in [0,1] scales diffuse and specular.
-inline vec3 shadePhong(const PhongParams& p, vec3 albedo, vec3 gradient, vec3 toLight, vec3 toEye,
-                       vec3 lightRadiance, Real shadow) {
+VS_INLINE vec3 shadePhong(const PhongParams& p, vec3 albedo, vec3 gradient, vec3 toLight,
+                          vec3 toEye, vec3 lightRadiance, Real shadow) {
   if (!p.enabled) return albedo;
   Real len = glm::length(gradient);
   Real nDotL = Real(1), rDotV = Real(0);
@@ -138,7 +144,7 @@ inline vec3 shadePhong(const PhongParams& p, vec3 albedo, vec3 gradient, vec3 to
 }
 
 // Front-to-back compositing of premultiplied colour: dst += (1 - dst.a) * alpha * (color, 1).
-inline void compositeFrontToBack(vec4& dst, vec3 color, Real alpha) {
+VS_INLINE void compositeFrontToBack(vec4& dst, vec3 color, Real alpha) {
   Real w = (Real(1) - dst.a) * alpha;
   dst += vec4(w * color, w);
 }
@@ -146,7 +152,8 @@ inline void compositeFrontToBack(vec4& dst, vec3 color, Real alpha) {
 // Slab test of a ray against an axis-aligned box; returns false when it misses. tNear may be
 // negative when the origin is inside. Axis-parallel rays use a huge reciprocal, not inf, so no
 // 0 * inf NaN can arise.
-inline bool intersectBox(vec3 origin, vec3 dir, vec3 boxMin, vec3 boxMax, Real& tNear, Real& tFar) {
+VS_INLINE bool intersectBox(vec3 origin, vec3 dir, vec3 boxMin, vec3 boxMax, Real& tNear,
+                            Real& tFar) {
   vec3 inv;
   for (int a = 0; a < 3; ++a)
     inv[a] = std::abs(dir[a]) > Real(1e-20) ? Real(1) / dir[a] : std::copysign(Real(1e20), dir[a]);

@@ -49,7 +49,7 @@ DeepShadowMap buildDeepShadowMap(const RaycastSetup& s, const LightSpace& ls, co
                                  const DeepShadowParams& p, ivec3 res);
 
 // Alpha of a polyline at light distance d.
-inline Real deepShadowAlpha(const glm::vec2* v, int count, Real d) {
+VS_INLINE Real deepShadowAlpha(const glm::vec2* v, int count, Real d) {
   if (count == 0) return Real(0);
   if (d <= Real(v[0].x)) return Real(v[0].y);
   for (int k = 1; k < count; ++k)
@@ -61,8 +61,8 @@ inline Real deepShadowAlpha(const glm::vec2* v, int count, Real d) {
 }
 
 // `biasWorld` moves the lookup towards the light, out of the receiver's own surface shell.
-inline Real deepShadowLookup(const DeepShadowMap& map, const LightSpace& ls, Real biasWorld,
-                             vec3 pWorld, int* layersUsed = nullptr) {
+VS_INLINE Real deepShadowLookup(const DeepShadowMap& map, const LightSpace& ls, Real biasWorld,
+                                vec3 pWorld, int* layersUsed = nullptr) {
   // Step 1: the texel containing the point.
   vec2 xy = ls.mapFromWorld(pWorld, map.res);
   int i = std::clamp(int(std::floor(xy.x)), 0, map.res.x - 1);

@@ -20,11 +20,11 @@ struct EmptySpaceGrid {
 
   bool valid() const { return !empty.empty(); }
   // Block of continuous texel coordinate u (texel centres at integers), clamped to the grid.
-  ivec3 blockOf(vec3 u) const {
+  __attribute__((always_inline)) ivec3 blockOf(vec3 u) const {
     ivec3 b = ivec3(glm::floor(u * invBlockSize));
     return glm::clamp(b, ivec3(0), blocks - 1);
   }
-  bool isEmpty(ivec3 b) const {
+  __attribute__((always_inline)) bool isEmpty(ivec3 b) const {
     return empty[size_t(b.x) + size_t(blocks.x) * (size_t(b.y) + size_t(blocks.y) * b.z)] != 0;
   }
   size_t emptyCount() const;

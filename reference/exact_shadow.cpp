@@ -106,7 +106,7 @@ double exactOpaqueVisibility(const RaycastSetup& s, const ExactSetup& e, dvec3 p
       double x = -C / B;
       if (x > 0 && x < 1) xs[nx++] = x;
     }
-    std::sort(xs + 1, xs + nx);
+    if (nx == 3 && xs[2] < xs[1]) std::swap(xs[1], xs[2]);
     xs[nx++] = 1;
     for (int k = 0; k < nx; ++k) {
       double g = q(xs[k]) - e.tau;

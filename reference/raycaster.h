@@ -42,7 +42,9 @@ struct RaycastSetup {
   vec4 background{0};
   const EmptySpaceGrid* skip = nullptr;  // null: no empty-space skipping
 
-  vec3 texFromWorld(vec3 pWorld) const { return (pWorld - boxMinWorld) * invExtentWorld; }
+  __attribute__((always_inline)) vec3 texFromWorld(vec3 pWorld) const {
+    return (pWorld - boxMinWorld) * invExtentWorld;
+  }
 };
 
 // Per-pixel outputs beside colour: the EXR channels.
@@ -68,12 +70,12 @@ struct RayCounters {
 constexpr Real kSampleCountEpsilon = Real(1e-4);
 
 // Index of the first sample at or after `tWorld` (the ray leaving an empty block).
-inline int firstSampleAfter(Real tWorld, Real tEntry, Real dt) {
+VS_INLINE int firstSampleAfter(Real tWorld, Real tEntry, Real dt) {
   return int(std::ceil((tWorld - tEntry) / dt));
 }
 
 // Parameter where the ray leaves empty block `b`, in texel coordinates u(t) = uO + t * uD.
-inline Real blockExit(const EmptySpaceGrid& g, ivec3 b, vec3 uO, vec3 uD) {
+VS_INLINE Real blockExit(const EmptySpaceGrid& g, ivec3 b, vec3 uO, vec3 uD) {
   Real tExit = Real(1e30);
   for (int a = 0; a < 3; ++a) {
     // The first and last block own the clamped border, so their outer faces are far away.
@@ -100,7 +102,7 @@ struct RayMarch {
 };
 
 // Step 1: entry and exit against the volume box, and the sample count.
-inline void beginRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, RayMarch& r) {
+VS_INLINE void beginRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, RayMarch& r) {
   r = RayMarch{};
   r.originWorld = originWorld;
   r.dirWorld = dirWorld;
@@ -114,7 +116,8 @@ inline void beginRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, Ray
 
 // One sample (or one jump over an empty block). Returns false when the ray has finished.
 template <class ShadowFn>
-inline bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counters, ShadowFn& shadow) {
+VS_INLINE bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counters,
+                         ShadowFn& shadow) {
   if (r.i >= r.n) return false;
   // Step 2: sample position t0 + i * dt (never accumulated, so no drift).
   const int i = r.i++;
@@ -160,7 +163,7 @@ inline bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counters,
 }
 
 // Step 7: the background, composited under the ray.
-inline PixelResult endRay(const RaycastSetup& s, RayMarch& r) {
+VS_INLINE PixelResult endRay(const RaycastSetup& s, RayMarch& r) {
   r.out.samples = Real(r.i);
   r.out.opacity = r.dst.a;
   r.out.rgba = r.dst + (Real(1) - r.dst.a) * s.background;

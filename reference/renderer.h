@@ -55,8 +55,15 @@ struct RenderStats {
   bool shadowBuilt = false;       // the technique's data was built (not reused) for this frame
   double shadowBuildMs = 0;       // time building it (0 when reused)
   std::string shadowBuiltWhat;    // "shadow map", "deep shadow map + shadow volume", ...
+  // Fetched samples per second (what the CPU actually evaluated).
   double samplesPerSecond() const {
     return renderMs > 0 ? double(samplesEvaluated) / (renderMs * 1e-3) : 0.0;
+  }
+  // Ray sample positions per second: the samples of the discrete algorithm (t0 + i * dt up to
+  // termination), whether fetched or resolved by empty-space skipping without a fetch. This is
+  // the rate a raycaster without skipping would need to match.
+  double positionsPerSecond() const {
+    return renderMs > 0 ? double(samplesEvaluated + samplesSkipped) / (renderMs * 1e-3) : 0.0;
   }
 };
 

@@ -28,8 +28,8 @@ ShadowMap buildShadowMap(const RaycastSetup& s, const LightSpace& ls, const Feel
 Real shadowMapTexelDepth(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
                          ivec3 res, int i, int j);
 
-inline Real shadowMapLookup(const ShadowMap& map, const LightSpace& ls, int pcfSize, Real biasWorld,
-                            vec3 pWorld) {
+VS_INLINE Real shadowMapLookup(const ShadowMap& map, const LightSpace& ls, int pcfSize,
+                               Real biasWorld, vec3 pWorld) {
   // Step 1: the point in map texels and light distance.
   vec2 xy = ls.mapFromWorld(pWorld, map.res);
   Real d = ls.lightDistance(pWorld);

@@ -24,13 +24,13 @@ struct FeelerSetup {
   Real tau = 0.5;        // shadow threshold on intensity
 };
 
-inline int feelerSampleCount(const FeelerSetup& f, Real lengthWorld) {
+VS_INLINE int feelerSampleCount(const FeelerSetup& f, Real lengthWorld) {
   if (lengthWorld < f.offsetWorld) return 0;
   return int(std::floor((lengthWorld - f.offsetWorld) / f.stepWorld + kSampleCountEpsilon)) + 1;
 }
 
-inline Real shadowRayOpaque(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
-                            vec3 pWorld) {
+VS_INLINE Real shadowRayOpaque(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
+                               vec3 pWorld) {
   // Step 1: the light path from the sample.
   vec3 dirWorld;
   Real lengthWorld;
@@ -44,8 +44,8 @@ inline Real shadowRayOpaque(const RaycastSetup& s, const LightSpace& ls, const F
   return Real(1);
 }
 
-inline Real shadowRayTransmittance(const RaycastSetup& s, const LightSpace& ls,
-                                   const FeelerSetup& f, vec3 pWorld) {
+VS_INLINE Real shadowRayTransmittance(const RaycastSetup& s, const LightSpace& ls,
+                                      const FeelerSetup& f, vec3 pWorld) {
   // Step 1: the light path from the sample.
   vec3 dirWorld;
   Real lengthWorld;

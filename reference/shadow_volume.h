@@ -36,8 +36,8 @@ inline vec3 shadowCellWorld(const RaycastSetup& s, ivec3 res, int x, int y, int 
 ShadowVolume buildShadowVolume(const RaycastSetup& s, ivec3 res,
                                const std::function<Real(vec3)>& shadowAt);
 
-inline Real shadowVolumeLookup(const VolumeTexture& shadowTexture, const RaycastSetup& s,
-                               vec3 pWorld) {
+VS_INLINE Real shadowVolumeLookup(const VolumeTexture& shadowTexture, const RaycastSetup& s,
+                                  vec3 pWorld) {
   return sampleVolume(shadowTexture, s.texFromWorld(pWorld));
 }
 

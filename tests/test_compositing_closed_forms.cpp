@@ -29,7 +29,9 @@ TEST(CompositingClosedForm, SlabHeadOnGivesOneMinusOneMinusAlphaToTheN) {
         EXPECT_NEAR(img.at(x, y, 0), expected, 1e-6);
         // Past a = 0.5 the float opacity reaches exactly 1 before the last sample, which ends
         // the ray even with termination off (later samples could add nothing).
-        if (a <= 0.5) EXPECT_EQ(img.at(x, y, img.channelIndex("samples")), float(n));
+        if (a <= 0.5) {
+          EXPECT_EQ(img.at(x, y, img.channelIndex("samples")), float(n));
+        }
       }
   }
 }

@@ -21,7 +21,9 @@ void expectFieldError(const json& doc, const std::string& field, const std::stri
     EXPECT_EQ(e.file(), "scene.json");
     EXPECT_EQ(e.field(), field) << what;
     EXPECT_NE(what.find("scene.json: " + field), std::string::npos) << what;
-    if (!also.empty()) EXPECT_NE(what.find(also), std::string::npos) << what;
+    if (!also.empty()) {
+      EXPECT_NE(what.find(also), std::string::npos) << what;
+    }
   }
 }
 

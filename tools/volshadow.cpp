@@ -69,6 +69,7 @@ json statsJson(const vs::PreparedScene& p, const vs::RenderStats& st) {
           {"samples_skipped", st.samplesSkipped},
           {"samples_shaded", st.samplesShaded},
           {"samples_per_second", st.samplesPerSecond()},
+          {"sample_positions_per_second", st.positionsPerSecond()},
           {"empty_blocks", p.skip.emptyCount()},
           {"blocks", p.skip.empty.size()},
           {"threads", st.threads}};
@@ -250,6 +251,7 @@ int cmdBench(const std::string& scene, const std::vector<std::string>& sets, int
   std::sort(ms.begin(), ms.end());
   double median = ms[ms.size() / 2];
   double sps = double(st.samplesEvaluated) / (median * 1e-3);
+  double pps = double(st.samplesEvaluated + st.samplesSkipped) / (median * 1e-3);
   if (asJson) {
     std::cout << json({{"command", "bench"},
                        {"scene", scene},
@@ -262,6 +264,7 @@ int cmdBench(const std::string& scene, const std::vector<std::string>& sets, int
                        {"samples_per_frame", st.samplesEvaluated},
                        {"samples_skipped_per_frame", st.samplesSkipped},
                        {"samples_per_second", sps},
+                       {"sample_positions_per_second", pps},
                        {"threads", st.threads}})
                      .dump(2)
               << "\n";
@@ -272,7 +275,10 @@ int cmdBench(const std::string& scene, const std::vector<std::string>& sets, int
     std::printf("  ms/frame: median %.1f, min %.1f\n", median, ms.front());
     std::printf("  samples/frame: %llu evaluated, %llu skipped as empty\n",
                 (unsigned long long)st.samplesEvaluated, (unsigned long long)st.samplesSkipped);
-    std::printf("  throughput: %.1f M samples/s\n", sps * 1e-6);
+    std::printf(
+        "  throughput: %.1f M sample positions/s (fetched or skipped as empty), "
+        "%.1f M fetched samples/s\n",
+        pps * 1e-6, sps * 1e-6);
   }
   return 0;
 }
