@@ -3,35 +3,13 @@
 #include <algorithm>
 #include <cmath>
 
+#include "exact_field.h"
+
 namespace vs {
 namespace {
 
 using glm::dvec3;
 using glm::dvec4;
-
-// The renderer's model in double: trilinear field at texel coordinate u, the transfer table.
-double field(const VolumeTexture& tex, dvec3 u) {
-  dvec3 b = glm::floor(u), f = u - b;
-  int x0 = int(b.x), y0 = int(b.y), z0 = int(b.z);
-  auto t = [&](int x, int y, int z) {
-    x = std::clamp(x, 0, tex.dims.x - 1), y = std::clamp(y, 0, tex.dims.y - 1),
-    z = std::clamp(z, 0, tex.dims.z - 1);
-    return double(tex.texels[int64_t(x) + int64_t(y) * tex.strideY + int64_t(z) * tex.strideZ]);
-  };
-  auto l = [](double a, double c, double w) { return a + w * (c - a); };
-  return l(l(l(t(x0, y0, z0), t(x0 + 1, y0, z0), f.x),
-             l(t(x0, y0 + 1, z0), t(x0 + 1, y0 + 1, z0), f.x), f.y),
-           l(l(t(x0, y0, z0 + 1), t(x0 + 1, y0, z0 + 1), f.x),
-             l(t(x0, y0 + 1, z0 + 1), t(x0 + 1, y0 + 1, z0 + 1), f.x), f.y),
-           f.z);
-}
-
-dvec4 transfer(const TransferTexture& tf, double intensity) {
-  double u = intensity * double(tf.size) - 0.5, b = std::floor(u), w = u - b;
-  int j0 = std::clamp(int(b), 0, tf.size - 1), j1 = std::clamp(int(b) + 1, 0, tf.size - 1);
-  dvec4 a(tf.texels[j0]), c(tf.texels[j1]);
-  return a + w * (c - a);
-}
 
 struct Integrand {
   const RaycastSetup& s;
@@ -41,7 +19,7 @@ struct Integrand {
   // sigma and sigma * colour at ray parameter t.
   void operator()(double t, double& sigma, dvec3& emission) const {
     dvec3 u = uO + t * uD;
-    dvec4 rgba = transfer(s.transfer, field(s.volume, u));
+    dvec4 rgba = transferAt(s.transfer, fieldAtTexel(s.volume, u));
     double a = std::clamp(rgba.a, 0.0, 1.0);
     emission = dvec3(0);
     sigma = 0;
@@ -57,7 +35,8 @@ struct Integrand {
       for (int k = 0; k < 3; ++k) {
         dvec3 h(0);
         h[k] = 1;
-        g[k] = (field(s.volume, u + h) - field(s.volume, u - h)) / (2 * double(s.spacingWorld[k]));
+        g[k] = (fieldAtTexel(s.volume, u + h) - fieldAtTexel(s.volume, u - h)) /
+               (2 * double(s.spacingWorld[k]));
       }
       dvec3 pWorld = originWorld + t * dirWorld;
       dvec3 toLight = dvec3(s.light.toLight(vec3(pWorld)));

@@ -4,36 +4,12 @@
 #include <cmath>
 #include <functional>
 
+#include "exact_field.h"
+
 namespace vs {
 namespace {
 
 using glm::dvec3;
-
-// Trilinear interpolation in double at continuous texel coordinate u (centres at integers).
-double fieldAt(const VolumeTexture& tex, dvec3 u) {
-  dvec3 b = glm::floor(u), f = u - b;
-  int x0 = int(b.x), y0 = int(b.y), z0 = int(b.z);
-  auto cx = [&](int x) { return std::clamp(x, 0, tex.dims.x - 1); };
-  auto cy = [&](int y) { return std::clamp(y, 0, tex.dims.y - 1); };
-  auto cz = [&](int z) { return std::clamp(z, 0, tex.dims.z - 1); };
-  auto t = [&](int x, int y, int z) {
-    return double(
-        tex.texels[int64_t(cx(x)) + int64_t(cy(y)) * tex.strideY + int64_t(cz(z)) * tex.strideZ]);
-  };
-  auto l = [](double a, double c, double w) { return a + w * (c - a); };
-  double c00 = l(t(x0, y0, z0), t(x0 + 1, y0, z0), f.x);
-  double c10 = l(t(x0, y0 + 1, z0), t(x0 + 1, y0 + 1, z0), f.x);
-  double c01 = l(t(x0, y0, z0 + 1), t(x0 + 1, y0, z0 + 1), f.x);
-  double c11 = l(t(x0, y0 + 1, z0 + 1), t(x0 + 1, y0 + 1, z0 + 1), f.x);
-  return l(l(c00, c10, f.y), l(c01, c11, f.y), f.z);
-}
-
-double alphaAt(const TransferTexture& tf, double intensity) {
-  double u = intensity * double(tf.size) - 0.5;
-  double b = std::floor(u), w = u - b;
-  int j0 = std::clamp(int(b), 0, tf.size - 1), j1 = std::clamp(int(b) + 1, 0, tf.size - 1);
-  return double(tf.texels[j0].a) + w * (double(tf.texels[j1].a) - double(tf.texels[j0].a));
-}
 
 // The field along one cell piece as a cubic in x in [0,1]: c[0] + c[1] x + c[2] x^2 + c[3] x^3,
 // fitted through four samples (exact for a trilinear cell, up to rounding).
@@ -68,7 +44,7 @@ void forEachCell(const RaycastSetup& s, dvec3 pWorld, dvec3 dirWorld, double len
       if (du[a] < -1e-300) sB = std::min(sB, (std::ceil(uA[a]) - 1 - u0[a]) / du[a]);
     }
     if (!(sB > sA)) sB = std::min(length, sA + 1e-9);
-    auto f = [&](double x) { return fieldAt(s.volume, u0 + (sA + x * (sB - sA)) * du); };
+    auto f = [&](double x) { return fieldAtTexel(s.volume, u0 + (sA + x * (sB - sA)) * du); };
     if (!piece(fitCubic(f(0.0), f(1.0 / 3), f(2.0 / 3), f(1.0)), sB - sA)) return;
     sA = sB;
   }
@@ -132,7 +108,7 @@ double exactOpticalDepth(const RaycastSetup& s, const ExactSetup& e, dvec3 pWorl
   double tau = 0;
   forEachCell(s, pWorld, dirWorld, lengthWorld, [&](const Cubic& q, double len) {
     auto sigma = [&](double x) {
-      double a = std::clamp(alphaAt(s.transfer, q(x)), 0.0, 1.0);
+      double a = std::clamp(transferAt(s.transfer, q(x)).a, 0.0, 1.0);
       // a = 1 is infinite extinction; this cap keeps the sum finite with T below 1e-300.
       return a >= 1.0 ? 1e300 : -std::log1p(-a) / e.referenceStepWorld;
     };
