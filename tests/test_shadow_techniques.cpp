@@ -357,9 +357,12 @@ TEST(ShadowCacheTest, ReusedAcrossAnOrbitRebuiltWhenLightOrTransferChanges) {
 TEST(ShadowTechniques, EveryTechniqueRendersBothModesWithinBounds) {
   for (const auto& name : knownTechniques()) {
     for (ShadowMode mode : {ShadowMode::Discrete, ShadowMode::Exact}) {
+      // Exact mode integrates every shadow continuously: keep its image tiny.
+      const std::string size = mode == ShadowMode::Exact ? "6" : "20";
       Scene scene =
           loadScene("builtin:synthetic",
-                    {{"render.width", "20"}, {"render.height", "20"}, {"technique.name", name}});
+                    {{"render.width", size}, {"render.height", size}, {"technique.name", name}});
+      if (mode == ShadowMode::Exact) scene.technique.exactTolerance = 1e-5;
       if (name != "none" && name != "rays" && name != "rays-opaque")
         scene.technique.shadowVolumeResolution = ivec3(16);
       if (name.find("map") != std::string::npos) scene.technique.mapResolution = 64;
