@@ -93,11 +93,12 @@ Image renderFrame(const PreparedScene& p, const RenderOptions& options, RenderSt
 
 std::shared_ptr<const ShadowState> ShadowCache::get(const PreparedScene& p,
                                                     const RaycastSetup& setup, ShadowMode mode,
-                                                    bool forceRebuild, bool& built) {
+                                                    bool forceRebuild, bool& built,
+                                                    const ProgressFn& progress) {
   std::string key = shadowCacheKey(p.scene, mode);
   built = forceRebuild || !state_ || key != key_;
   if (built) {
-    state_ = buildShadowState(p, setup, mode);
+    state_ = buildShadowState(p, setup, mode, progress);
     key_ = std::move(key);
   }
   return state_;
@@ -118,10 +119,10 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   // Shadow data: reused from the cache when nothing it depends on changed.
   std::shared_ptr<const ShadowState> shadow;
   if (options.cache) {
-    shadow =
-        options.cache->get(p, setup, options.mode, options.recomputeShadows, stats.shadowBuilt);
+    shadow = options.cache->get(p, setup, options.mode, options.recomputeShadows, stats.shadowBuilt,
+                                options.shadowProgress);
   } else {
-    shadow = buildShadowState(p, setup, options.mode);
+    shadow = buildShadowState(p, setup, options.mode, options.shadowProgress);
     stats.shadowBuilt = true;
   }
   stats.shadowBuildMs = stats.shadowBuilt ? shadow->buildMs : 0.0;

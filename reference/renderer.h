@@ -73,7 +73,8 @@ struct RenderStats {
 class ShadowCache {
  public:
   std::shared_ptr<const ShadowState> get(const PreparedScene& prepared, const RaycastSetup& setup,
-                                         ShadowMode mode, bool forceRebuild, bool& built);
+                                         ShadowMode mode, bool forceRebuild, bool& built,
+                                         const ProgressFn& progress = {});
 
  private:
   std::string key_;
@@ -86,6 +87,8 @@ struct RenderOptions {
   ShadowMode mode = ShadowMode::Discrete;
   ShadowCache* cache = nullptr;   // null: shadow data is built for this frame alone
   bool recomputeShadows = false;  // rebuild cached data even when its key is unchanged
+  // Called after each slice of a shadow-volume build with (slices done, slices in all).
+  ProgressFn shadowProgress;
   // Called after each tile with (tiles done, tiles in all), from worker threads.
   std::function<void(size_t, size_t)> progress;
 };

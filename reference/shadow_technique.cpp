@@ -61,7 +61,7 @@ Real uncachedShadow(const ShadowState& st, const RaycastSetup& s, vec3 pWorld, i
 }
 
 std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const RaycastSetup& s,
-                                              ShadowMode mode) {
+                                              ShadowMode mode, const ProgressFn& progress) {
   auto t0 = std::chrono::steady_clock::now();
   auto st = std::make_shared<ShadowState>();
   const TechniqueDesc& td = p.scene.technique;
@@ -97,7 +97,8 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
   if (isCached(st->technique)) {
     ivec3 res = td.shadowVolumeResolution ? *td.shadowVolumeResolution : p.volume.dims;
     const ShadowState& ref = *st;
-    st->volume = buildShadowVolume(s, res, [&](vec3 q) { return uncachedShadow(ref, s, q); });
+    st->volume = buildShadowVolume(
+        s, res, [&](vec3 q) { return uncachedShadow(ref, s, q); }, progress);
     st->volumeTexture = st->volume.texture();
     st->builtWhat += st->builtWhat.empty() ? "shadow volume" : " + shadow volume";
   }

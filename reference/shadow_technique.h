@@ -56,7 +56,8 @@ std::string shadowCacheKey(const Scene& scene, ShadowMode mode);
 
 struct PreparedScene;
 std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& prepared,
-                                              const RaycastSetup& setup, ShadowMode mode);
+                                              const RaycastSetup& setup, ShadowMode mode,
+                                              const ProgressFn& progress = {});
 
 // The shadow factor of a technique at a point, uncached form (what a cache cell stores).
 Real uncachedShadow(const ShadowState& st, const RaycastSetup& s, vec3 pWorld,

@@ -2,18 +2,24 @@
 
 #include <tbb/parallel_for.h>
 
+#include <atomic>
+
 namespace vs {
 
 ShadowVolume buildShadowVolume(const RaycastSetup& s, ivec3 res,
-                               const std::function<Real(vec3)>& shadowAt) {
+                               const std::function<Real(vec3)>& shadowAt,
+                               const ProgressFn& progress) {
   ShadowVolume v;
   v.res = res;
   v.factor.resize(size_t(res.x) * size_t(res.y) * size_t(res.z));
+  std::atomic<size_t> slices{0};
   tbb::parallel_for(0, res.z, [&](int z) {
     for (int y = 0; y < res.y; ++y)
       for (int x = 0; x < res.x; ++x)
         v.factor[size_t(x) + size_t(res.x) * (size_t(y) + size_t(res.y) * size_t(z))] =
             float(shadowAt(shadowCellWorld(s, res, x, y, z)));
+    size_t done = ++slices;
+    if (progress) progress(done, size_t(res.z));
   });
   return v;
 }

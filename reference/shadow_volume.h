@@ -32,9 +32,13 @@ inline vec3 shadowCellWorld(const RaycastSetup& s, ivec3 res, int x, int y, int 
   return s.boxMinWorld + texCoord * (s.boxMaxWorld - s.boxMinWorld);
 }
 
+// Progress of long builds: (units done, units in all), called from worker threads.
+using ProgressFn = std::function<void(size_t, size_t)>;
+
 // Fills every cell with shadowAt(cell centre), in parallel over slices.
 ShadowVolume buildShadowVolume(const RaycastSetup& s, ivec3 res,
-                               const std::function<Real(vec3)>& shadowAt);
+                               const std::function<Real(vec3)>& shadowAt,
+                               const ProgressFn& progress = {});
 
 VS_INLINE Real shadowVolumeLookup(const VolumeTexture& shadowTexture, const RaycastSetup& s,
                                   vec3 pWorld) {

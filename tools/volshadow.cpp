@@ -30,7 +30,8 @@ double msSince(Clock::time_point t0) {
 // A progress line on stderr when it is a terminal and the render has run over a second.
 class Progress {
  public:
-  explicit Progress(std::string label) : label_(std::move(label)), start_(Clock::now()) {
+  explicit Progress(std::string label, std::string unit = "tiles")
+      : label_(std::move(label)), unit_(std::move(unit)), start_(Clock::now()) {
     enabled_ = ::isatty(STDERR_FILENO) != 0;
   }
   ~Progress() {
@@ -44,13 +45,13 @@ class Progress {
     if (ms < 1000.0 || (ms - lastMs_ < 100.0 && done != total)) return;
     lastMs_ = ms;
     printed_ = true;
-    std::fprintf(stderr, "\r%s: %5.1f%% (%zu/%zu tiles) %.1f s", label_.c_str(),
-                 100.0 * double(done) / double(total), done, total, ms * 1e-3);
+    std::fprintf(stderr, "\r%s: %5.1f%% (%zu/%zu %s) %.1f s", label_.c_str(),
+                 100.0 * double(done) / double(total), done, total, unit_.c_str(), ms * 1e-3);
     std::fflush(stderr);
   }
 
  private:
-  std::string label_;
+  std::string label_, unit_;
   Clock::time_point start_;
   std::mutex mutex_;
   bool enabled_ = false, printed_ = false;
@@ -138,6 +139,8 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
     opt.azimuthOffsetDeg = 360.0 * double(f) / double(flags.frames);
     Progress progress(flags.frames > 1 ? "frame " + std::to_string(f) : "render");
     opt.progress = [&](size_t d, size_t t) { progress(d, t); };
+    Progress shadowProgress("shadow volume", "slices");
+    opt.shadowProgress = [&](size_t d, size_t t) { shadowProgress(d, t); };
     vs::renderFrameInto(prepared, opt, image, st);
     auto tw = Clock::now();
     for (const auto& o : outputs) vs::writeImage(framePath(o, f, flags.frames), image);
