@@ -124,6 +124,11 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
     vs::checkWritable(o, "output");
   }
   vs::PreparedScene prepared = vs::prepareScene(vs::loadScene(scene, overrides));
+  if (!prepared.scene.meshes.empty())
+    std::fprintf(stderr,
+                 "volshadow: warning: %s: meshes: %zu mesh(es) parsed and validated but not "
+                 "drawn: mesh occluders are not in this build yet\n",
+                 scene.c_str(), prepared.scene.meshes.size());
   vs::ShadowCache cache;
   vs::RenderOptions opt;
   opt.threads = flags.threads;
@@ -209,8 +214,8 @@ int cmdDemo(const std::string& outDir, const std::vector<std::string>& sets, int
   if (ec) throw vs::InputError(outDir, "--out", "cannot create directory: " + ec.message());
   auto overrides = parseOverrides(sets);
   json all = json::array();
-  std::printf("%-12s %9s %9s %10s %12s %10s  %s\n", "scene", "load ms", "build ms", "render ms",
-              "samples", "Msamples/s", "output");
+  std::printf("%-12s %9s %9s %10s %12s %10s %10s  %s\n", "scene", "load ms", "build ms",
+              "render ms", "fetched", "Mfetched/s", "Mpos/s", "output");
   for (const auto& info : vs::builtinScenes()) {
     std::string name = "builtin:" + info.name;
     RenderResult r = renderScene(name, overrides, threads, info.name);
@@ -218,10 +223,10 @@ int cmdDemo(const std::string& outDir, const std::vector<std::string>& sets, int
     std::string exr = (std::filesystem::path(outDir) / (info.name + ".exr")).string();
     vs::writeImage(png, r.image);
     vs::writeImage(exr, r.image);
-    std::printf("%-12s %9.1f %9.1f %10.1f %12llu %10.1f  %s\n", info.name.c_str(),
+    std::printf("%-12s %9.1f %9.1f %10.1f %12llu %10.1f %10.1f  %s\n", info.name.c_str(),
                 r.prepared.loadMs, r.prepared.buildMs, r.stats.renderMs,
                 (unsigned long long)r.stats.samplesEvaluated, r.stats.samplesPerSecond() * 1e-6,
-                png.c_str());
+                r.stats.positionsPerSecond() * 1e-6, png.c_str());
     std::fflush(stdout);
     all.push_back({{"scene", name},
                    {"outputs", {png, exr}},
