@@ -426,6 +426,12 @@ const std::vector<std::string>& knownTechniques() {
   return names;
 }
 
+bool techniqueTakes(const std::string& name, const std::string& key) {
+  auto it = techniqueKeys().find(name);
+  return it != techniqueKeys().end() &&
+         std::find(it->second.begin(), it->second.end(), key) != it->second.end();
+}
+
 Override parseOverride(const std::string& text) {
   size_t eq = text.find('=');
   if (eq == std::string::npos || eq == 0)

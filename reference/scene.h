@@ -113,5 +113,7 @@ nlohmann::json sceneToJson(const Scene& scene);
 
 // Techniques this build renders (`technique.name`).
 const std::vector<std::string>& knownTechniques();
+// Whether technique `name` takes the parameter `key` (as in `technique.<key>`).
+bool techniqueTakes(const std::string& name, const std::string& key);
 
 }  // namespace vs

@@ -291,6 +291,65 @@ int cmdBench(const std::string& scene, const std::vector<std::string>& sets, int
   return 0;
 }
 
+// The paper's Tables 1 and 2 on the CPU: per technique, ms per frame of an orbit with the light
+// fixed, with shadow data recomputed every frame (RC) and reused (without RC), and the cache
+// build time.
+int cmdBenchTechniques(const std::string& scene, const std::vector<std::string>& sets, int threads,
+                       int frames, int rcFrames, bool asJson) {
+  std::vector<vs::Override> base = {
+      {"render.width", "512"}, {"render.height", "512"}, {"render.step", "0.5"}};
+  for (auto& o : parseOverrides(sets)) base.push_back(o);
+  json rows = json::array();
+  if (!asJson)
+    std::printf("%-24s %14s %18s %16s\n", "technique", "RC ms/frame", "without RC ms/frame",
+                "cache build ms");
+  for (const auto& name : vs::knownTechniques()) {
+    // A technique parameter applies to the techniques that take it.
+    std::vector<vs::Override> overrides;
+    for (const auto& o : base)
+      if (o.key.rfind("technique.", 0) != 0 || vs::techniqueTakes(name, o.key.substr(10)))
+        overrides.push_back(o);
+    overrides.push_back({"technique.name", name});
+    vs::PreparedScene p = vs::prepareScene(vs::loadScene(scene, overrides));
+    auto run = [&](int n, bool recompute, double& buildMs) {
+      vs::ShadowCache cache;
+      vs::RenderOptions opt;
+      opt.threads = threads;
+      opt.cache = &cache;
+      opt.recomputeShadows = recompute;
+      vs::RenderStats st;
+      vs::Image image;
+      double total = 0;
+      buildMs = 0;
+      for (int f = 0; f < n; ++f) {
+        opt.azimuthOffsetDeg = 360.0 * double(f) / double(n);
+        vs::renderFrameInto(p, opt, image, st);
+        // Without RC the first frame's build is the one-off cost, reported on its own.
+        total += st.renderMs + (recompute ? st.shadowBuildMs : 0.0);
+        buildMs = std::max(buildMs, st.shadowBuildMs);
+      }
+      return total / n;
+    };
+    double buildMs = 0, rcBuildMs = 0;
+    double without = run(frames, false, buildMs);
+    double rc = run(rcFrames, true, rcBuildMs);
+    rows.push_back({{"technique", name},
+                    {"rc_ms_per_frame", rc},
+                    {"without_rc_ms_per_frame", without},
+                    {"cache_build_ms", buildMs},
+                    {"frames", frames},
+                    {"rc_frames", rcFrames}});
+    if (!asJson) {
+      std::printf("%-24s %14.1f %18.1f %16.1f\n", name.c_str(), rc, without, buildMs);
+      std::fflush(stdout);
+    }
+  }
+  if (asJson)
+    std::cout << json({{"command", "bench-techniques"}, {"scene", scene}, {"rows", rows}}).dump(2)
+              << "\n";
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -340,6 +399,18 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   bench->add_flag("--json", asJson, "print the result as JSON");
 
+  int rcFrames = 36;
+  auto* benchTech = app.add_subcommand(
+      "bench-techniques", "per technique: ms/frame of an orbit with and without RC (36 frames)");
+  benchTech->add_option("scene", benchScene, "scene")->capture_default_str();
+  benchTech->add_option("--set", sets, "override a scene value: key=value (repeatable)");
+  benchTech->add_option("--threads", threads, "worker threads (0: all)")
+      ->check(CLI::Range(0, 4096));
+  benchTech->add_option("--frames", frames, "orbit frames without RC")->check(CLI::Range(1, 10000));
+  benchTech->add_option("--rc-frames", rcFrames, "orbit frames with RC")
+      ->check(CLI::Range(1, 10000));
+  benchTech->add_flag("--json", asJson, "print the table as JSON");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -351,6 +422,8 @@ int main(int argc, char** argv) {
     if (app.got_subcommand("scenes")) return cmdScenes();
     if (demo->parsed()) return cmdDemo(outDir, sets, threads, asJson);
     if (bench->parsed()) return cmdBench(benchScene, sets, threads, frames, asJson);
+    if (benchTech->parsed())
+      return cmdBenchTechniques(benchScene, sets, threads, frames, rcFrames, asJson);
   } catch (const vs::InputError& e) {
     std::fprintf(stderr, "volshadow: error: %s\n", e.what());
     return 1;
