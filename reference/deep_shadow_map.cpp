@@ -12,7 +12,7 @@ int buildDeepShadowTexel(const RaycastSetup& s, const LightSpace& ls, const Feel
   Real tNear, tFar;
   if (!intersectBox(originWorld, dirWorld, s.boxMinWorld, s.boxMaxWorld, tNear, tFar)) return 0;
   const Real tEntry = std::max(tNear, Real(0));
-  const int n = int(std::ceil((tFar - tEntry) / f.stepWorld - kSampleCountEpsilon));
+  const int n = sampleCount(tEntry, tFar, f.stepWorld);
   int count = 0;
   Real alpha = 0;  // opacity in front of the current sample
   // The open segment: its start vertex, the admissible slope window, the previous sample.

@@ -69,6 +69,12 @@ struct RayCounters {
 // not taken, so the count does not flip with the last bit of (tExit - tEntry) / dt.
 constexpr Real kSampleCountEpsilon = Real(1e-4);
 
+// Samples t0 + i * dt in [tEntry, tExit): the count every march (primary ray, map texel ray)
+// uses, so the CPU and shader agree on the last sample.
+VS_INLINE int sampleCount(Real tEntry, Real tExit, Real dt) {
+  return int(std::ceil((tExit - tEntry) / dt - kSampleCountEpsilon));
+}
+
 // Index of the first sample at or after `tWorld` (the ray leaving an empty block).
 VS_INLINE int firstSampleAfter(Real tWorld, Real tEntry, Real dt) {
   return int(std::ceil((tWorld - tEntry) / dt));
@@ -109,7 +115,7 @@ VS_INLINE void beginRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, 
   Real tNear, tFar;
   if (!intersectBox(originWorld, dirWorld, s.boxMinWorld, s.boxMaxWorld, tNear, tFar)) return;
   r.tEntry = std::max(tNear, Real(0));
-  r.n = int(std::ceil((tFar - r.tEntry) / s.stepWorld - kSampleCountEpsilon));
+  r.n = sampleCount(r.tEntry, tFar, s.stepWorld);
   r.uO = s.texFromWorld(originWorld) * s.dimsReal - Real(0.5);
   r.uD = dirWorld * s.invExtentWorld * s.dimsReal;
 }

@@ -13,7 +13,7 @@ Real shadowMapTexelDepth(const RaycastSetup& s, const LightSpace& ls, const Feel
   if (!intersectBox(originWorld, dirWorld, s.boxMinWorld, s.boxMaxWorld, tNear, tFar))
     return Real(kNoHit);
   Real tEntry = std::max(tNear, Real(0));
-  int n = int(std::ceil((tFar - tEntry) / f.stepWorld - kSampleCountEpsilon));
+  const int n = sampleCount(tEntry, tFar, f.stepWorld);
   // Step 2: the first sample at or above the threshold.
   for (int k = 0; k < n; ++k) {
     Real t = tEntry + Real(k) * f.stepWorld;
