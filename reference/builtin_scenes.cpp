@@ -172,6 +172,7 @@ const std::vector<BuiltinSceneInfo>& builtinScenes() {
       {"balls", "256^3: opaque and semi-transparent balls on a floor before a wall (paper Fig. 6)"},
       {"engine", "256x256x128: a machined block, aluminium and steel, bores, holes and fins"},
       {"cloud", "160x128x128: semi-transparent fBm cloud with soft edges and a sharp flat base"},
+      {"mixed", "engine standing on a ground plane, a torus above casting its shadow into it"},
   };
   return list;
 }
@@ -194,16 +195,42 @@ RawGrid generateBuiltinVolume(const std::string& name) {
   throw InputError("builtin:" + name, "volume.builtin", "unknown built-in volume");
 }
 
+namespace {
+
+json engineKeys() {
+  return json::array({key(0.0, 0, 0, 0, 0), key(0.3, 0.6, 0.7, 0.8, 0.0),
+                      key(0.4, 0.6, 0.7, 0.8, 0.15), key(0.6, 0.6, 0.7, 0.8, 0.15),
+                      key(0.75, 0.9, 0.6, 0.3, 0.0), key(0.85, 0.9, 0.6, 0.3, 1.0),
+                      key(1.0, 0.9, 0.6, 0.3, 1.0)});
+}
+
+// `engine` on a ground plane under its base (world y = -92.5; the body's base is at voxel
+// y = 36 of 256) with a torus above it (centre y = 150, radius 40, tube 10, tilted 20 degrees)
+// whose shadow falls across the fins on top (y ~ 100). The light comes from the camera's left
+// so the engine's own shadow lies on the plane in view.
+json mixedScene() {
+  json sc = baseScene("engine", engineKeys(), 35, 30);
+  sc["meshes"] = json::array({{{"builtin", "plane"},
+                               {"color", {0.55, 0.55, 0.5}},
+                               {"translate", {0.0, -92.5, 0.0}},
+                               {"scale", 180.0}},
+                              {{"builtin", "torus"},
+                               {"color", {0.8, 0.25, 0.2}},
+                               {"translate", {-15.0, 150.0, 15.0}},
+                               {"rotate", {20.0, 0.0, 0.0}},
+                               {"scale", 40.0}}});
+  sc["light"]["direction"] = {-0.6, 0.75, 0.45};
+  sc["technique"] = {{"name", "deep-shadow-map"}};
+  return sc;
+}
+
+}  // namespace
+
 json builtinSceneJson(const std::string& name) {
   if (name == "synthetic") return baseScene("synthetic", syntheticKeys(), 25, 20);
   if (name == "balls") return baseScene("balls", syntheticKeys(), 20, 25);
-  if (name == "engine")
-    return baseScene("engine",
-                     json::array({key(0.0, 0, 0, 0, 0), key(0.3, 0.6, 0.7, 0.8, 0.0),
-                                  key(0.4, 0.6, 0.7, 0.8, 0.15), key(0.6, 0.6, 0.7, 0.8, 0.15),
-                                  key(0.75, 0.9, 0.6, 0.3, 0.0), key(0.85, 0.9, 0.6, 0.3, 1.0),
-                                  key(1.0, 0.9, 0.6, 0.3, 1.0)}),
-                     35, 30);
+  if (name == "engine") return baseScene("engine", engineKeys(), 35, 30);
+  if (name == "mixed") return mixedScene();
   if (name == "cloud")
     return baseScene("cloud",
                      json::array({key(0.0, 1, 1, 1, 0), key(0.05, 1, 1, 1, 0),

@@ -5,14 +5,15 @@
 namespace vs {
 
 int buildDeepShadowTexel(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
-                         const DeepShadowParams& p, ivec3 res, int i, int j, glm::vec2* out) {
+                         const DeepShadowParams& p, ivec3 res, int i, int j, glm::vec2* out,
+                         Real tStopWorld) {
   // Step 1: the texel's ray against the volume box.
   vec3 originWorld, dirWorld;
   ls.texelRay(i, j, res, originWorld, dirWorld);
   Real tNear, tFar;
   if (!intersectBox(originWorld, dirWorld, s.boxMinWorld, s.boxMaxWorld, tNear, tFar)) return 0;
   const Real tEntry = std::max(tNear, Real(0));
-  const int n = sampleCount(tEntry, tFar, f.stepWorld);
+  const int n = std::max(sampleCount(tEntry, std::min(tFar, tStopWorld), f.stepWorld), 0);
   int count = 0;
   Real alpha = 0;  // opacity in front of the current sample
   // The open segment: its start vertex, the admissible slope window, the previous sample.
@@ -55,7 +56,8 @@ int buildDeepShadowTexel(const RaycastSetup& s, const LightSpace& ls, const Feel
 }
 
 DeepShadowMap buildDeepShadowMap(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
-                                 const DeepShadowParams& p, ivec3 res) {
+                                 const DeepShadowParams& p, ivec3 res,
+                                 const std::vector<float>* meshDepth) {
   DeepShadowMap map;
   map.res = ivec3(res.x, res.y, 1);
   map.layers = p.layers;
@@ -64,8 +66,9 @@ DeepShadowMap buildDeepShadowMap(const RaycastSetup& s, const LightSpace& ls, co
   tbb::parallel_for(0, res.y, [&](int j) {
     for (int i = 0; i < res.x; ++i) {
       size_t t = size_t(j) * size_t(res.x) + size_t(i);
-      map.count[t] = uint16_t(
-          buildDeepShadowTexel(s, ls, f, p, map.res, i, j, &map.vertices[t * size_t(p.layers)]));
+      Real tStop = meshDepth ? Real((*meshDepth)[t]) : kNoStop;
+      map.count[t] = uint16_t(buildDeepShadowTexel(s, ls, f, p, map.res, i, j,
+                                                   &map.vertices[t * size_t(p.layers)], tStop));
     }
   });
   return map;

@@ -42,11 +42,16 @@ struct DeepShadowMap {
 };
 
 // Builds the polyline of one texel into `out` (room for p.layers vertices); returns its length.
+// An opaque mesh at light distance tStopWorld ends the texel's ray: only samples before it
+// count (the mesh itself is the separate mesh depth test, see mesh_shadow.h).
 int buildDeepShadowTexel(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
-                         const DeepShadowParams& p, ivec3 res, int i, int j, glm::vec2* out);
+                         const DeepShadowParams& p, ivec3 res, int i, int j, glm::vec2* out,
+                         Real tStopWorld = kNoStop);
 
+// `meshDepth` (null: no meshes) gives each texel's tStopWorld.
 DeepShadowMap buildDeepShadowMap(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
-                                 const DeepShadowParams& p, ivec3 res);
+                                 const DeepShadowParams& p, ivec3 res,
+                                 const std::vector<float>* meshDepth = nullptr);
 
 // Alpha of a polyline at light distance d.
 VS_INLINE Real deepShadowAlpha(const glm::vec2* v, int count, Real d) {

@@ -62,7 +62,8 @@ struct Integrand {
 }  // namespace
 
 PixelResult castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3 originWorld,
-                         vec3 dirWorld, const std::function<double(vec3)>& shadow) {
+                         vec3 dirWorld, const std::function<double(vec3)>& shadow,
+                         const RayStop& stop) {
   PixelResult out;
   Real tNear, tFar;
   double tau = 0;
@@ -73,7 +74,7 @@ PixelResult castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3
     f.uO = (f.originWorld - boxMin) / (boxMax - boxMin) * dims - 0.5;
     f.uD = f.dirWorld / (boxMax - boxMin) * dims;
     double t = std::max(double(tNear), 0.0);
-    const double tEnd = double(tFar);
+    const double tEnd = std::min(double(tFar), double(stop.tStopWorld));
     double h = 0.25;
     int steps = 0;
     while (t < tEnd && std::exp(-tau) > 1e-12) {
@@ -136,7 +137,7 @@ PixelResult castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3
   }
   double opacity = 1 - std::exp(-tau);
   out.opacity = Real(opacity);
-  dvec4 bg(s.background);
+  dvec4 bg(stop.behind ? *stop.behind : s.background);
   out.rgba = vec4(dvec4(C, opacity) + (1 - opacity) * bg);
   return out;
 }

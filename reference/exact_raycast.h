@@ -21,8 +21,10 @@ struct ExactRaycastSetup {
   double toleranceWorld = 1e-7;
 };
 
-// `shadow` returns S at a world point (the technique's exact shadow).
+// `shadow` returns S at a world point (the technique's exact shadow); `stop` ends the integral
+// at an opaque mesh and puts its colour behind the volume.
 PixelResult castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3 originWorld,
-                         vec3 dirWorld, const std::function<double(vec3)>& shadow);
+                         vec3 dirWorld, const std::function<double(vec3)>& shadow,
+                         const RayStop& stop = {});
 
 }  // namespace vs

@@ -124,17 +124,19 @@ double exactOpticalDepth(const RaycastSetup& s, const ExactSetup& e, dvec3 pWorl
 double exactShadowOpaque(const RaycastSetup& s, const LightSpace& ls, const ExactSetup& e,
                          vec3 pWorld) {
   vec3 dir;
-  Real len;
-  ls.lightPath(s, pWorld, dir, len);
-  return exactOpaqueVisibility(s, e, dvec3(pWorld), dvec3(dir), double(len));
+  Real start, len;
+  ls.lightPath(s, pWorld, dir, start, len);
+  dvec3 from = dvec3(pWorld) + double(start) * dvec3(dir);
+  return exactOpaqueVisibility(s, e, from, dvec3(dir), double(len) - double(start));
 }
 
 double exactShadowTransmittance(const RaycastSetup& s, const LightSpace& ls, const ExactSetup& e,
                                 vec3 pWorld) {
   vec3 dir;
-  Real len;
-  ls.lightPath(s, pWorld, dir, len);
-  return std::exp(-exactOpticalDepth(s, e, dvec3(pWorld), dvec3(dir), double(len)));
+  Real start, len;
+  ls.lightPath(s, pWorld, dir, start, len);
+  dvec3 from = dvec3(pWorld) + double(start) * dvec3(dir);
+  return std::exp(-exactOpticalDepth(s, e, from, dvec3(dir), double(len) - double(start)));
 }
 
 }  // namespace vs

@@ -48,8 +48,11 @@ struct LightSpace {
                                 sy * tanHalfAngle * upWorld);
     }
   }
-  // Direction towards the light and the length of the light path inside the volume box.
-  void lightPath(const RaycastSetup& s, vec3 pWorld, vec3& dirWorld, Real& lengthWorld) const {
+  // Direction towards the light, and where the light path from the point runs inside the
+  // volume box: from `startWorld` (0 inside the box, the entry distance for a point outside it,
+  // such as a mesh surface) to `lengthWorld`; both 0 when it misses the box.
+  void lightPath(const RaycastSetup& s, vec3 pWorld, vec3& dirWorld, Real& startWorld,
+                 Real& lengthWorld) const {
     Real limit = Real(1e30);
     if (directional) {
       dirWorld = toLightWorld;
@@ -59,9 +62,15 @@ struct LightSpace {
       dirWorld = d / limit;
     }
     Real tNear, tFar;
-    lengthWorld = intersectBox(pWorld, dirWorld, s.boxMinWorld, s.boxMaxWorld, tNear, tFar)
-                      ? std::min(std::max(tFar, Real(0)), limit)
-                      : Real(0);
+    startWorld = Real(0), lengthWorld = Real(0);
+    if (intersectBox(pWorld, dirWorld, s.boxMinWorld, s.boxMaxWorld, tNear, tFar)) {
+      lengthWorld = std::min(std::max(tFar, Real(0)), limit);
+      startWorld = std::min(std::max(tNear, Real(0)), lengthWorld);
+    }
+  }
+  // World distance from the point to the light along its light path (infinite: directional).
+  Real distanceToLight(vec3 pWorld) const {
+    return directional ? Real(1e30) : glm::length(positionWorld - pWorld);
   }
 };
 

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <optional>
 
 #include "common.h"
 #include "empty_space.h"
@@ -63,6 +64,7 @@ struct RayCounters {
   uint64_t evaluated = 0;  // samples fetched
   uint64_t skipped = 0;    // sample positions jumped over in empty blocks
   uint64_t shaded = 0;     // samples with non-zero alpha (gradient and shading evaluated)
+  uint64_t meshHits = 0;   // rays that ended at a mesh
 };
 
 // Sample-count rounding: a sample landing within this fraction of a step of the exit face is
@@ -101,21 +103,28 @@ struct RayMarch {
   vec3 originWorld{0}, dirWorld{0};
   vec3 uO{0}, uD{0};  // the ray in continuous texel coordinates (centres at integers)
   Real tEntry = 0;
-  int n = 0;    // sample count
-  int i = 0;    // next sample index
-  vec4 dst{0};  // premultiplied colour and opacity so far
+  int n = 0;       // sample count
+  int i = 0;       // next sample index
+  vec4 dst{0};     // premultiplied colour and opacity so far
+  vec4 behind{0};  // what the ray sees past its last sample: the background or a mesh
   PixelResult out;
 };
 
-// Step 1: entry and exit against the volume box, and the sample count.
-VS_INLINE void beginRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, RayMarch& r) {
+// No mesh in the way: the ray runs to the volume's exit.
+constexpr Real kNoStop = Real(1e30);
+
+// Step 1: entry and exit against the volume box, and the sample count. An opaque mesh at ray
+// parameter tStopWorld (the depth buffer on the GPU) ends the ray: only samples before it count.
+VS_INLINE void beginRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, RayMarch& r,
+                        Real tStopWorld = kNoStop) {
   r = RayMarch{};
   r.originWorld = originWorld;
   r.dirWorld = dirWorld;
+  r.behind = s.background;
   Real tNear, tFar;
   if (!intersectBox(originWorld, dirWorld, s.boxMinWorld, s.boxMaxWorld, tNear, tFar)) return;
   r.tEntry = std::max(tNear, Real(0));
-  r.n = sampleCount(r.tEntry, tFar, s.stepWorld);
+  r.n = std::max(sampleCount(r.tEntry, std::min(tFar, tStopWorld), s.stepWorld), 0);
   r.uO = s.texFromWorld(originWorld) * s.dimsReal - Real(0.5);
   r.uD = dirWorld * s.invExtentWorld * s.dimsReal;
 }
@@ -168,19 +177,27 @@ VS_INLINE bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counte
   return r.i < r.n;
 }
 
-// Step 7: the background, composited under the ray.
-VS_INLINE PixelResult endRay(const RaycastSetup& s, RayMarch& r) {
+// Step 7: the background (or the mesh the ray ended at), composited under the ray.
+VS_INLINE PixelResult endRay(const RaycastSetup&, RayMarch& r) {
   r.out.samples = Real(r.i);
   r.out.opacity = r.dst.a;
-  r.out.rgba = r.dst + (Real(1) - r.dst.a) * s.background;
+  r.out.rgba = r.dst + (Real(1) - r.dst.a) * r.behind;
   return r.out;
 }
 
+// What ends a ray before the volume's exit: an opaque mesh at tStopWorld with the shaded
+// colour `behind` (alpha 1). The default is no mesh and the background.
+struct RayStop {
+  Real tStopWorld = kNoStop;
+  std::optional<vec4> behind;
+};
+
 template <class ShadowFn>
 PixelResult castRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, RayCounters& counters,
-                    ShadowFn&& shadow) {
+                    ShadowFn&& shadow, const RayStop& stop = {}) {
   RayMarch r;
-  beginRay(s, originWorld, dirWorld, r);
+  beginRay(s, originWorld, dirWorld, r, stop.tStopWorld);
+  if (stop.behind) r.behind = *stop.behind;
   while (marchStep(s, r, counters, shadow)) {
   }
   return endRay(s, r);
@@ -189,11 +206,13 @@ PixelResult castRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, RayC
 // Casts kRays rays side by side: the same results as castRay on each, in less time.
 template <int kRays, class ShadowFn>
 void castRays(const RaycastSetup& s, const vec3* originsWorld, const vec3* dirsWorld,
-              PixelResult* results, RayCounters& counters, ShadowFn&& shadow) {
+              PixelResult* results, RayCounters& counters, ShadowFn&& shadow,
+              const RayStop* stops = nullptr) {
   RayMarch r[kRays];
   bool active[kRays];
   for (int k = 0; k < kRays; ++k) {
-    beginRay(s, originsWorld[k], dirsWorld[k], r[k]);
+    beginRay(s, originsWorld[k], dirsWorld[k], r[k], stops ? stops[k].tStopWorld : kNoStop);
+    if (stops && stops[k].behind) r[k].behind = *stops[k].behind;
     active[k] = true;
   }
   bool any = true;

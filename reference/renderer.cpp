@@ -23,6 +23,31 @@ double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// The mesh a primary ray ends at, Phong-shaded with the technique's shadow factor (a GPU draws
+// the same into the colour and depth buffers before the raycasting pass).
+struct MeshShade {
+  RayStop stop;
+  Real shadow = 1;
+  int layers = 0;
+  vec3 pWorld{0};
+};
+
+template <class ShadowFn>
+MeshShade shadeMesh(const MeshScene& meshes, const RaycastSetup& s, vec3 originWorld, vec3 dirWorld,
+                    ShadowFn& shadowFn) {
+  MeshShade m;
+  MeshHit hit;
+  if (!meshes.intersect(originWorld, dirWorld, Real(0), kNoStop, hit)) return m;
+  m.pWorld = originWorld + hit.t * dirWorld;
+  m.shadow = shadowFn(m.pWorld, &m.layers);
+  // The normal as a gradient: shadePhong turns -gradient into the surface normal.
+  vec3 color = shadePhong(s.phong, meshes.meshes()[size_t(hit.mesh)].color, -hit.normalWorld,
+                          s.light.toLight(m.pWorld), -dirWorld, s.light.radiance, m.shadow);
+  m.stop.tStopWorld = hit.t;
+  m.stop.behind = vec4(color, Real(1));
+  return m;
+}
+
 }  // namespace
 
 int Image::channelIndex(const std::string& name) const {
@@ -51,6 +76,11 @@ PreparedScene prepareScene(const Scene& scene, RawGrid grid) {
   p.table.entries = scene.transfer.buildTable();
   if (scene.render.emptySpaceSkipping) p.skip = buildEmptySpaceGrid(p.volume, p.table);
   p.buildMs = msSince(t1);
+  if (!scene.meshes.empty()) {
+    auto t2 = std::chrono::steady_clock::now();
+    p.meshes = std::make_shared<MeshScene>(loadMeshes(scene.meshes, scene.sourceName));
+    p.meshBuildMs = msSince(t2);
+  }
   return p;
 }
 
@@ -158,12 +188,21 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
               int q = first + std::min(k, group - 1);  // a short group repeats its last ray
               camera.generateRay(x0 + q % tw, y0 + q / tw, o[k], d[k]);
             }
+            // Step 1: meshes end rays and show through the volume in front of them.
+            MeshShade mesh[kRayGroup];
+            RayStop stops[kRayGroup];
+            if (p.meshes)
+              for (int k = 0; k < kRayGroup; ++k) {
+                mesh[k] = shadeMesh(*p.meshes, setup, o[k], d[k], shadowFn);
+                stops[k] = mesh[k].stop;
+              }
+            // Step 2: the volume in front of them.
             RayCounters groupCounters;
             if (options.mode == ShadowMode::Exact) {
               // The continuous integral, ray by ray, with the technique's exact shadow.
               auto S = [&](vec3 q) { return double(shadowFn(q, nullptr)); };
               for (int k = 0; k < group; ++k) {
-                r[k] = castRayExact(setup, exactSetup, o[k], d[k], S);
+                r[k] = castRayExact(setup, exactSetup, o[k], d[k], S, stops[k]);
                 if (r[k].depth >= 0) {
                   r[k].firstWorld = o[k] + r[k].depth * d[k];
                   r[k].shadowFirst = shadowFn(r[k].firstWorld, nullptr);
@@ -171,15 +210,24 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
                 c.evaluated += uint64_t(r[k].samples);
               }
             } else if (group == kRayGroup) {
-              castRays<kRayGroup>(setup, o, d, r, groupCounters, shadowFn);
+              castRays<kRayGroup>(setup, o, d, r, groupCounters, shadowFn, stops);
               c.evaluated += groupCounters.evaluated;
               c.skipped += groupCounters.skipped;
               c.shaded += groupCounters.shaded;
             } else {
               // A short group: cast its rays alone.
-              for (int k = 0; k < group; ++k) r[k] = castRay(setup, o[k], d[k], c, shadowFn);
+              for (int k = 0; k < group; ++k)
+                r[k] = castRay(setup, o[k], d[k], c, shadowFn, stops[k]);
             }
             for (int k = 0; k < group; ++k) {
+              // A mesh seen through empty space is the pixel's first contributing sample.
+              if (r[k].depth < 0 && stops[k].behind) {
+                r[k].depth = stops[k].tStopWorld;
+                r[k].shadowFirst = mesh[k].shadow;
+                r[k].layersFirst = Real(mesh[k].layers);
+                r[k].firstWorld = mesh[k].pWorld;
+              }
+              if (stops[k].behind) ++c.meshHits;
               int q = first + k;
               float* px = &img.at(x0 + q % tw, y0 + q / tw, 0);
               px[0] = float(r[k].rgba.r);
@@ -207,7 +255,9 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
     total.evaluated += c.evaluated;
     total.skipped += c.skipped;
     total.shaded += c.shaded;
+    total.meshHits += c.meshHits;
   });
+  stats.meshHits = total.meshHits;
   stats.samplesEvaluated = total.evaluated;
   stats.samplesSkipped = total.skipped;
   stats.samplesShaded = total.shaded;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "empty_space.h"
+#include "mesh_scene.h"
 #include "raycaster.h"
 #include "scene.h"
 #include "shadow_technique.h"
@@ -22,8 +23,11 @@ struct PreparedScene {
   glm::dvec2 window{0, 1};  // the window applied (resolved default if the scene gave none)
   TransferTable table;
   EmptySpaceGrid skip;  // empty when render.empty_space_skipping is off
-  double loadMs = 0;    // reading or generating the volume
-  double buildMs = 0;   // window, transfer table, empty-space grid
+  // The meshes' Embree scene; null (and no Embree device) when the scene lists no meshes.
+  std::shared_ptr<const MeshScene> meshes;
+  double loadMs = 0;       // reading or generating the volume
+  double buildMs = 0;      // window, transfer table, empty-space grid
+  double meshBuildMs = 0;  // reading the meshes and building their BVH
 };
 
 // Loads the volume (file or built-in), applies spacing and window, builds the tables.
@@ -52,6 +56,7 @@ struct RenderStats {
   uint64_t samplesEvaluated = 0;  // samples fetched and classified
   uint64_t samplesSkipped = 0;    // sample positions in empty blocks, never fetched
   uint64_t samplesShaded = 0;     // samples with non-zero alpha
+  uint64_t meshHits = 0;          // primary rays that ended at a mesh
   bool shadowBuilt = false;       // the technique's data was built (not reused) for this frame
   double shadowBuildMs = 0;       // time building it (0 when reused)
   std::string shadowBuiltWhat;    // "shadow map", "deep shadow map + shadow volume", ...

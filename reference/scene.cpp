@@ -318,11 +318,13 @@ MeshDesc parseMesh(Reader r) {
 const std::map<std::string, std::vector<std::string>>& techniqueKeys() {
   static const std::map<std::string, std::vector<std::string>> keys = {
       {"none", {}},
-      {"rays-opaque", {"tau", "feeler_step", "offset", "exact_tolerance"}},
-      {"rays", {"feeler_step", "offset", "exact_tolerance"}},
+      {"rays-opaque", {"tau", "feeler_step", "offset", "resolution", "exact_tolerance"}},
+      {"rays", {"feeler_step", "offset", "resolution", "exact_tolerance"}},
       {"rays-opaque-cached",
-       {"tau", "feeler_step", "offset", "shadow_volume_resolution", "exact_tolerance"}},
-      {"rays-cached", {"feeler_step", "offset", "shadow_volume_resolution", "exact_tolerance"}},
+       {"tau", "feeler_step", "offset", "resolution", "shadow_volume_resolution",
+        "exact_tolerance"}},
+      {"rays-cached",
+       {"feeler_step", "offset", "resolution", "shadow_volume_resolution", "exact_tolerance"}},
       {"shadow-map", {"tau", "feeler_step", "bias", "pcf", "resolution", "exact_tolerance"}},
       {"deep-shadow-map",
        {"tau", "feeler_step", "bias", "epsilon", "layers", "max_segment_samples", "resolution",

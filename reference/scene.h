@@ -76,10 +76,12 @@ struct TechniqueDesc {
   double offsetVoxels = 2.0;      // `offset`: from a sample to its first feeler sample
   double biasVoxels = 2.0;        // `bias`: shadow-map / deep-shadow-map lookup depth bias
   int pcf = 1;                    // `pcf`: PCF kernel side k (1: hard shadow)
-  int mapResolution = 512;        // `resolution`: shadow / deep shadow map side, texels
-  double epsilon = 0.01;          // `epsilon`: deep shadow map error value
-  int layers = 8;                 // `layers`: deep shadow map layers
-  int maxSegmentSamples = 255;    // `max_segment_samples`: longest deep shadow map segment
+  // `resolution`: shadow / deep shadow map side, texels; for the feeler techniques, the side of
+  // the meshes' light-space depth map (used only when the scene has meshes).
+  int mapResolution = 512;
+  double epsilon = 0.01;        // `epsilon`: deep shadow map error value
+  int layers = 8;               // `layers`: deep shadow map layers
+  int maxSegmentSamples = 255;  // `max_segment_samples`: longest deep shadow map segment
   std::optional<glm::ivec3> shadowVolumeResolution;  // `shadow_volume_resolution`: default dims
   double exactTolerance = 1e-9;  // `exact_tolerance`: optical depth per world unit (exact mode)
 };

@@ -3,9 +3,11 @@
 // with intensity >= tau, else 1. Semi-transparent occluders ("A", `rays`): S = prod(1 - a_k)
 // over the feeler samples, a_k the opacity-corrected transfer-function alpha.
 //
-// Feeler samples sit at p + (offset + (j - 1) * dt_s) * L for j = 1 .. n, n =
-// floor((len - offset) / dt_s + 1e-4) + 1, len the light path inside the volume box: the first
-// sample is `offset` away from p, which keeps a surface sample from shadowing itself through its
+// Feeler samples sit at p + (first + (j - 1) * dt_s) * L for j = 1 .. n, n =
+// floor((len - first) / dt_s + 1e-4) + 1, len the far end of the light path inside the volume
+// box and first = max(offset, start), start where the path enters the box (0 for a point inside
+// it; a mesh point outside the box starts at the box). Inside the box the first sample is
+// `offset` away from p, which keeps a surface sample from shadowing itself through its
 // own partial-volume shell (acne); with offset = dt_s the samples are p + j * dt_s * L and the
 // last one is the box face when len is a whole number of steps. shaders/shadow_rays.glsl
 // mirrors this.
@@ -24,21 +26,26 @@ struct FeelerSetup {
   Real tau = 0.5;        // shadow threshold on intensity
 };
 
-VS_INLINE int feelerSampleCount(const FeelerSetup& f, Real lengthWorld) {
-  if (lengthWorld < f.offsetWorld) return 0;
-  return int(std::floor((lengthWorld - f.offsetWorld) / f.stepWorld + kSampleCountEpsilon)) + 1;
+VS_INLINE Real feelerFirst(const FeelerSetup& f, Real startWorld) {
+  return std::max(f.offsetWorld, startWorld);
+}
+
+VS_INLINE int feelerSampleCount(const FeelerSetup& f, Real firstWorld, Real lengthWorld) {
+  if (lengthWorld < firstWorld) return 0;
+  return int(std::floor((lengthWorld - firstWorld) / f.stepWorld + kSampleCountEpsilon)) + 1;
 }
 
 VS_INLINE Real shadowRayOpaque(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
                                vec3 pWorld) {
   // Step 1: the light path from the sample.
   vec3 dirWorld;
-  Real lengthWorld;
-  ls.lightPath(s, pWorld, dirWorld, lengthWorld);
-  const int n = feelerSampleCount(f, lengthWorld);
+  Real startWorld, lengthWorld;
+  ls.lightPath(s, pWorld, dirWorld, startWorld, lengthWorld);
+  const Real first = feelerFirst(f, startWorld);
+  const int n = feelerSampleCount(f, first, lengthWorld);
   // Step 2: march to the first sample at or above the threshold.
   for (int j = 1; j <= n; ++j) {
-    vec3 qWorld = pWorld + (f.offsetWorld + Real(j - 1) * f.stepWorld) * dirWorld;
+    vec3 qWorld = pWorld + (first + Real(j - 1) * f.stepWorld) * dirWorld;
     if (sampleVolume(s.volume, s.texFromWorld(qWorld)) >= f.tau) return Real(0);
   }
   return Real(1);
@@ -48,13 +55,14 @@ VS_INLINE Real shadowRayTransmittance(const RaycastSetup& s, const LightSpace& l
                                       const FeelerSetup& f, vec3 pWorld) {
   // Step 1: the light path from the sample.
   vec3 dirWorld;
-  Real lengthWorld;
-  ls.lightPath(s, pWorld, dirWorld, lengthWorld);
-  const int n = feelerSampleCount(f, lengthWorld);
+  Real startWorld, lengthWorld;
+  ls.lightPath(s, pWorld, dirWorld, startWorld, lengthWorld);
+  const Real first = feelerFirst(f, startWorld);
+  const int n = feelerSampleCount(f, first, lengthWorld);
   // Step 2: accumulate absorption; no early stop until nothing is left.
   Real transmittance = Real(1);
   for (int j = 1; j <= n && transmittance > Real(0); ++j) {
-    vec3 qWorld = pWorld + (f.offsetWorld + Real(j - 1) * f.stepWorld) * dirWorld;
+    vec3 qWorld = pWorld + (first + Real(j - 1) * f.stepWorld) * dirWorld;
     Real a = sampleTransfer(s.transfer, sampleVolume(s.volume, s.texFromWorld(qWorld))).a;
     if (a > Real(0)) transmittance *= Real(1) - correctOpacity(a, f.stepRatio);
   }

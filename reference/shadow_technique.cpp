@@ -45,15 +45,18 @@ Real uncachedShadow(const ShadowState& st, const RaycastSetup& s, vec3 pWorld, i
   switch (st.technique) {
     case Technique::RaysOpaque:
     case Technique::RaysOpaqueCached:
-      return shadowRayOpaque(s, st.lightSpace, st.feeler, pWorld);
+      return shadowRayOpaque(s, st.lightSpace, st.feeler, pWorld) *
+             meshShadow(st, st.feeler.offsetWorld, pWorld);
     case Technique::Rays:
     case Technique::RaysCached:
-      return shadowRayTransmittance(s, st.lightSpace, st.feeler, pWorld);
+      return shadowRayTransmittance(s, st.lightSpace, st.feeler, pWorld) *
+             meshShadow(st, st.feeler.offsetWorld, pWorld);
     case Technique::ShadowMap:
       return shadowMapLookup(st.map, st.lightSpace, st.pcf, st.biasWorld, pWorld);
     case Technique::DeepShadowMap:
     case Technique::DeepShadowMapCached:
-      return deepShadowLookup(st.deepMap, st.lightSpace, st.biasWorld, pWorld, layers);
+      return deepShadowLookup(st.deepMap, st.lightSpace, st.biasWorld, pWorld, layers) *
+             meshShadow(st, st.biasWorld, pWorld);
     case Technique::None:
       break;
   }
@@ -68,8 +71,18 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
   const double voxel = p.volume.minSpacing();
   st->technique = parseTechniqueName(td.name);
   st->mode = mode;
-  st->lightSpace = makeLightSpace(s.light, s.boxMinWorld, s.boxMaxWorld,
+  // The light's frame covers the volume box and every mesh, so meshes cast into the maps.
+  st->meshes = p.meshes.get();
+  vec3 boundsMin = s.boxMinWorld, boundsMax = s.boxMaxWorld;
+  if (st->meshes) {
+    boundsMin = glm::min(boundsMin, st->meshes->boundsMinWorld());
+    boundsMax = glm::max(boundsMax, st->meshes->boundsMaxWorld());
+  }
+  st->lightSpace = makeLightSpace(s.light, boundsMin, boundsMax,
                                   usesMap(st->technique) && mode == ShadowMode::Discrete);
+  // A twentieth of a voxel clears the float error of a mesh hit point (about 1e-7 of the
+  // scene's size) without missing a real occluder.
+  st->meshNearWorld = Real(0.05 * voxel);
   st->feeler.offsetWorld = Real(td.offsetVoxels * voxel);
   st->feeler.stepWorld = Real(td.feelerStepVoxels * voxel);
   st->feeler.stepRatio = Real(td.feelerStepVoxels / p.scene.render.referenceStepVoxels);
@@ -85,14 +98,26 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
   if (mode == ShadowMode::Exact || st->technique == Technique::None) return st;
 
   const ivec3 mapRes(td.mapResolution, td.mapResolution, 1);
+  if (st->meshes) {
+    st->meshMap = buildMeshDepthMap(*st->meshes, st->lightSpace, mapRes);
+    st->builtWhat = "mesh depth map";
+  }
+  auto also = [&](const char* what) {
+    st->builtWhat += st->builtWhat.empty() ? what : std::string(" + ") + what;
+  };
   if (st->technique == Technique::ShadowMap) {
     st->map = buildShadowMap(s, st->lightSpace, st->feeler, mapRes);
-    st->builtWhat = "shadow map";
+    // Meshes are occluders at their own depth.
+    if (st->meshes)
+      for (size_t k = 0; k < st->map.depth.size(); ++k)
+        st->map.depth[k] = std::min(st->map.depth[k], st->meshMap.depth[k]);
+    also("shadow map");
   }
   if (st->technique == Technique::DeepShadowMap ||
       st->technique == Technique::DeepShadowMapCached) {
-    st->deepMap = buildDeepShadowMap(s, st->lightSpace, st->feeler, st->deep, mapRes);
-    st->builtWhat = "deep shadow map";
+    st->deepMap = buildDeepShadowMap(s, st->lightSpace, st->feeler, st->deep, mapRes,
+                                     st->meshes ? &st->meshMap.depth : nullptr);
+    also("deep shadow map");
   }
   if (isCached(st->technique)) {
     ivec3 res = td.shadowVolumeResolution ? *td.shadowVolumeResolution : p.volume.dims;
@@ -100,7 +125,7 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
     st->volume = buildShadowVolume(
         s, res, [&](vec3 q) { return uncachedShadow(ref, s, q); }, progress);
     st->volumeTexture = st->volume.texture();
-    st->builtWhat += st->builtWhat.empty() ? "shadow volume" : " + shadow volume";
+    also("shadow volume");
   }
   st->buildMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

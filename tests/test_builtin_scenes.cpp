@@ -12,7 +12,7 @@ TEST(BuiltinScenes, EachRendersAnImageNeitherEmptyNorSaturated) {
   for (const auto& info : builtinScenes()) {
     SCOPED_TRACE(info.name);
     Scene s = loadScene("builtin:" + info.name, {{"render.width", "64"}, {"render.height", "64"}});
-    Image img = render(s, generateBuiltinVolume(info.name));
+    Image img = render(s, generateBuiltinVolume(s.volume.source.builtin));
     const int op = img.channelIndex("opacity");
     size_t covered = 0, saturated = 0;
     double sum = 0, sumSq = 0;

@@ -51,15 +51,20 @@ inline Scene headOnScene(double alpha, int pixels = 8) {
   return s;
 }
 
-inline Image render(const Scene& scene, const RawGrid& grid, int threads = 0,
-                    RenderStats* statsOut = nullptr) {
-  PreparedScene p = prepareScene(scene, grid);
+inline Image renderPrepared(const PreparedScene& p, ShadowMode mode = ShadowMode::Discrete,
+                            int threads = 0, RenderStats* statsOut = nullptr) {
   RenderOptions opt;
+  opt.mode = mode;
   opt.threads = threads;
   RenderStats st;
   Image img = renderFrame(p, opt, st);
   if (statsOut) *statsOut = st;
   return img;
+}
+
+inline Image render(const Scene& scene, const RawGrid& grid, int threads = 0,
+                    RenderStats* statsOut = nullptr) {
+  return renderPrepared(prepareScene(scene, grid), ShadowMode::Discrete, threads, statsOut);
 }
 
 // Bitwise comparison; on mismatch writes <dir>/<name>_{image,reference,difference}.exr.

@@ -71,6 +71,9 @@ json statsJson(const vs::PreparedScene& p, const vs::RenderStats& st) {
           {"samples_shaded", st.samplesShaded},
           {"samples_per_second", st.samplesPerSecond()},
           {"sample_positions_per_second", st.positionsPerSecond()},
+          {"mesh_hits", st.meshHits},
+          {"meshes", p.scene.meshes.size()},
+          {"mesh_triangles", p.meshes ? p.meshes->triangleCount() : 0},
           {"empty_blocks", p.skip.emptyCount()},
           {"blocks", p.skip.empty.size()},
           {"threads", st.threads}};
@@ -124,11 +127,6 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
     vs::checkWritable(o, "output");
   }
   vs::PreparedScene prepared = vs::prepareScene(vs::loadScene(scene, overrides));
-  if (!prepared.scene.meshes.empty())
-    std::fprintf(stderr,
-                 "volshadow: warning: %s: meshes: %zu mesh(es) parsed and validated but not "
-                 "drawn: mesh occluders are not in this build yet\n",
-                 scene.c_str(), prepared.scene.meshes.size());
   vs::ShadowCache cache;
   vs::RenderOptions opt;
   opt.threads = flags.threads;
@@ -171,6 +169,7 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
               {"timings_ms",
                {{"load", prepared.loadMs},
                 {"build", prepared.buildMs},
+                {"meshes", prepared.meshBuildMs},
                 {"shadow_build", shadowMs},
                 {"render", renderMs},
                 {"per_frame", (renderMs + shadowMs) / flags.frames},
@@ -233,6 +232,7 @@ int cmdDemo(const std::string& outDir, const std::vector<std::string>& sets, int
                    {"timings_ms",
                     {{"load", r.prepared.loadMs},
                      {"build", r.prepared.buildMs},
+                     {"meshes", r.prepared.meshBuildMs},
                      {"render", r.stats.renderMs}}},
                    {"stats", statsJson(r.prepared, r.stats)}});
   }

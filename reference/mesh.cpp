@@ -1,0 +1,269 @@
+#include "mesh.h"
+
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <assimp/Importer.hpp>
+#include <charconv>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <glm/gtc/matrix_transform.hpp>
+#include <sstream>
+
+#include "error.h"
+
+namespace vs {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+void addQuad(TriangleMesh& m, uint32_t a, uint32_t b, uint32_t c, uint32_t d) {
+  m.triangles.emplace_back(a, b, c);
+  m.triangles.emplace_back(a, c, d);
+}
+
+// Assimp's PLY reader can hang on a malformed header and abort on a truncated body, so every
+// PLY is first walked here: the header's grammar, then each element row against it (tokens or
+// bytes, list lengths, face indices below the vertex count). Only a file that passes reaches
+// assimp.
+[[noreturn]] void failPly(const std::string& file, const std::string& field,
+                          const std::string& msg) {
+  throw InputError(file, field, "malformed PLY: " + msg);
+}
+
+void checkPlyStructure(const std::string& file, const std::string& field) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw InputError(file, field, "cannot open the file");
+  auto fail = [&](const std::string& msg) { failPly(file, field, msg); };
+  auto typeSize = [&](const std::string& t) -> int {
+    static const std::pair<const char*, int> sizes[] = {
+        {"char", 1},  {"uchar", 1},   {"int8", 1},   {"uint8", 1},  {"short", 2}, {"ushort", 2},
+        {"int16", 2}, {"uint16", 2},  {"int", 4},    {"uint", 4},   {"int32", 4}, {"uint32", 4},
+        {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
+    for (const auto& [n, b] : sizes)
+      if (t == n) return b;
+    failPly(file, field, "unknown property type '" + t + "'");
+  };
+  struct Property {
+    int size = 0, countSize = 0;  // countSize > 0: a list with counts of that size
+    bool isFloat = false;
+    std::string name;
+  };
+  struct Element {
+    std::string name;
+    uint64_t count = 0;
+    std::vector<Property> props;
+  };
+  // Step 1: the header.
+  std::string line, format;
+  std::vector<Element> elements;
+  size_t headerBytes = 0;
+  for (int n = 0;; ++n) {
+    if (!std::getline(in, line) || headerBytes > 65536) fail("no end_header in the first 64 KB");
+    headerBytes += line.size() + 1;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream ls(line);
+    std::string key;
+    ls >> key;
+    if (n == 0) {
+      if (key != "ply") fail("the first line is not 'ply'");
+      continue;
+    }
+    if (key == "end_header") break;
+    if (key == "comment" || key == "obj_info" || key.empty()) continue;
+    if (key == "format") {
+      ls >> format;
+      if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
+        fail("unknown format '" + format + "'");
+    } else if (key == "element") {
+      Element e;
+      double count = -1;
+      ls >> e.name >> count;
+      if (!ls || count < 0 || count > 1e8 || count != std::floor(count))
+        fail("bad element line '" + line + "'");
+      e.count = uint64_t(count);
+      elements.push_back(e);
+    } else if (key == "property") {
+      if (elements.empty()) fail("a property before any element");
+      Property p;
+      std::string t;
+      ls >> t;
+      if (t == "list") {
+        std::string ct, it;
+        ls >> ct >> it;
+        p.countSize = typeSize(ct);
+        t = it;
+      }
+      p.size = typeSize(t);
+      p.isFloat = t.find("float") == 0 || t == "double";
+      ls >> p.name;
+      if (!ls) fail("bad property line '" + line + "'");
+      elements.back().props.push_back(p);
+    } else {
+      fail("unknown header line '" + line + "'");
+    }
+  }
+  if (format.empty()) fail("no format line");
+  uint64_t vertices = 0;
+  for (const auto& e : elements)
+    if (e.name == "vertex") vertices = e.count;
+  // Step 2: every row of every element.
+  const bool ascii = format == "ascii";
+  const bool swap = format == "binary_big_endian";
+  auto readBinary = [&](int size, bool isFloat) -> double {
+    unsigned char b[8] = {};
+    if (!in.read(reinterpret_cast<char*>(b), size)) fail("the file ends inside its data");
+    if (swap)
+      for (int k = 0; k < size / 2; ++k) std::swap(b[k], b[size - 1 - k]);
+    if (isFloat) {
+      if (size == 4) {
+        float f;
+        std::memcpy(&f, b, 4);
+        return f;
+      }
+      double d;
+      std::memcpy(&d, b, 8);
+      return d;
+    }
+    uint64_t u = 0;
+    std::memcpy(&u, b, size_t(size));  // little-endian host
+    return double(u);
+  };
+  auto readAscii = [&]() -> double {
+    std::string tok;
+    if (!(in >> tok)) fail("the file ends inside its data");
+    double v;
+    auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), v);
+    if (ec != std::errc() || ptr != tok.data() + tok.size()) fail("'" + tok + "' is not a number");
+    return v;
+  };
+  for (const auto& e : elements)
+    for (uint64_t r = 0; r < e.count; ++r)
+      for (const auto& p : e.props) {
+        if (p.countSize == 0) {
+          ascii ? readAscii() : readBinary(p.size, p.isFloat);
+          continue;
+        }
+        double count = ascii ? readAscii() : readBinary(p.countSize, false);
+        if (count < 0 || count > 1024 || count != std::floor(count))
+          fail("list length " + std::to_string(count) + " in element '" + e.name + "'");
+        for (int k = 0; k < int(count); ++k) {
+          double v = ascii ? readAscii() : readBinary(p.size, p.isFloat);
+          if (e.name == "face" && (v < 0 || v >= double(vertices)))
+            fail("face " + std::to_string(r) + " indexes past the " + std::to_string(vertices) +
+                 " vertices");
+        }
+      }
+}
+
+TriangleMesh readMeshFile(const std::string& file, const std::string& field) {
+  std::string ext = std::filesystem::path(file).extension().string();
+  for (auto& ch : ext) ch = char(std::tolower(ch));
+  if (ext == ".ply") checkPlyStructure(file, field);
+  Assimp::Importer importer;
+  // Faces become triangles; point and line primitives are dropped (they cannot occlude).
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  const aiScene* sc = importer.ReadFile(
+      file, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
+  if (!sc || (sc->mFlags & AI_SCENE_FLAGS_INCOMPLETE) || !sc->mRootNode)
+    throw InputError(file, field, std::string("cannot read mesh: ") + importer.GetErrorString());
+  TriangleMesh m;
+  m.name = file;
+  // Every mesh of the file, with the node transforms applied (an OBJ has identity nodes).
+  std::vector<std::pair<const aiNode*, aiMatrix4x4>> stack{{sc->mRootNode, aiMatrix4x4()}};
+  while (!stack.empty()) {
+    auto [node, parent] = stack.back();
+    stack.pop_back();
+    aiMatrix4x4 xf = parent * node->mTransformation;
+    for (unsigned k = 0; k < node->mNumMeshes; ++k) {
+      const aiMesh* am = sc->mMeshes[node->mMeshes[k]];
+      const uint32_t base = uint32_t(m.positionsWorld.size());
+      for (unsigned v = 0; v < am->mNumVertices; ++v) {
+        aiVector3D p = xf * am->mVertices[v];
+        if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+          throw InputError(file, field, "vertex " + std::to_string(v) + " is not finite");
+        m.positionsWorld.emplace_back(p.x, p.y, p.z);
+      }
+      for (unsigned f = 0; f < am->mNumFaces; ++f) {
+        const aiFace& face = am->mFaces[f];
+        if (face.mNumIndices != 3) continue;
+        for (int c = 0; c < 3; ++c)
+          if (face.mIndices[c] >= am->mNumVertices)
+            throw InputError(file, field,
+                             "face " + std::to_string(f) + " indexes past the vertices");
+        m.triangles.emplace_back(base + face.mIndices[0], base + face.mIndices[1],
+                                 base + face.mIndices[2]);
+      }
+    }
+    for (unsigned c = 0; c < node->mNumChildren; ++c) stack.push_back({node->mChildren[c], xf});
+  }
+  if (m.triangles.empty()) throw InputError(file, field, "the mesh has no triangles");
+  return m;
+}
+
+}  // namespace
+
+TriangleMesh builtinMesh(const std::string& name) {
+  TriangleMesh m;
+  m.name = "builtin:" + name;
+  if (name == "plane") {
+    m.positionsWorld = {{-1, 0, -1}, {1, 0, -1}, {1, 0, 1}, {-1, 0, 1}};
+    addQuad(m, 0, 3, 2, 1);  // counter-clockwise seen from +y
+  } else if (name == "box") {
+    for (int k = 0; k < 8; ++k)
+      m.positionsWorld.emplace_back(k & 1 ? 1 : -1, k & 2 ? 1 : -1, k & 4 ? 1 : -1);
+    addQuad(m, 0, 2, 3, 1);  // -z
+    addQuad(m, 4, 5, 7, 6);  // +z
+    addQuad(m, 0, 1, 5, 4);  // -y
+    addQuad(m, 2, 6, 7, 3);  // +y
+    addQuad(m, 0, 4, 6, 2);  // -x
+    addQuad(m, 1, 3, 7, 5);  // +x
+  } else if (name == "torus") {
+    const int nu = 64, nv = 32;
+    const double major = 1.0, minor = 0.25;
+    for (int i = 0; i < nu; ++i)
+      for (int j = 0; j < nv; ++j) {
+        double u = 2 * kPi * i / nu, v = 2 * kPi * j / nv;
+        double r = major + minor * std::cos(v);
+        m.positionsWorld.emplace_back(float(r * std::cos(u)), float(minor * std::sin(v)),
+                                      float(r * std::sin(u)));
+      }
+    auto at = [&](int i, int j) { return uint32_t((i % nu) * nv + (j % nv)); };
+    for (int i = 0; i < nu; ++i)
+      for (int j = 0; j < nv; ++j)
+        addQuad(m, at(i, j), at(i, j + 1), at(i + 1, j + 1), at(i + 1, j));
+  } else {
+    throw InputError(m.name, "meshes.builtin", "unknown built-in mesh");
+  }
+  return m;
+}
+
+glm::dmat4 worldFromObject(const MeshDesc& d) {
+  glm::dmat4 m = glm::translate(glm::dmat4(1.0), d.translate);
+  m = glm::rotate(m, glm::radians(d.rotateDeg.z), glm::dvec3(0, 0, 1));
+  m = glm::rotate(m, glm::radians(d.rotateDeg.y), glm::dvec3(0, 1, 0));
+  m = glm::rotate(m, glm::radians(d.rotateDeg.x), glm::dvec3(1, 0, 0));
+  return glm::scale(m, d.scale);
+}
+
+std::vector<TriangleMesh> loadMeshes(const std::vector<MeshDesc>& descs,
+                                     const std::string& sceneSource) {
+  std::vector<TriangleMesh> meshes;
+  for (size_t i = 0; i < descs.size(); ++i) {
+    const MeshDesc& d = descs[i];
+    const std::string field = "meshes[" + std::to_string(i) + "]";
+    TriangleMesh m =
+        d.builtin.empty() ? readMeshFile(d.file, field + ".file") : builtinMesh(d.builtin);
+    if (!d.builtin.empty()) m.name = sceneSource + " " + field;
+    const glm::dmat4 xf = worldFromObject(d);
+    for (auto& p : m.positionsWorld) p = glm::vec3(xf * glm::dvec4(glm::dvec3(p), 1.0));
+    m.color = glm::vec3(d.color);
+    meshes.push_back(std::move(m));
+  }
+  return meshes;
+}
+
+}  // namespace vs

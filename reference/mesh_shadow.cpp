@@ -1,0 +1,30 @@
+#include "mesh_shadow.h"
+
+#include <tbb/parallel_for.h>
+
+namespace vs {
+
+ShadowMap buildMeshDepthMap(const MeshScene& meshes, const LightSpace& ls, ivec3 res) {
+  ShadowMap map;
+  map.res = ivec3(res.x, res.y, 1);
+  map.depth.assign(size_t(res.x) * size_t(res.y), kNoHit);
+  tbb::parallel_for(0, res.y, [&](int j) {
+    for (int i = 0; i < res.x; ++i) {
+      // The texel's ray; its parameter is the light distance.
+      vec3 originWorld, dirWorld;
+      ls.texelRay(i, j, map.res, originWorld, dirWorld);
+      MeshHit hit;
+      if (meshes.intersect(originWorld, dirWorld, Real(0), Real(kNoHit), hit))
+        map.depth[size_t(j) * size_t(res.x) + size_t(i)] = float(hit.t);
+    }
+  });
+  return map;
+}
+
+Real meshShadowExact(const MeshScene& meshes, const LightSpace& ls, Real nearWorld, vec3 pWorld) {
+  vec3 toLight = ls.directional ? ls.toLightWorld : glm::normalize(ls.positionWorld - pWorld);
+  return meshes.occluded(pWorld, toLight, nearWorld, ls.distanceToLight(pWorld)) ? Real(0)
+                                                                                 : Real(1);
+}
+
+}  // namespace vs
