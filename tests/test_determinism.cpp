@@ -18,7 +18,8 @@ Image renderWith(const PreparedScene& p, int threads) {
 }
 
 TEST(Determinism, OneThreadAndAllThreadsGiveIdenticalBytes) {
-  for (const char* name : {"synthetic", "cloud"}) {
+  // `mixed` adds meshes (Embree hits, the mesh depth map) and a deep shadow map built in parallel.
+  for (const char* name : {"synthetic", "cloud", "mixed"}) {
     PreparedScene p = prepareScene(smallScene(name, 96));
     Image one = renderWith(p, 1);
     EXPECT_TRUE(imagesIdentical(renderWith(p, 0), one, std::string(name) + "_all_threads"));
