@@ -46,6 +46,7 @@ find_package(fmt CONFIG REQUIRED)
 find_package(ZLIB REQUIRED)
 
 add_subdirectory(reference)
+add_subdirectory(gpu)
 add_subdirectory(tools)
 if(VOLSHADOW_TESTS)
   enable_testing()

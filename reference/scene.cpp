@@ -503,6 +503,7 @@ Scene parseScene(const json& doc, const std::string& sourceName) {
   }
   if (top.has("technique"))
     s.technique = parseTechnique(Reader(top.raw("technique"), "technique", s.sourceName));
+  top.has("parity");  // tolerances of `volshadow parity`, read by gpu/parity.cpp
   top.finish();
   return s;
 }

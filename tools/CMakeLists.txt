@@ -1,2 +1,2 @@
-add_executable(volshadow volshadow.cpp)
-target_link_libraries(volshadow PRIVATE volshadow_reference CLI11::CLI11)
+add_executable(volshadow volshadow.cpp gpu_commands.cpp)
+target_link_libraries(volshadow PRIVATE volshadow_reference volshadow_gpu CLI11::CLI11)

@@ -1,5 +1,6 @@
 // volshadow: the command-line tool. Library errors arrive as exceptions; this file turns them
-// into one message on stderr and an exit code (1: bad input, 2: usage, 3: internal error).
+// into one message on stderr and an exit code (1: bad input, 2: usage, 3: internal error,
+// 4: GPU path failed; `parity` has its own codes, see gpu_commands.h).
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -14,6 +15,9 @@
 #include "atomic_file.h"
 #include "builtin_scenes.h"
 #include "error.h"
+#include "gpu_commands.h"
+#include "gpu_error.h"
+#include "gpu_renderer.h"
 #include "image_io.h"
 #include "renderer.h"
 #include "scene.h"
@@ -111,6 +115,7 @@ struct RenderFlags {
   int threads = 0, frames = 1;
   bool asJson = false, recompute = false;
   std::string mode = "discrete";
+  std::string backend = "cpu", gl = "osmesa", volumeFormat = "r32f";
 };
 
 int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
@@ -129,6 +134,16 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
                  "volshadow: warning: %s: meshes: %zu mesh(es) parsed and validated but not "
                  "drawn: mesh occluders are not in this build yet\n",
                  scene.c_str(), prepared.scene.meshes.size());
+  // The GPU path renders the discrete mode, building its shadow data every frame.
+  std::unique_ptr<vs::gpu::GpuRenderer> gpu;
+  if (flags.backend == "gpu") {
+    if (flags.mode != "discrete")
+      throw vs::InputError("<command line>", "--mode", "the GPU backend renders --mode discrete");
+    vs::gpu::GpuOptions go;
+    go.backend = vs::gpu::parseGlBackend(flags.gl);
+    go.volumeFormat = vs::gpu::parseVolumeFormat(flags.volumeFormat);
+    gpu = std::make_unique<vs::gpu::GpuRenderer>(go);
+  }
   vs::ShadowCache cache;
   vs::RenderOptions opt;
   opt.threads = flags.threads;
@@ -146,7 +161,17 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
     opt.progress = [&](size_t d, size_t t) { progress(d, t); };
     Progress shadowProgress("shadow volume", "slices");
     opt.shadowProgress = [&](size_t d, size_t t) { shadowProgress(d, t); };
-    vs::renderFrameInto(prepared, opt, image, st);
+    if (gpu) {
+      vs::gpu::GpuFrameStats gs;
+      gpu->renderFrame(prepared, opt.azimuthOffsetDeg, image, gs);
+      st = vs::RenderStats{};
+      st.renderMs = gs.renderMs + gs.readbackMs;
+      st.shadowBuilt = true;
+      st.shadowBuildMs = gs.shadowMs;
+      st.shadowBuiltWhat = gs.shadowBuiltWhat;
+    } else {
+      vs::renderFrameInto(prepared, opt, image, st);
+    }
     auto tw = Clock::now();
     for (const auto& o : outputs) vs::writeImage(framePath(o, f, flags.frames), image);
     writeMs += msSince(tw);
@@ -165,6 +190,7 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
               {"outputs", outputs},
               {"technique", prepared.scene.technique.name},
               {"mode", flags.mode},
+              {"backend", flags.backend},
               {"recompute_every_frame", flags.recompute},
               {"width", image.width},
               {"height", image.height},
@@ -376,6 +402,56 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 100000));
   render->add_flag("--recompute-every-frame", flags.recompute,
                    "rebuild shadow maps and volumes every frame (the paper's RC)");
+  render->add_option("--backend", flags.backend, "cpu (the reference) or gpu (GLSL)")
+      ->check(CLI::IsMember({"cpu", "gpu"}))
+      ->capture_default_str();
+  render->add_option("--gl", flags.gl, "GL context of the GPU backend: osmesa or egl")
+      ->check(CLI::IsMember({"osmesa", "egl"}))
+      ->capture_default_str();
+  render
+      ->add_option("--volume-format", flags.volumeFormat,
+                   "GPU volume texture: r32f (parity) or r16f")
+      ->check(CLI::IsMember({"r32f", "r16f"}))
+      ->capture_default_str();
+
+  GpuCommandFlags gpuFlags;
+  std::string benchScene = "builtin:engine";
+  auto* parity = app.add_subcommand(
+      "parity", "render CPU and GPU, compare every channel per pixel, localize the worst pixels");
+  parity->add_option("scene", scene, "scene JSON file or builtin:<name>")->required();
+  parity->add_option("--technique", gpuFlags.technique, "technique name or all")
+      ->capture_default_str();
+  parity->add_option("--set", sets, "override a scene value: key=value (repeatable)");
+  parity->add_option("--out", gpuFlags.outDir, "folder for cpu/gpu/diff images")
+      ->capture_default_str();
+  parity->add_option("--gl", gpuFlags.gl, "GL context: osmesa or egl")
+      ->check(CLI::IsMember({"osmesa", "egl"}))
+      ->capture_default_str();
+  parity->add_option("--localize", gpuFlags.localize, "worst pixels to trace sample by sample")
+      ->check(CLI::Range(0, 100))
+      ->capture_default_str();
+  parity->add_flag("--json", gpuFlags.asJson, "print the reports as JSON");
+
+  auto* benchGpu = app.add_subcommand(
+      "bench-gpu", "per technique: GPU and CPU ms/frame, shadow data rebuilt every frame");
+  benchGpu->add_option("scene", benchScene, "scene")->capture_default_str();
+  benchGpu->add_option("--set", sets, "override a scene value: key=value (repeatable)");
+  benchGpu->add_option("--frames", gpuFlags.frames, "timed frames per technique and backend")
+      ->check(CLI::Range(1, 10000))
+      ->capture_default_str();
+  benchGpu->add_option("--gl", gpuFlags.gl, "GL context: osmesa or egl")
+      ->check(CLI::IsMember({"osmesa", "egl"}))
+      ->capture_default_str();
+  benchGpu->add_option("--threads", threads, "CPU worker threads (0: all)")
+      ->check(CLI::Range(0, 4096));
+  benchGpu->add_flag("--json", gpuFlags.asJson, "print the table as JSON");
+
+  auto* shaders = app.add_subcommand(
+      "shaders", "write every shader variant's expanded stages (for glslangValidator)");
+  shaders->add_option("--out", gpuFlags.outDir, "output folder")->required();
+  shaders->add_flag("--compile", gpuFlags.compile, "also compile and link each on --gl");
+  shaders->add_option("--gl", gpuFlags.gl, "GL context: osmesa or egl")
+      ->check(CLI::IsMember({"osmesa", "egl"}));
 
   auto* info = app.add_subcommand("info", "print the resolved scene, every default filled in");
   info->add_option("scene", scene, "scene JSON file or builtin:<name>")->required();
@@ -389,7 +465,6 @@ int main(int argc, char** argv) {
   demo->add_option("--threads", threads, "worker threads (0: all)")->check(CLI::Range(0, 4096));
   demo->add_flag("--json", asJson, "also print the results as JSON");
 
-  std::string benchScene = "builtin:engine";
   auto* bench = app.add_subcommand("bench", "time frames: 512x512, step 0.5 voxel by default");
   bench->add_option("scene", benchScene, "scene")->capture_default_str();
   bench->add_option("--set", sets, "override a scene value: key=value (repeatable)");
@@ -424,6 +499,12 @@ int main(int argc, char** argv) {
     if (bench->parsed()) return cmdBench(benchScene, sets, threads, frames, asJson);
     if (benchTech->parsed())
       return cmdBenchTechniques(benchScene, sets, threads, frames, rcFrames, asJson);
+    if (parity->parsed()) return cmdParity(scene, sets, gpuFlags);
+    if (benchGpu->parsed()) return cmdBenchGpu(benchScene, sets, threads, gpuFlags);
+    if (shaders->parsed()) return cmdShaders(gpuFlags);
+  } catch (const vs::gpu::GpuError& e) {
+    std::fprintf(stderr, "volshadow: error: GPU path failed: %s\n", e.what());
+    return 4;
   } catch (const vs::InputError& e) {
     std::fprintf(stderr, "volshadow: error: %s\n", e.what());
     return 1;

@@ -1,0 +1,496 @@
+#include "gpu_renderer.h"
+
+#include <chrono>
+#include <cstring>
+
+#include "camera.h"
+#include "error.h"
+#include "gpu_error.h"
+
+namespace vs::gpu {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// Texture units of the samplers (the `binding =` of shaders/*.glsl).
+enum Unit : GLuint {
+  kUnitScratch = 7,  // texture (re)allocation, so the sampler units keep their bindings
+  kUnitVolume = 0,
+  kUnitTransfer = 1,
+  kUnitSkip = 2,
+  kUnitShadowMap = 3,
+  kUnitDeepLayers = 4,
+  kUnitDeepCount = 5,
+  kUnitShadowVolume = 6
+};
+constexpr GLuint kFrameBinding = 0, kTraceBinding = 1;
+
+glm::vec4 v4(vec3 v, float w = 0.0f) { return glm::vec4(float(v.x), float(v.y), float(v.z), w); }
+
+// FNV-1a over the bytes: tells a re-used allocation with new contents from the uploaded data.
+uint64_t hashBytes(const void* data, size_t n) {
+  const auto* p = static_cast<const uint64_t*>(data);
+  uint64_t h = 1469598103934665603ull;
+  for (size_t i = 0; i < n / 8; ++i) h = (h ^ p[i]) * 1099511628211ull;
+  const auto* b = static_cast<const uint8_t*>(data);
+  for (size_t i = n / 8 * 8; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  return h;
+}
+
+// The box's raster transform: only coverage depends on it (sample positions come from the
+// recomputed pixel ray), so it is built in double from the camera's frame.
+glm::mat4 clipFromWorld(const Camera& c, vec3 boxMin, vec3 boxMax) {
+  glm::dvec3 eye(c.eyeWorld), f(c.forwardWorld), r(c.rightWorld), u(c.upWorld);
+  glm::dvec3 centre = 0.5 * (glm::dvec3(boxMin) + glm::dvec3(boxMax));
+  double radius = 0.5 * glm::length(glm::dvec3(boxMax) - glm::dvec3(boxMin));
+  double far = glm::length(centre - eye) + 2.0 * radius + 1.0;
+  glm::dmat4 view(1.0);  // rows: right, up, -forward
+  for (int k = 0; k < 3; ++k) {
+    view[k][0] = r[k];
+    view[k][1] = u[k];
+    view[k][2] = -f[k];
+  }
+  view[3][0] = -glm::dot(r, eye);
+  view[3][1] = -glm::dot(u, eye);
+  view[3][2] = glm::dot(f, eye);
+  glm::dmat4 proj(0.0);
+  if (c.orthographic) {
+    // Near plane at the eye plane: the CPU's rays start there (tNear clamped to 0).
+    proj[0][0] = 1.0 / double(c.halfWidth);
+    proj[1][1] = 1.0 / double(c.halfHeight);
+    proj[2][2] = -2.0 / far;
+    proj[3][2] = -1.0;
+    proj[3][3] = 1.0;
+  } else {
+    double near = 1e-4 * radius;
+    double t = double(c.tanHalfFovY), aspect = double(c.width) / double(c.height);
+    proj[0][0] = 1.0 / (t * aspect);
+    proj[1][1] = 1.0 / t;
+    proj[2][2] = (far + near) / (near - far);
+    proj[2][3] = -1.0;
+    proj[3][2] = 2.0 * far * near / (near - far);
+  }
+  return glm::mat4(proj * view);
+}
+
+void setNearest(const GlApi& gl, GLenum target) {
+  gl.TexParameteri(target, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  gl.TexParameteri(target, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+  gl.TexParameteri(target, GL_TEXTURE_BASE_LEVEL, 0);
+  gl.TexParameteri(target, GL_TEXTURE_MAX_LEVEL, 0);
+}
+
+void checkFramebuffer(const GlApi& gl, const char* what) {
+  GLenum status = gl.CheckFramebufferStatus(GL_FRAMEBUFFER);
+  if (status != GL_FRAMEBUFFER_COMPLETE) {
+    char buf[128];
+    std::snprintf(buf, sizeof buf, "%s: framebuffer incomplete (0x%04x)", what, unsigned(status));
+    throw GpuError(buf);
+  }
+}
+
+}  // namespace
+
+VolumeFormat parseVolumeFormat(const std::string& name) {
+  if (name == "r32f") return VolumeFormat::R32F;
+  if (name == "r16f") return VolumeFormat::R16F;
+  throw InputError("<command line>", "--volume-format",
+                   "unknown volume texture format '" + name + "' (r32f, r16f)");
+}
+
+GpuRenderer::GpuRenderer(const GpuOptions& options)
+    : options_(options), ctx_(createGlContext(options.backend)) {
+  const GlApi& gl = ctx_->gl();
+  gl.GenVertexArrays(1, &vao_);
+  gl.GenBuffers(1, &ubo_);
+  gl.BindBuffer(GL_UNIFORM_BUFFER, ubo_);
+  gl.BufferData(GL_UNIFORM_BUFFER, sizeof(FrameBlock), nullptr, GL_DYNAMIC_DRAW);
+  gl.GenBuffers(1, &traceBuffer_);
+  gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, traceBuffer_);
+  gl.BufferData(GL_SHADER_STORAGE_BUFFER,
+                sizeof(TraceHeader) + sizeof(TraceRecord) * size_t(kMaxTraceRecords), nullptr,
+                GL_DYNAMIC_READ);
+  volumeTex_ = makeTexture(GL_TEXTURE_3D);
+  transferTex_ = makeTexture(GL_TEXTURE_1D);
+  skipTex_ = makeTexture(GL_TEXTURE_3D);
+  shadowMapTex_ = makeTexture(GL_TEXTURE_2D);
+  deepLayersTex_ = makeTexture(GL_TEXTURE_2D_ARRAY);
+  deepCountTex_ = makeTexture(GL_TEXTURE_2D);
+  shadowVolumeTex_ = makeTexture(GL_TEXTURE_3D);
+  for (GLuint& t : frameTargets_) t = makeTexture(GL_TEXTURE_2D);
+  gl.GenFramebuffers(1, &frameFbo_);
+  gl.GenFramebuffers(1, &mapFbo_);
+  gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
+  gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
+  ctx_->check("creating the GPU renderer");
+}
+
+GpuRenderer::~GpuRenderer() {
+  const GlApi& gl = ctx_->gl();
+  programs_.clear();
+  GLuint textures[] = {volumeTex_,       transferTex_,    skipTex_,         shadowMapTex_,
+                       deepLayersTex_,   deepCountTex_,   shadowVolumeTex_, frameTargets_[0],
+                       frameTargets_[1], frameTargets_[2]};
+  gl.DeleteTextures(GLsizei(std::size(textures)), textures);
+  GLuint fbos[] = {frameFbo_, mapFbo_};
+  gl.DeleteFramebuffers(2, fbos);
+  GLuint buffers[] = {ubo_, traceBuffer_};
+  gl.DeleteBuffers(2, buffers);
+  gl.DeleteVertexArrays(1, &vao_);
+}
+
+GLuint GpuRenderer::makeTexture(GLenum target) {
+  const GlApi& gl = ctx_->gl();
+  GLuint t = 0;
+  gl.GenTextures(1, &t);
+  gl.BindTexture(target, t);
+  setNearest(gl, target);
+  return t;
+}
+
+const GlProgram& GpuRenderer::program(const ProgramVariant& v) {
+  std::string name = variantName(v);
+  auto it = programs_.find(name);
+  if (it == programs_.end())
+    it = programs_.emplace(name, std::make_unique<GlProgram>(*ctx_, v)).first;
+  return *it->second;
+}
+
+void GpuRenderer::compileAll() {
+  for (const ProgramVariant& v : allVariants()) program(v);
+}
+
+void GpuRenderer::upload(const PreparedScene& p) {
+  const GlApi& gl = ctx_->gl();
+  gl.ActiveTexture(GL_TEXTURE0 + kUnitScratch);
+  const Volume& v = p.volume;
+  // Step 1: the volume, an R32F (or R16F) 3D texture, when its contents changed.
+  uint64_t h = hashBytes(v.intensity.data(), v.intensity.size() * sizeof(float)) ^
+               uint64_t(v.dims.x) * 73856093u ^ uint64_t(v.dims.y) * 19349663u ^
+               uint64_t(v.dims.z) * 83492791u ^ uint64_t(options_.volumeFormat);
+  if (uploadedVolume_ != v.intensity.data() || h != volumeHash_) {
+    gl.BindTexture(GL_TEXTURE_3D, volumeTex_);
+    gl.TexImage3D(GL_TEXTURE_3D, 0, options_.volumeFormat == VolumeFormat::R16F ? GL_R16F : GL_R32F,
+                  v.dims.x, v.dims.y, v.dims.z, 0, GL_RED, GL_FLOAT, v.intensity.data());
+    uploadedVolume_ = v.intensity.data();
+    volumeHash_ = h;
+  }
+  // Step 2: the transfer table, an RGBA32F 1D texture.
+  h = hashBytes(p.table.entries.data(), p.table.entries.size() * sizeof(glm::vec4));
+  if (uploadedTable_ != p.table.entries.data() || h != tableHash_) {
+    gl.BindTexture(GL_TEXTURE_1D, transferTex_);
+    gl.TexImage1D(GL_TEXTURE_1D, 0, GL_RGBA32F, p.table.size(), 0, GL_RGBA, GL_FLOAT,
+                  p.table.entries.data());
+    uploadedTable_ = p.table.entries.data();
+    tableHash_ = h;
+  }
+  // Step 3: the empty-space grid, an R8UI 3D texture of one texel a block (1x1x1 when off).
+  static const uint8_t kNotEmpty = 0;
+  const void* skipData =
+      p.skip.valid() ? static_cast<const void*>(p.skip.empty.data()) : &kNotEmpty;
+  ivec3 blocks = p.skip.valid() ? p.skip.blocks : ivec3(1);
+  h = hashBytes(skipData, size_t(blocks.x) * blocks.y * blocks.z) ^ uint64_t(blocks.x) << 40 ^
+      uint64_t(blocks.y) << 20 ^ uint64_t(blocks.z);
+  if (uploadedSkip_ != skipData || h != skipHash_) {
+    gl.BindTexture(GL_TEXTURE_3D, skipTex_);
+    gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R8UI, blocks.x, blocks.y, blocks.z, 0, GL_RED_INTEGER,
+                  GL_UNSIGNED_BYTE, skipData);
+    uploadedSkip_ = skipData;
+    skipHash_ = h;
+  }
+  gl.ActiveTexture(GL_TEXTURE0);
+  ctx_->check("uploading the volume textures");
+}
+
+FrameBlock GpuRenderer::frameBlock(const PreparedScene& p, const RaycastSetup& s,
+                                   const ShadowState& st, double azimuthOffsetDeg) const {
+  const RenderDesc& rd = p.scene.render;
+  const Camera c =
+      makeCamera(p.scene.camera, p.volume.extentWorld(), rd.width, rd.height, azimuthOffsetDeg);
+  FrameBlock b;
+  b.boxMinWorld = v4(s.boxMinWorld);
+  b.boxMaxWorld = v4(s.boxMaxWorld);
+  b.invExtentWorld = v4(s.invExtentWorld);
+  b.spacingWorld = v4(s.spacingWorld);
+  b.dimsReal = v4(s.dimsReal);
+  b.dims = glm::ivec4(s.volume.dims, s.transfer.size);
+  b.march = glm::vec4(s.stepWorld, s.stepRatio, s.terminationOpacity, 0.0f);
+  b.phong = glm::vec4(s.phong.ambient, s.phong.diffuse, s.phong.specular, s.phong.shininess);
+  b.flags = glm::ivec4(s.phong.enabled ? 1 : 0, s.light.directional ? 1 : 0, s.skip ? 1 : 0, 0);
+  b.toLightWorld = v4(s.light.toLightWorld);
+  b.lightPositionWorld = v4(s.light.positionWorld);
+  b.lightRadiance = v4(s.light.radiance);
+  b.background = glm::vec4(s.background);
+  b.eyeWorld = v4(c.eyeWorld);
+  b.forwardWorld = v4(c.forwardWorld);
+  b.rightWorld = v4(c.rightWorld);
+  b.upWorld = v4(c.upWorld);
+  b.cameraParams = glm::vec4(c.tanHalfFovY, c.halfWidth, c.halfHeight, 0.0f);
+  b.viewport = glm::ivec4(c.width, c.height, c.orthographic ? 1 : 0, 0);
+  b.tracePixel = glm::ivec4(-1);
+  b.clipFromWorld = clipFromWorld(c, s.boxMinWorld, s.boxMaxWorld);
+  if (s.skip) {
+    b.skipBlocks = glm::ivec4(s.skip->blocks, s.skip->blockSize);
+    b.skipParams = glm::vec4(s.skip->invBlockSize, 0, 0, 0);
+  } else {
+    b.skipBlocks = glm::ivec4(1, 1, 1, 8);
+    b.skipParams = glm::vec4(0.125f, 0, 0, 0);
+  }
+  const LightSpace& ls = st.lightSpace;
+  b.lsCentreWorld = v4(ls.centreWorld);
+  b.lsRightWorld = v4(ls.rightWorld);
+  b.lsUpWorld = v4(ls.upWorld);
+  b.lsForwardWorld = v4(ls.forwardWorld);
+  b.lsToLightWorld = v4(ls.toLightWorld);
+  b.lsPositionWorld = v4(ls.positionWorld);
+  b.lsParams = glm::vec4(ls.radius, ls.tanHalfAngle, 0, 0);
+  b.lsFlags = glm::ivec4(ls.directional ? 1 : 0, 0, 0, 0);
+  b.feeler =
+      glm::vec4(st.feeler.offsetWorld, st.feeler.stepWorld, st.feeler.stepRatio, st.feeler.tau);
+  b.technique = glm::vec4(st.biasWorld, st.deep.epsilon, 0, 0);
+  const TechniqueDesc& td = p.scene.technique;
+  b.mapRes = glm::ivec4(td.mapResolution, td.mapResolution, st.pcf, st.deep.layers);
+  b.deepParams = glm::ivec4(st.deep.maxSegmentSamples, 0, 0, 0);
+  ivec3 svRes = td.shadowVolumeResolution ? *td.shadowVolumeResolution : p.volume.dims;
+  b.shadowVolumeRes = glm::ivec4(svRes, 0);
+  return b;
+}
+
+void GpuRenderer::shadowPasses(const ShadowState& st, const FrameBlock& b, ShaderFault fault,
+                               GpuFrameStats& stats) {
+  const GlApi& gl = ctx_->gl();
+  const Technique t = st.technique;
+  auto t0 = Clock::now();
+  gl.ActiveTexture(GL_TEXTURE0 + kUnitScratch);
+  gl.Disable(GL_CULL_FACE);
+  gl.Disable(GL_SCISSOR_TEST);
+  const int res = b.mapRes.x;
+  if (t == Technique::ShadowMap) {
+    // Light-space pass: one fragment per texel centre into an R32F target.
+    gl.BindTexture(GL_TEXTURE_2D, shadowMapTex_);
+    gl.TexImage2D(GL_TEXTURE_2D, 0, GL_R32F, res, res, 0, GL_RED, GL_FLOAT, nullptr);
+    gl.BindFramebuffer(GL_FRAMEBUFFER, mapFbo_);
+    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, shadowMapTex_, 0);
+    const GLenum buffers[] = {GL_COLOR_ATTACHMENT0};
+    gl.DrawBuffers(1, buffers);
+    checkFramebuffer(gl, "shadow map pass");
+    gl.Viewport(0, 0, res, res);
+    gl.UseProgram(program({ShaderPass::ShadowMap, t, false, ShaderFault::None}).id());
+    gl.DrawArrays(GL_TRIANGLES, 0, 3);
+    stats.shadowBuiltWhat = "shadow map";
+  }
+  if (t == Technique::DeepShadowMap || t == Technique::DeepShadowMapCached) {
+    // Light-space pass: the polyline into 4 RGBA32F layers (two vertices each) and the count.
+    gl.BindTexture(GL_TEXTURE_2D_ARRAY, deepLayersTex_);
+    gl.TexImage3D(GL_TEXTURE_2D_ARRAY, 0, GL_RGBA32F, res, res, kMaxGpuDeepLayers / 2, 0, GL_RGBA,
+                  GL_FLOAT, nullptr);
+    gl.BindTexture(GL_TEXTURE_2D, deepCountTex_);
+    gl.TexImage2D(GL_TEXTURE_2D, 0, GL_R32F, res, res, 0, GL_RED, GL_FLOAT, nullptr);
+    gl.BindFramebuffer(GL_FRAMEBUFFER, mapFbo_);
+    for (int l = 0; l < kMaxGpuDeepLayers / 2; ++l)
+      gl.FramebufferTextureLayer(GL_FRAMEBUFFER, GLenum(GL_COLOR_ATTACHMENT0 + l), deepLayersTex_,
+                                 0, l);
+    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT4, GL_TEXTURE_2D, deepCountTex_, 0);
+    const GLenum buffers[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2,
+                              GL_COLOR_ATTACHMENT3, GL_COLOR_ATTACHMENT4};
+    gl.DrawBuffers(5, buffers);
+    checkFramebuffer(gl, "deep shadow map pass");
+    gl.Viewport(0, 0, res, res);
+    gl.UseProgram(program({ShaderPass::DeepShadowMap, t, false, ShaderFault::None}).id());
+    gl.DrawArrays(GL_TRIANGLES, 0, 3);
+    for (int l = 0; l < 5; ++l)
+      gl.FramebufferTexture2D(GL_FRAMEBUFFER, GLenum(GL_COLOR_ATTACHMENT0 + l), GL_TEXTURE_2D, 0,
+                              0);
+    stats.shadowBuiltWhat = "deep shadow map";
+  }
+  if (isCached(t)) {
+    // Compute pass: the uncached factor at every cell centre of the shadow volume.
+    glm::ivec3 r(b.shadowVolumeRes);
+    gl.BindTexture(GL_TEXTURE_3D, shadowVolumeTex_);
+    gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R32F, r.x, r.y, r.z, 0, GL_RED, GL_FLOAT, nullptr);
+    gl.BindImageTexture(0, shadowVolumeTex_, 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R32F);
+    gl.UseProgram(program({ShaderPass::ShadowVolume, t, false, fault}).id());
+    gl.DispatchCompute(GLuint((r.x + 3) / 4), GLuint((r.y + 3) / 4), GLuint((r.z + 3) / 4));
+    gl.MemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
+    stats.shadowBuiltWhat += stats.shadowBuiltWhat.empty() ? "shadow volume" : " + shadow volume";
+  }
+  gl.ActiveTexture(GL_TEXTURE0);
+  gl.Finish();
+  ctx_->check("shadow passes (" + variantName({ShaderPass::Raycast, t}) + ")");
+  stats.shadowMs = msSince(t0);
+}
+
+void GpuRenderer::ensureTargets(int width, int height) {
+  const GlApi& gl = ctx_->gl();
+  if (width == targetWidth_ && height == targetHeight_) return;
+  gl.ActiveTexture(GL_TEXTURE0 + kUnitScratch);
+  for (GLuint t : frameTargets_) {
+    gl.BindTexture(GL_TEXTURE_2D, t);
+    gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, width, height, 0, GL_RGBA, GL_FLOAT, nullptr);
+  }
+  gl.BindFramebuffer(GL_FRAMEBUFFER, frameFbo_);
+  for (int k = 0; k < 3; ++k)
+    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GLenum(GL_COLOR_ATTACHMENT0 + k), GL_TEXTURE_2D,
+                            frameTargets_[k], 0);
+  gl.ActiveTexture(GL_TEXTURE0);
+  checkFramebuffer(gl, "raycast pass");
+  targetWidth_ = width;
+  targetHeight_ = height;
+}
+
+void GpuRenderer::raycastPass(const FrameBlock& b, Technique technique, bool trace,
+                              ShaderFault fault) {
+  const GlApi& gl = ctx_->gl();
+  ensureTargets(b.viewport.x, b.viewport.y);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, frameFbo_);
+  const GLenum buffers[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
+  gl.DrawBuffers(3, buffers);
+  gl.Viewport(0, 0, b.viewport.x, b.viewport.y);
+  // Pixels the box does not cover keep what a missed ray gives on the CPU.
+  const float miss0[4] = {b.background.x, b.background.y, b.background.z, b.background.w};
+  const float miss1[4] = {-1.0f, 0.0f, 0.0f, 1.0f};  // depth, samples, opacity, shadow
+  const float miss2[4] = {-1.0f, 0.0f, 0.0f, 0.0f};  // light_distance, layers
+  if (trace) {
+    gl.Enable(GL_SCISSOR_TEST);
+    gl.Scissor(b.tracePixel.x, b.viewport.y - 1 - b.tracePixel.y, 1, 1);
+  } else {
+    gl.Disable(GL_SCISSOR_TEST);
+  }
+  gl.ClearBufferfv(GL_COLOR, 0, miss0);
+  gl.ClearBufferfv(GL_COLOR, 1, miss1);
+  gl.ClearBufferfv(GL_COLOR, 2, miss2);
+  gl.Enable(GL_CULL_FACE);
+  gl.CullFace(GL_FRONT);
+  gl.UseProgram(program({ShaderPass::Raycast, technique, trace, fault}).id());
+  gl.DrawArrays(GL_TRIANGLES, 0, 36);
+  gl.Disable(GL_CULL_FACE);
+  gl.Disable(GL_SCISSOR_TEST);
+  gl.Finish();
+  ctx_->check("raycast pass (" + variantName({ShaderPass::Raycast, technique, trace, fault}) + ")");
+}
+
+namespace {
+
+// The technique's parameters as the CPU sets them up, without building its CPU data.
+std::shared_ptr<ShadowState> shadowParameters(const PreparedScene& p, const RaycastSetup& s) {
+  // Exact mode returns from buildShadowState with every parameter set and nothing built.
+  std::shared_ptr<ShadowState> st = buildShadowState(p, s, ShadowMode::Exact);
+  st->mode = ShadowMode::Discrete;
+  // The map frame, with the discrete mode's check of a point light inside the volume.
+  st->lightSpace = makeLightSpace(s.light, s.boxMinWorld, s.boxMaxWorld, usesMap(st->technique));
+  if (usesMap(st->technique) && st->deep.layers > kMaxGpuDeepLayers &&
+      st->technique != Technique::ShadowMap)
+    throw InputError(p.scene.sourceName, "technique.layers",
+                     "the GPU path holds at most " + std::to_string(kMaxGpuDeepLayers) +
+                         " deep shadow map layers (4 RGBA32F targets), got " +
+                         std::to_string(st->deep.layers));
+  return st;
+}
+
+}  // namespace
+
+FrameBlock GpuRenderer::beginFrame(const PreparedScene& p, double azimuthOffsetDeg,
+                                   ShaderFault fault, bool shadowPassesToo, GpuFrameStats& stats,
+                                   Technique& technique) {
+  const GlApi& gl = ctx_->gl();
+  const RaycastSetup setup = makeRaycastSetup(p);
+  std::shared_ptr<ShadowState> st = shadowParameters(p, setup);
+  technique = st->technique;
+  upload(p);
+  FrameBlock block = frameBlock(p, setup, *st, azimuthOffsetDeg);
+  // Step 1: uniforms and textures of the frame.
+  gl.BindBuffer(GL_UNIFORM_BUFFER, ubo_);
+  gl.BufferData(GL_UNIFORM_BUFFER, sizeof(FrameBlock), &block, GL_DYNAMIC_DRAW);
+  gl.BindBufferBase(GL_UNIFORM_BUFFER, kFrameBinding, ubo_);
+  gl.BindVertexArray(vao_);
+  const std::pair<GLuint, std::pair<GLenum, GLuint>> bindings[] = {
+      {kUnitVolume, {GL_TEXTURE_3D, volumeTex_}},
+      {kUnitTransfer, {GL_TEXTURE_1D, transferTex_}},
+      {kUnitSkip, {GL_TEXTURE_3D, skipTex_}},
+      {kUnitShadowMap, {GL_TEXTURE_2D, shadowMapTex_}},
+      {kUnitDeepLayers, {GL_TEXTURE_2D_ARRAY, deepLayersTex_}},
+      {kUnitDeepCount, {GL_TEXTURE_2D, deepCountTex_}},
+      {kUnitShadowVolume, {GL_TEXTURE_3D, shadowVolumeTex_}}};
+  for (const auto& [unit, tex] : bindings) {
+    gl.ActiveTexture(GL_TEXTURE0 + unit);
+    gl.BindTexture(tex.first, tex.second);
+  }
+  gl.ActiveTexture(GL_TEXTURE0);
+  // Step 2: the technique's passes.
+  if (shadowPassesToo) shadowPasses(*st, block, fault, stats);
+  return block;
+}
+
+void GpuRenderer::renderFrame(const PreparedScene& p, double azimuthOffsetDeg, Image& img,
+                              GpuFrameStats& stats, ShaderFault fault) {
+  const GlApi& gl = ctx_->gl();
+  stats = GpuFrameStats{};
+  Technique technique;
+  FrameBlock block = beginFrame(p, azimuthOffsetDeg, fault, true, stats, technique);
+  // Step 3: the raycast.
+  auto t0 = Clock::now();
+  raycastPass(block, technique, false, fault);
+  stats.renderMs = msSince(t0);
+  // Step 4: read the targets back into the reference's channels, row 0 at the top.
+  auto t1 = Clock::now();
+  const int w = block.viewport.x, h = block.viewport.y;
+  img.width = w;
+  img.height = h;
+  img.channels = {"R",     "G", "B", "A", "depth", "samples", "opacity", "shadow", "light_distance",
+                  "layers"};
+  img.pixels.resize(size_t(w) * h * img.channels.size());
+  readback_.resize(size_t(w) * h * 4);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, frameFbo_);
+  for (int k = 0; k < 3; ++k) {
+    gl.ReadBuffer(GLenum(GL_COLOR_ATTACHMENT0 + k));
+    gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, readback_.data());
+    const int channels = k < 2 ? 4 : 2;
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const float* src = &readback_[(size_t(h - 1 - y) * w + x) * 4];
+        float* dst = &img.at(x, y, 4 * k);
+        for (int c = 0; c < channels; ++c) dst[c] = src[c];
+      }
+  }
+  ctx_->check("reading back the frame");
+  stats.readbackMs = msSince(t1);
+}
+
+GpuTrace GpuRenderer::tracePixel(const PreparedScene& p, double azimuthOffsetDeg, int px, int py,
+                                 ShaderFault fault, bool reuseShadowData) {
+  const GlApi& gl = ctx_->gl();
+  const RenderDesc& rd = p.scene.render;
+  if (px < 0 || py < 0 || px >= rd.width || py >= rd.height)
+    throw InputError(p.scene.sourceName, "pixel", "outside the image");
+  // The frame's passes as renderFrame runs them, then the raycast of one pixel, traced.
+  GpuFrameStats stats;
+  Technique technique;
+  FrameBlock block = beginFrame(p, azimuthOffsetDeg, fault, !reuseShadowData, stats, technique);
+  block.tracePixel = glm::ivec4(px, py, 0, 0);
+  gl.BindBuffer(GL_UNIFORM_BUFFER, ubo_);
+  gl.BufferData(GL_UNIFORM_BUFFER, sizeof(FrameBlock), &block, GL_DYNAMIC_DRAW);
+  std::vector<uint8_t> zeros(sizeof(TraceHeader) + sizeof(TraceRecord) * size_t(kMaxTraceRecords));
+  gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, traceBuffer_);
+  gl.BufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(zeros.size()), zeros.data(), GL_DYNAMIC_READ);
+  gl.BindBufferBase(GL_SHADER_STORAGE_BUFFER, kTraceBinding, traceBuffer_);
+  raycastPass(block, technique, true, fault);
+  gl.MemoryBarrier(GL_BUFFER_UPDATE_BARRIER_BIT);
+  TraceHeader header;
+  gl.GetBufferSubData(GL_SHADER_STORAGE_BUFFER, 0, sizeof header, &header);
+  GpuTrace trace;
+  trace.tEntry = header.ray.x;
+  trace.sampleCount = int(header.ray.y);
+  trace.hit = header.ray.z > 0.5f;
+  const int count = std::min(int(header.ray.w), kMaxTraceRecords);
+  trace.records.resize(size_t(count));
+  if (count > 0)
+    gl.GetBufferSubData(GL_SHADER_STORAGE_BUFFER, sizeof(TraceHeader),
+                        GLsizeiptr(sizeof(TraceRecord) * size_t(count)), trace.records.data());
+  ctx_->check("reading back the pixel trace");
+  return trace;
+}
+
+}  // namespace vs::gpu

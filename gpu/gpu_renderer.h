@@ -1,0 +1,101 @@
+// @brief The GPU path: the reference's frame, drawn with GLSL. Per frame the technique's
+// light-space pass (shadow map, deep shadow map) and shadow-volume compute pass run, then the
+// raycast pass draws the volume box's back faces into three RGBA32F targets; they are read back
+// into the same 10 channels as renderFrame() writes. One GL context per GpuRenderer, current on
+// the creating thread: use a GpuRenderer from that thread only.
+#pragma once
+
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "gl_context.h"
+#include "gl_program.h"
+#include "renderer.h"
+#include "shader_interface.h"
+#include "shader_sources.h"
+
+namespace vs::gpu {
+
+enum class VolumeFormat { R32F, R16F };
+VolumeFormat parseVolumeFormat(const std::string& name);  // "r32f" | "r16f"; throws InputError
+
+struct GpuOptions {
+  GlBackend backend = GlBackend::OSMesa;
+  // R16F halves the volume's memory; the CPU reference samples float, so parity is for R32F.
+  VolumeFormat volumeFormat = VolumeFormat::R32F;
+};
+
+struct GpuFrameStats {
+  double shadowMs = 0;    // light-space and shadow-volume passes
+  double renderMs = 0;    // the raycast pass (to glFinish)
+  double readbackMs = 0;  // render targets into the Image
+  std::string shadowBuiltWhat;
+};
+
+// The per-sample trace of one pixel from the trace variant (parity localization).
+struct GpuTrace {
+  bool hit = false;
+  float tEntry = 0;
+  int sampleCount = 0;  // n before early termination
+  std::vector<TraceRecord> records;
+};
+
+class GpuRenderer {
+ public:
+  explicit GpuRenderer(const GpuOptions& options = {});
+  ~GpuRenderer();
+  GpuRenderer(const GpuRenderer&) = delete;
+  GpuRenderer& operator=(const GpuRenderer&) = delete;
+
+  std::string description() const { return ctx_->description(); }
+  // Renders the frame renderFrameInto() renders with the same scene and azimuth offset (the
+  // discrete mode; shadow data is built every frame). `fault` selects a deliberately wrong
+  // shader variant (tests of the parity oracle only).
+  void renderFrame(const PreparedScene& prepared, double azimuthOffsetDeg, Image& image,
+                   GpuFrameStats& stats, ShaderFault fault = ShaderFault::None);
+  // The same frame's pixel (px, py), row 0 at the top, sample by sample. With
+  // `reuseShadowData` the shadow data of the last renderFrame (same scene, same fault) is used
+  // as it is instead of being built again.
+  GpuTrace tracePixel(const PreparedScene& prepared, double azimuthOffsetDeg, int px, int py,
+                      ShaderFault fault = ShaderFault::None, bool reuseShadowData = false);
+  // Compiles and links every program variant (the compile test); throws GpuError on the first
+  // that fails.
+  void compileAll();
+
+ private:
+  struct Texture {
+    GLuint id = 0;
+  };
+  const GlProgram& program(const ProgramVariant& v);
+  void upload(const PreparedScene& prepared);
+  // Uploads, fills and binds the frame's uniforms and textures, runs the shadow passes when
+  // asked; returns the block and the technique.
+  FrameBlock beginFrame(const PreparedScene& prepared, double azimuthOffsetDeg, ShaderFault fault,
+                        bool shadowPassesToo, GpuFrameStats& stats, Technique& technique);
+  FrameBlock frameBlock(const PreparedScene& prepared, const RaycastSetup& setup,
+                        const ShadowState& shadow, double azimuthOffsetDeg) const;
+  void shadowPasses(const ShadowState& shadow, const FrameBlock& block, ShaderFault fault,
+                    GpuFrameStats& stats);
+  void raycastPass(const FrameBlock& block, Technique technique, bool trace, ShaderFault fault);
+  GLuint makeTexture(GLenum target);
+  void ensureTargets(int width, int height);
+
+  GpuOptions options_;
+  std::unique_ptr<GlContext> ctx_;
+  std::map<std::string, std::unique_ptr<GlProgram>> programs_;
+  GLuint vao_ = 0, ubo_ = 0, traceBuffer_ = 0;
+  GLuint volumeTex_ = 0, transferTex_ = 0, skipTex_ = 0, shadowMapTex_ = 0, deepLayersTex_ = 0,
+         deepCountTex_ = 0, shadowVolumeTex_ = 0;
+  GLuint frameFbo_ = 0, mapFbo_ = 0, frameTargets_[3] = {0, 0, 0};
+  int targetWidth_ = 0, targetHeight_ = 0;
+  // What the volume textures hold (re-uploaded when the prepared scene's data changes).
+  const void* uploadedVolume_ = nullptr;
+  const void* uploadedTable_ = nullptr;
+  const void* uploadedSkip_ = nullptr;
+  uint64_t volumeHash_ = 0, tableHash_ = 0, skipHash_ = 0;
+  std::vector<float> readback_;
+};
+
+}  // namespace vs::gpu

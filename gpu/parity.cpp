@@ -1,0 +1,419 @@
+#include "parity.h"
+
+#include <xmmintrin.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <limits>
+
+#include "camera.h"
+#include "error.h"
+#include "gpu_error.h"
+
+namespace vs::gpu {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// The channels held to the colour tolerances (all in [0,1]).
+bool isUnitChannel(const std::string& c) {
+  return c == "R" || c == "G" || c == "B" || c == "A" || c == "opacity" || c == "shadow";
+}
+
+// Techniques whose shadow factor is a count of binary tests (0/1, or k/pcf^2).
+bool thresholdShadow(Technique t) {
+  return t == Technique::RaysOpaque || t == Technique::ShadowMap;
+}
+
+}  // namespace
+
+ScopedFlushDenormals::ScopedFlushDenormals() : saved_(_mm_getcsr()) {
+  _mm_setcsr(saved_ | 0x8040u);  // FTZ (bit 15) and DAZ (bit 6)
+}
+ScopedFlushDenormals::~ScopedFlushDenormals() { _mm_setcsr(saved_); }
+
+ParityTolerance parseParityTolerance(const nlohmann::json& obj, const std::string& file) {
+  if (!obj.is_object()) throw InputError(file, "parity", "expected an object");
+  ParityTolerance t;
+  const std::pair<const char*, double*> keys[] = {{"abs_error", &t.absError},
+                                                  {"max_share_over", &t.maxShareOver},
+                                                  {"max_abs", &t.maxAbs},
+                                                  {"max_mean_abs", &t.maxMeanAbs},
+                                                  {"max_discrete_share", &t.maxDiscreteShare}};
+  for (auto it = obj.begin(); it != obj.end(); ++it) {
+    double* target = nullptr;
+    for (const auto& [k, p] : keys)
+      if (it.key() == k) target = p;
+    if (!target)
+      throw InputError(file, "parity." + it.key(),
+                       "unknown key (abs_error, max_share_over, max_abs, max_mean_abs, "
+                       "max_discrete_share)");
+    if (!it.value().is_number() || !(it.value().get<double>() >= 0.0))
+      throw InputError(file, "parity." + it.key(), "expected a number >= 0");
+    *target = it.value().get<double>();
+  }
+  return t;
+}
+
+ParityTolerance parityToleranceFor(const std::string& scene) {
+  if (scene.rfind("builtin:", 0) == 0) {
+    // The built-in scenes hold to the defaults; a row here is where one would be loosened,
+    // with the measurement that justifies it.
+    return ParityTolerance{};
+  }
+  std::ifstream in(scene);
+  if (!in) throw InputError(scene, "", "cannot open the scene file");
+  nlohmann::json doc = nlohmann::json::parse(in, nullptr, false);
+  if (doc.is_discarded() || !doc.is_object()) throw InputError(scene, "", "not a JSON object");
+  return doc.contains("parity") ? parseParityTolerance(doc["parity"], scene) : ParityTolerance{};
+}
+
+nlohmann::json ParityReport::toJson() const {
+  nlohmann::json ch = nlohmann::json::array();
+  for (const ChannelStats& c : channels)
+    ch.push_back({{"channel", c.name},
+                  {"max_abs", c.maxAbs},
+                  {"mean_abs", c.meanAbs},
+                  {"rmse", c.rmse},
+                  {"psnr_db", std::isinf(c.psnr) ? nlohmann::json("inf") : nlohmann::json(c.psnr)},
+                  {"pixels_over_tolerance", c.over},
+                  {"pixels_differing", c.differing}});
+  nlohmann::json loc = nlohmann::json::array();
+  for (const Localization& l : localized)
+    loc.push_back({{"pixel", {l.px, l.py}},
+                   {"why", l.why},
+                   {"found", l.found},
+                   {"sample", l.sample},
+                   {"stage", l.stage},
+                   {"detail", l.detail}});
+  return {{"width", width},
+          {"height", height},
+          {"pass", pass()},
+          {"failures", failures},
+          {"channels", ch},
+          {"discrete_event_pixels",
+           {{"first_hit", discrete.hit},
+            {"samples", discrete.samples},
+            {"shadow_test", discrete.shadow},
+            {"layers", discrete.layers},
+            {"any", discrete.any}}},
+          {"worst_non_discrete", {{"abs", worstAbs}, {"pixel", {worstX, worstY}}}},
+          {"localized", loc}};
+}
+
+ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityTolerance& tol,
+                           Technique technique) {
+  if (cpu.width != gpu.width || cpu.height != gpu.height || cpu.channels != gpu.channels)
+    throw GpuError("the GPU image's size or channels differ from the reference's");
+  ParityReport r;
+  r.width = cpu.width;
+  r.height = cpu.height;
+  const size_t pixels = size_t(cpu.width) * cpu.height;
+  const int depthC = cpu.channelIndex("depth"), samplesC = cpu.channelIndex("samples"),
+            shadowC = cpu.channelIndex("shadow"), layersC = cpu.channelIndex("layers");
+  // Step 1: the discrete events, per pixel.
+  r.discreteMask.assign(pixels, 0);
+  for (int y = 0; y < cpu.height; ++y)
+    for (int x = 0; x < cpu.width; ++x) {
+      float dc = cpu.at(x, y, depthC), dg = gpu.at(x, y, depthC);
+      bool hit = (dc >= 0) != (dg >= 0) || std::abs(dc - dg) > 1e-4f * std::max(1.0f, std::abs(dc));
+      bool samples = cpu.at(x, y, samplesC) != gpu.at(x, y, samplesC);
+      bool shadow = thresholdShadow(technique) &&
+                    std::abs(cpu.at(x, y, shadowC) - gpu.at(x, y, shadowC)) > 1e-6f;
+      bool layers = cpu.at(x, y, layersC) != gpu.at(x, y, layersC);
+      r.discrete.hit += hit;
+      r.discrete.samples += samples;
+      r.discrete.shadow += shadow;
+      r.discrete.layers += layers;
+      if (hit || samples || shadow || layers) {
+        ++r.discrete.any;
+        r.discreteMask[size_t(y) * cpu.width + x] = 1;
+      }
+    }
+  // Step 2: error statistics per channel, over every pixel.
+  for (size_t c = 0; c < cpu.channels.size(); ++c) {
+    ChannelStats s;
+    s.name = cpu.channels[c];
+    double sum = 0, sumSq = 0;
+    for (int y = 0; y < cpu.height; ++y)
+      for (int x = 0; x < cpu.width; ++x) {
+        float a = cpu.at(x, y, int(c)), b = gpu.at(x, y, int(c));
+        double d = std::abs(double(a) - double(b));
+        if (a != b) ++s.differing;
+        sum += d;
+        sumSq += d * d;
+        s.maxAbs = std::max(s.maxAbs, d);
+        if (d > tol.absError) ++s.over;
+        if (isUnitChannel(s.name) && !r.discreteMask[size_t(y) * cpu.width + x] && d > r.worstAbs) {
+          r.worstAbs = d;
+          r.worstX = x;
+          r.worstY = y;
+        }
+      }
+    s.meanAbs = sum / double(pixels);
+    s.rmse = std::sqrt(sumSq / double(pixels));
+    s.psnr = s.rmse > 0 ? 20.0 * std::log10(1.0 / s.rmse) : std::numeric_limits<double>::infinity();
+    r.channels.push_back(s);
+  }
+  // Step 3: the tolerances.
+  char buf[256];
+  for (const ChannelStats& s : r.channels) {
+    if (!isUnitChannel(s.name)) continue;
+    double share = double(s.over) / double(pixels);
+    if (share > tol.maxShareOver) {
+      std::snprintf(buf, sizeof buf, "%s: %.4f%% of pixels over %.3g (allowed %.4f%%)",
+                    s.name.c_str(), 100 * share, tol.absError, 100 * tol.maxShareOver);
+      r.failures.push_back(buf);
+    }
+    if (s.meanAbs > tol.maxMeanAbs) {
+      std::snprintf(buf, sizeof buf, "%s: mean abs %.3g (allowed %.3g)", s.name.c_str(), s.meanAbs,
+                    tol.maxMeanAbs);
+      r.failures.push_back(buf);
+    }
+  }
+  if (r.worstAbs > tol.maxAbs) {
+    std::snprintf(buf, sizeof buf,
+                  "pixel (%d, %d) differs by %.3g off any discrete event (allowed %.3g)", r.worstX,
+                  r.worstY, r.worstAbs, tol.maxAbs);
+    r.failures.push_back(buf);
+  }
+  double discreteShare = double(r.discrete.any) / double(pixels);
+  if (discreteShare > tol.maxDiscreteShare) {
+    std::snprintf(buf, sizeof buf, "%.4f%% discrete-event pixels (allowed %.4f%%)",
+                  100 * discreteShare, 100 * tol.maxDiscreteShare);
+    r.failures.push_back(buf);
+  }
+  return r;
+}
+
+Image differenceHeatMap(const Image& cpu, const Image& gpu, const ParityReport& report,
+                        double scale) {
+  Image h;
+  h.width = cpu.width;
+  h.height = cpu.height;
+  h.channels = {"R", "G", "B", "A"};
+  h.pixels.assign(size_t(h.width) * h.height * 4, 1.0f);
+  for (int y = 0; y < h.height; ++y)
+    for (int x = 0; x < h.width; ++x) {
+      float* px = &h.at(x, y, 0);
+      if (report.discreteMask[size_t(y) * h.width + x]) {
+        px[0] = 1, px[1] = 0, px[2] = 1;
+        continue;
+      }
+      double d = 0;
+      for (int c = 0; c < 4; ++c)
+        d = std::max(d, double(std::abs(cpu.at(x, y, c) - gpu.at(x, y, c))));
+      float v = float(std::clamp(d / scale, 0.0, 1.0)) * 3.0f;  // black-red-yellow-white
+      px[0] = std::clamp(v, 0.0f, 1.0f);
+      px[1] = std::clamp(v - 1.0f, 0.0f, 1.0f);
+      px[2] = std::clamp(v - 2.0f, 0.0f, 1.0f);
+    }
+  return h;
+}
+
+PixelTrace traceCpuPixel(const PreparedScene& p, const ShadowState& st, double azimuthOffsetDeg,
+                         int px, int py) {
+  const RenderDesc& rd = p.scene.render;
+  const Camera camera =
+      makeCamera(p.scene.camera, p.volume.extentWorld(), rd.width, rd.height, azimuthOffsetDeg);
+  const RaycastSetup s = makeRaycastSetup(p);
+  PixelTrace out;
+  withShadowFunction(st, s, [&](auto shadowFn) {
+    // The shadow callable, wrapped to record the factor of the sample it was called for.
+    float lastShadow = -1;
+    auto recording = [&](vec3 q, int* layers) {
+      Real v = shadowFn(q, layers);
+      lastShadow = float(v);
+      return v;
+    };
+    vec3 o, d;
+    camera.generateRay(px, py, o, d);
+    RayMarch r;
+    beginRay(s, o, d, r);
+    out.hit = r.n > 0;
+    out.tEntry = float(r.tEntry);
+    out.sampleCount = r.n;
+    RayCounters counters;
+    for (bool more = r.i < r.n; more;) {
+      const int i = r.i;
+      const uint64_t evaluated = counters.evaluated;
+      lastShadow = -1;
+      more = marchStep(s, r, counters, recording);
+      if (counters.evaluated == evaluated) continue;  // an empty-space jump
+      // The sample's intermediates, by the same pure functions marchStep called.
+      SampleTrace t;
+      t.i = i;
+      Real tw = r.tEntry + Real(i) * s.stepWorld;
+      vec3 texCoord = s.texFromWorld(r.originWorld + tw * r.dirWorld);
+      Real intensity = sampleVolume(s.volume, texCoord);
+      vec4 rgba = sampleTransfer(s.transfer, intensity);
+      t.t = float(tw);
+      t.intensity = float(intensity);
+      t.rgba = glm::vec4(rgba);
+      t.alpha = rgba.a > Real(0) ? float(correctOpacity(rgba.a, s.stepRatio)) : 0.0f;
+      t.shadow = lastShadow;
+      t.dst = glm::vec4(r.dst);
+      out.samples.push_back(t);
+    }
+  });
+  return out;
+}
+
+PixelTrace toPixelTrace(const GpuTrace& g) {
+  PixelTrace t;
+  t.hit = g.hit;
+  t.tEntry = g.tEntry;
+  t.sampleCount = g.sampleCount;
+  for (const TraceRecord& r : g.records) {
+    SampleTrace s;
+    s.i = int(r.sample.x);
+    s.t = r.sample.y;
+    s.intensity = r.sample.z;
+    s.alpha = r.sample.w;
+    s.rgba = r.rgba;
+    s.shadow = r.shadow.x;
+    s.dst = r.dst;
+    t.samples.push_back(s);
+  }
+  return t;
+}
+
+Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu) {
+  Localization l;
+  char buf[256];
+  auto differs = [](float a, float b, float tol) {
+    return std::abs(a - b) > tol * std::max(1.0f, std::max(std::abs(a), std::abs(b)));
+  };
+  auto differs4 = [&](glm::vec4 a, glm::vec4 b, float tol) {
+    return differs(a.x, b.x, tol) || differs(a.y, b.y, tol) || differs(a.z, b.z, tol) ||
+           differs(a.w, b.w, tol);
+  };
+  auto pair4 = [](glm::vec4 a, glm::vec4 b) {
+    char text[160];
+    std::snprintf(text, sizeof text, "cpu (%.6g %.6g %.6g %.6g), gpu (%.6g %.6g %.6g %.6g)", a.x,
+                  a.y, a.z, a.w, b.x, b.y, b.z, b.w);
+    return std::string(text);
+  };
+  auto found = [&](int sample, const char* stage, const std::string& detail) {
+    l.found = true;
+    l.sample = sample;
+    l.stage = stage;
+    l.detail = detail;
+    return l;
+  };
+  // Float noise: a few ulp of a value in [0,1] (1e-5) and of a world distance (relative 2e-6);
+  // the accumulated colour carries the noise of every sample before it (1e-4).
+  if (cpu.hit != gpu.hit || cpu.sampleCount != gpu.sampleCount ||
+      differs(cpu.tEntry, gpu.tEntry, 2e-6f)) {
+    std::snprintf(buf, sizeof buf, "cpu hit %d tEntry %.9g n %d, gpu hit %d tEntry %.9g n %d",
+                  int(cpu.hit), cpu.tEntry, cpu.sampleCount, int(gpu.hit), gpu.tEntry,
+                  gpu.sampleCount);
+    return found(-1, "entry point", buf);
+  }
+  const size_t n = std::min(cpu.samples.size(), gpu.samples.size());
+  for (size_t k = 0; k < n; ++k) {
+    const SampleTrace &a = cpu.samples[k], &b = gpu.samples[k];
+    if (a.i != b.i) {
+      std::snprintf(buf, sizeof buf, "next evaluated sample: cpu %d, gpu %d", a.i, b.i);
+      return found(std::min(a.i, b.i), "empty-space skipping", buf);
+    }
+    if (differs(a.t, b.t, 2e-6f)) {
+      std::snprintf(buf, sizeof buf, "t: cpu %.9g, gpu %.9g", a.t, b.t);
+      return found(a.i, "entry point", buf);
+    }
+    if (differs(a.intensity, b.intensity, 1e-5f)) {
+      std::snprintf(buf, sizeof buf, "field value: cpu %.9g, gpu %.9g", a.intensity, b.intensity);
+      return found(a.i, "field value", buf);
+    }
+    if (differs4(a.rgba, b.rgba, 1e-5f))
+      return found(a.i, "transfer function", "rgba: " + pair4(a.rgba, b.rgba));
+    if (differs(a.alpha, b.alpha, 1e-5f)) {
+      std::snprintf(buf, sizeof buf, "alpha: cpu %.9g, gpu %.9g (tf alpha %.9g)", a.alpha, b.alpha,
+                    a.rgba.a);
+      return found(a.i, "opacity correction", buf);
+    }
+    if (differs(a.shadow, b.shadow, 1e-5f)) {
+      std::snprintf(buf, sizeof buf, "shadow factor: cpu %.9g, gpu %.9g", a.shadow, b.shadow);
+      return found(a.i, "shadow lookup", buf);
+    }
+    if (differs4(a.dst, b.dst, 1e-4f))
+      return found(a.i, "compositing", "dst: " + pair4(a.dst, b.dst));
+  }
+  if (cpu.samples.size() != gpu.samples.size()) {
+    const auto& longer = cpu.samples.size() > n ? cpu.samples : gpu.samples;
+    std::snprintf(buf, sizeof buf, "cpu evaluates %zu samples, gpu %zu", cpu.samples.size(),
+                  gpu.samples.size());
+    return found(longer[n].i, "termination", buf);
+  }
+  l.detail = "no per-sample difference beyond float noise";
+  return l;
+}
+
+ParityRun runParity(const PreparedScene& p, GpuRenderer& gpu, const ParityTolerance& tol,
+                    int localizeCount, ShaderFault fault) {
+  ParityRun run;
+  ScopedFlushDenormals ftz;
+  // Step 1: the reference.
+  std::shared_ptr<ShadowState> cpuShadow;
+  try {
+    auto t0 = Clock::now();
+    RenderOptions opt;
+    RenderStats st;
+    renderFrameInto(p, opt, run.cpu, st);
+    run.cpuMs = msSince(t0);
+    cpuShadow = buildShadowState(p, makeRaycastSetup(p), ShadowMode::Discrete);
+  } catch (const InputError&) {
+    throw;
+  } catch (const std::exception& e) {
+    throw ReferenceError(e.what());
+  }
+  // Step 2: the GPU path.
+  auto t1 = Clock::now();
+  GpuFrameStats gst;
+  gpu.renderFrame(p, 0.0, run.gpu, gst, fault);
+  run.gpuMs = msSince(t1);
+  // Step 3: compare, then localize the worst pixels: the largest colour difference off the
+  // discrete events, then discrete-event pixels by their colour difference.
+  const Technique technique = cpuShadow->technique;
+  run.report = compareImages(run.cpu, run.gpu, tol, technique);
+  std::vector<std::pair<int, int>> picks;
+  std::vector<std::string> why;
+  if (run.report.worstAbs > 0) {
+    picks.push_back({run.report.worstX, run.report.worstY});
+    why.push_back("largest colour difference off the discrete events");
+  }
+  std::vector<std::pair<double, size_t>> discrete;
+  for (size_t i = 0; i < run.report.discreteMask.size(); ++i)
+    if (run.report.discreteMask[i]) {
+      int x = int(i % size_t(run.cpu.width)), y = int(i / size_t(run.cpu.width));
+      double d = 0;
+      for (int c = 0; c < 4; ++c)
+        d = std::max(d, double(std::abs(run.cpu.at(x, y, c) - run.gpu.at(x, y, c))));
+      discrete.push_back({-d, i});
+    }
+  std::sort(discrete.begin(), discrete.end());
+  for (const auto& [negD, i] : discrete) {
+    if (int(picks.size()) >= localizeCount) break;
+    picks.push_back({int(i % size_t(run.cpu.width)), int(i / size_t(run.cpu.width))});
+    why.push_back("discrete event");
+  }
+  if (int(picks.size()) > localizeCount) picks.resize(size_t(std::max(localizeCount, 0)));
+  for (size_t k = 0; k < picks.size(); ++k) {
+    auto [x, y] = picks[k];
+    PixelTrace c = traceCpuPixel(p, *cpuShadow, 0.0, x, y);
+    PixelTrace g = toPixelTrace(gpu.tracePixel(p, 0.0, x, y, fault, true));
+    Localization l = compareTraces(c, g);
+    l.px = x;
+    l.py = y;
+    l.why = why[k];
+    run.report.localized.push_back(l);
+  }
+  return run;
+}
+
+}  // namespace vs::gpu

@@ -1,0 +1,126 @@
+// @brief The per-pixel parity oracle: the CPU reference (discrete mode) against the GPU path,
+// channel by channel, with the pixels where a discrete event differs (first hit, termination
+// step, an opaque shadow test, deep-shadow layers) counted apart, and for the worst pixels the
+// first sample and stage where the two traces part (entry point, empty-space skipping, field
+// value, transfer function, opacity correction, shadow lookup, compositing, termination).
+//
+// @warning A bug shared by both twins is invisible here: keep the closed-form and convergence
+// tests of the reference beside this check.
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "gpu_renderer.h"
+
+namespace vs::gpu {
+
+// Tolerances: data beside the scene (its `parity` object) or the built-in table.
+struct ParityTolerance {
+  double absError = 1e-3;           // `abs_error`: a value differing by more is over tolerance
+  double maxShareOver = 0.0005;     // `max_share_over`: share of pixels over it (0.05%)
+  double maxAbs = 1.0 / 255.0;      // `max_abs`: no pixel over this unless a discrete event
+  double maxMeanAbs = 1e-4;         // `max_mean_abs`: mean abs difference of a channel
+  double maxDiscreteShare = 0.001;  // `max_discrete_share`: discrete-event pixels (0.1%)
+};
+// Reads a `parity` object strictly (unknown keys are errors naming `file`).
+ParityTolerance parseParityTolerance(const nlohmann::json& obj, const std::string& file);
+// The tolerance of `builtin:<name>` (the table) or of a scene file (its `parity` object, else
+// the defaults).
+ParityTolerance parityToleranceFor(const std::string& sceneNameOrPath);
+
+struct ChannelStats {
+  std::string name;
+  double maxAbs = 0, meanAbs = 0, rmse = 0, psnr = 0;  // psnr in dB for peak 1; inf: identical
+  size_t over = 0;                                     // pixels with abs error > absError
+  size_t differing = 0;                                // pixels not bitwise equal
+};
+
+struct DiscreteCounts {
+  size_t hit = 0;      // first hit (depth channel) differs
+  size_t samples = 0;  // termination step (samples channel) differs
+  size_t shadow = 0;   // an opaque technique's 0/1 (or PCF count) shadow test differs
+  size_t layers = 0;   // deep shadow map layers differ
+  size_t any = 0;      // pixels with at least one of these
+};
+
+// One sample of a pixel's march, as the CPU or the GPU trace records it.
+struct SampleTrace {
+  int i = 0;
+  float t = 0, intensity = 0, alpha = 0, shadow = -1;
+  glm::vec4 rgba{0}, dst{0};
+};
+struct PixelTrace {
+  bool hit = false;
+  float tEntry = 0;
+  int sampleCount = 0;
+  std::vector<SampleTrace> samples;  // evaluated samples only (empty-space jumps left out)
+};
+
+struct Localization {
+  int px = 0, py = 0;
+  std::string why;     // "largest colour difference", "discrete event: samples", ...
+  bool found = false;  // a per-sample difference beyond float noise was found
+  int sample = -1;     // its sample index (-1: before the first sample)
+  std::string stage;   // entry point | empty-space skipping | field value | transfer function |
+                       // opacity correction | shadow lookup | compositing | termination
+  std::string detail;  // the two values
+};
+
+struct ParityReport {
+  int width = 0, height = 0;
+  std::vector<ChannelStats> channels;
+  DiscreteCounts discrete;
+  std::vector<uint8_t> discreteMask;  // per pixel, 1: a discrete event differs
+  double worstAbs = 0;                // largest colour difference off the discrete pixels
+  int worstX = -1, worstY = -1;
+  std::vector<std::string> failures;  // empty: within tolerance
+  std::vector<Localization> localized;
+  bool pass() const { return failures.empty(); }
+  nlohmann::json toJson() const;
+};
+
+ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityTolerance& tol,
+                           Technique technique);
+// Per pixel: black (equal) -> red -> yellow -> white at `scale` of colour difference;
+// discrete-event pixels magenta.
+Image differenceHeatMap(const Image& cpu, const Image& gpu, const ParityReport& report,
+                        double scale);
+
+// The CPU's march of pixel (px, py), recorded sample by sample through the reference's own
+// beginRay / marchStep (nothing re-implemented: each record is read off the ray's state).
+PixelTrace traceCpuPixel(const PreparedScene& prepared, const ShadowState& shadow,
+                         double azimuthOffsetDeg, int px, int py);
+PixelTrace toPixelTrace(const GpuTrace& gpu);
+// The first sample and stage where two traces differ beyond float noise.
+Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu);
+
+// Flushes denormals (FTZ and DAZ in MXCSR) on this thread while it lives, as llvmpipe runs its
+// shaders; TBB arenas created meanwhile capture the setting for their worker threads.
+class ScopedFlushDenormals {
+ public:
+  ScopedFlushDenormals();
+  ~ScopedFlushDenormals();
+
+ private:
+  unsigned saved_;
+};
+
+// The CPU reference failed while rendering the scene (a GPU failure is a GpuError).
+class ReferenceError : public std::runtime_error {
+ public:
+  explicit ReferenceError(const std::string& message) : std::runtime_error(message) {}
+};
+
+struct ParityRun {
+  Image cpu, gpu;
+  ParityReport report;
+  double cpuMs = 0, gpuMs = 0;
+};
+// Renders the scene both ways, compares, and localizes up to `localizeCount` worst pixels.
+// Throws GpuError when the GPU path fails, ReferenceError when the CPU render does.
+ParityRun runParity(const PreparedScene& prepared, GpuRenderer& gpu, const ParityTolerance& tol,
+                    int localizeCount, ShaderFault fault = ShaderFault::None);
+
+}  // namespace vs::gpu

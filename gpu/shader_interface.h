@@ -1,0 +1,107 @@
+// @brief Everything the C++ side and the shaders share: the std140 uniform block of a frame and
+// the constants of the reference math. Both are written once, here: the GLSL block declaration
+// and the constants' `const` lines are generated from these lists into every program's preamble
+// (see shader_sources.cpp), and linking a program checks that the GL-reported block size and
+// member offsets equal the C++ ones (gl_program.cpp), naming the member otherwise.
+//
+// @warning Every member is a vec4, ivec4 or mat4, so std140 adds no padding and the C++ layout
+// is the GLSL one; a scalar or vec3 member would break that (the static_asserts catch it).
+#pragma once
+
+#include <cstddef>
+#include <glm/glm.hpp>
+#include <limits>
+
+#include "deep_shadow_map.h"
+#include "raycaster.h"
+#include "shadow_map.h"
+
+namespace vs::gpu {
+
+// X(C++ type, GLSL type, member): the block `Frame` (binding 0), per frame.
+#define VS_FRAME_BLOCK(X)                                                                \
+  /* The volume and its box (RaycastSetup). */                                           \
+  X(glm::vec4, vec4, boxMinWorld)    /* xyz */                                           \
+  X(glm::vec4, vec4, boxMaxWorld)    /* xyz */                                           \
+  X(glm::vec4, vec4, invExtentWorld) /* xyz */                                           \
+  X(glm::vec4, vec4, spacingWorld)   /* xyz */                                           \
+  X(glm::vec4, vec4, dimsReal)       /* xyz: dims as float */                            \
+  X(glm::ivec4, ivec4, dims)         /* xyz: volume dims, w: transfer table size */      \
+  X(glm::vec4, vec4, march)          /* x: stepWorld, y: stepRatio, z: termination */    \
+  X(glm::vec4, vec4, phong)          /* ambient, diffuse, specular, shininess */         \
+  X(glm::ivec4, ivec4, flags)        /* x: phong on, y: light directional, z: skip on */ \
+  X(glm::vec4, vec4, toLightWorld)   /* xyz */                                           \
+  X(glm::vec4, vec4, lightPositionWorld)                                                 \
+  X(glm::vec4, vec4, lightRadiance)                                                      \
+  X(glm::vec4, vec4, background) /* premultiplied */                                     \
+  /* The camera (Camera::generateRay) and the box's raster transform. */                 \
+  X(glm::vec4, vec4, eyeWorld)                                                           \
+  X(glm::vec4, vec4, forwardWorld)                                                       \
+  X(glm::vec4, vec4, rightWorld)                                                         \
+  X(glm::vec4, vec4, upWorld)                                                            \
+  X(glm::vec4, vec4, cameraParams) /* tanHalfFovY, halfWidth, halfHeight */              \
+  X(glm::ivec4, ivec4, viewport)   /* width, height, orthographic, - */                  \
+  X(glm::ivec4, ivec4, tracePixel) /* xy: the traced pixel (trace variant) */            \
+  X(glm::mat4, mat4, clipFromWorld)                                                      \
+  /* Empty-space skipping (EmptySpaceGrid). */                                           \
+  X(glm::ivec4, ivec4, skipBlocks) /* xyz: blocks, w: block size */                      \
+  X(glm::vec4, vec4, skipParams)   /* x: invBlockSize */                                 \
+  /* Light space (LightSpace). */                                                        \
+  X(glm::vec4, vec4, lsCentreWorld)                                                      \
+  X(glm::vec4, vec4, lsRightWorld)                                                       \
+  X(glm::vec4, vec4, lsUpWorld)                                                          \
+  X(glm::vec4, vec4, lsForwardWorld)                                                     \
+  X(glm::vec4, vec4, lsToLightWorld)                                                     \
+  X(glm::vec4, vec4, lsPositionWorld)                                                    \
+  X(glm::vec4, vec4, lsParams)  /* x: radius, y: tanHalfAngle */                         \
+  X(glm::ivec4, ivec4, lsFlags) /* x: directional */                                     \
+  /* The technique (FeelerSetup, DeepShadowParams, ShadowState). */                      \
+  X(glm::vec4, vec4, feeler)            /* offsetWorld, stepWorld, stepRatio, tau */     \
+  X(glm::vec4, vec4, technique)         /* x: biasWorld, y: epsilon */                   \
+  X(glm::ivec4, ivec4, mapRes)          /* xy: map texels, z: pcf, w: layers */          \
+  X(glm::ivec4, ivec4, deepParams)      /* x: maxSegmentSamples */                       \
+  X(glm::ivec4, ivec4, shadowVolumeRes) /* xyz */
+
+struct FrameBlock {
+#define VS_BLOCK_MEMBER(ctype, gltype, name) ctype name{};
+  VS_FRAME_BLOCK(VS_BLOCK_MEMBER)
+#undef VS_BLOCK_MEMBER
+};
+
+// std140: every member starts on a 16-byte boundary and the block is a whole number of vec4s.
+#define VS_BLOCK_ALIGNED(ctype, gltype, name)                            \
+  static_assert(offsetof(FrameBlock, name) % 16 == 0, "std140: " #name); \
+  static_assert(sizeof(ctype) % 16 == 0, "std140: " #name " must be vec4-sized");
+VS_FRAME_BLOCK(VS_BLOCK_ALIGNED)
+#undef VS_BLOCK_ALIGNED
+static_assert(sizeof(FrameBlock) == 35 * 16 + 64, "FrameBlock: 35 vec4-sized members, one mat4");
+static_assert(std::is_standard_layout_v<FrameBlock>);
+
+// The constants of the reference the shaders use, with their C++ values: X(GLSL type, name,
+// value). Written into the preamble with 9 significant digits, which round-trips a float.
+#define VS_SHADER_CONSTANTS(X)                                                 \
+  X(float, kSampleCountEpsilon, float(vs::kSampleCountEpsilon))                \
+  X(float, kMinGradientMagnitude, float(vs::kMinGradientMagnitude))            \
+  X(float, kNoHit, vs::kNoHit)                                                 \
+  X(float, kTinyDirection, 1e-20f) /* intersectBox: |dir| below: huge 1/dir */ \
+  X(float, kHugeReciprocal, 1e20f)                                             \
+  X(float, kFar, 1e30f) /* blockExit, slope windows: "no limit" */             \
+  X(int, kMaxDeepLayers, kMaxGpuDeepLayers)
+
+// The deep shadow map's render targets hold two (distance, alpha) layers each, four targets.
+constexpr int kMaxGpuDeepLayers = 8;
+
+// Per-pixel trace records of the trace variant (parity localization), std430.
+struct TraceHeader {
+  glm::vec4 ray;     // tEntry, sample count n, hit (1: the box was hit), records written
+  glm::vec4 unused;  // keeps the records 16-byte aligned
+};
+struct TraceRecord {
+  glm::vec4 sample;  // i, t, field value, opacity-corrected alpha (0 when rgba.a <= 0)
+  glm::vec4 rgba;    // transfer function
+  glm::vec4 shadow;  // x: shadow factor (-1: not evaluated)
+  glm::vec4 dst;     // accumulated colour after the sample
+};
+constexpr int kMaxTraceRecords = 8192;
+
+}  // namespace vs::gpu

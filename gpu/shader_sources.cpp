@@ -1,0 +1,182 @@
+#include "shader_sources.h"
+
+#include <cctype>
+#include <cstdio>
+#include <regex>
+
+#include "scene.h"
+#include "shader_interface.h"
+
+namespace vs::gpu {
+namespace {
+
+// The files a stage reads, in order. The technique and pass files are all included: the
+// defines of the preamble select what each pass compiles.
+std::vector<std::string> stageFiles(ShaderPass pass, ShaderStage stage) {
+  if (stage == ShaderStage::Vertex)
+    return {pass == ShaderPass::Raycast ? "box.vert.glsl" : "fullscreen.vert.glsl"};
+  return {"common.glsl",          "light_space.glsl",   "shadow_rays.glsl", "shadow_map.glsl",
+          "deep_shadow_map.glsl", "shadow_volume.glsl", "raycaster.glsl"};
+}
+
+int fileNumber(const std::string& name) {
+  const auto& files = shaderFiles();
+  for (size_t i = 0; i < files.size(); ++i)
+    if (name == files[i].name) return int(i) + 1;
+  return 0;
+}
+
+std::string formatConstant(const char* type, const char* name, double value, bool isInt) {
+  char buf[160];
+  if (isInt)
+    std::snprintf(buf, sizeof buf, "const %s %s = %d;\n", type, name, int(value));
+  else
+    std::snprintf(buf, sizeof buf, "const %s %s = %.9g;\n", type, name, value);
+  return buf;
+}
+
+const char* passDefine(ShaderPass p) {
+  switch (p) {
+    case ShaderPass::Raycast:
+      return "VS_PASS_RAYCAST";
+    case ShaderPass::ShadowMap:
+      return "VS_PASS_SHADOW_MAP";
+    case ShaderPass::DeepShadowMap:
+      return "VS_PASS_DEEP_SHADOW_MAP";
+    case ShaderPass::ShadowVolume:
+      return "VS_PASS_SHADOW_VOLUME";
+  }
+  return "";
+}
+
+const char* faultDefine(ShaderFault f) {
+  switch (f) {
+    case ShaderFault::None:
+      return nullptr;
+    case ShaderFault::NoOpacityCorrection:
+      return "VS_FAULT_NO_OPACITY_CORRECTION";
+    case ShaderFault::DeepShadowLayerOffByOne:
+      return "VS_FAULT_DEEP_SHADOW_LAYER_OFF_BY_ONE";
+    case ShaderFault::PcfShifted:
+      return "VS_FAULT_PCF_SHIFTED";
+  }
+  return nullptr;
+}
+
+std::string preamble(const ProgramVariant& v, ShaderStage stage) {
+  std::string s = "#version 450 core\n";
+  if (stage != ShaderStage::Vertex) s += "precision highp float;\nprecision highp int;\n";
+  s += std::string("#define ") + passDefine(v.pass) + "\n";
+  if (stage == ShaderStage::Compute) s += "#define VS_STAGE_COMPUTE\n";
+  // Techniques by number; the enum's values, so a new technique cannot desynchronize them.
+
+  for (const std::string& name : knownTechniques()) {
+    std::string macro = name;
+    for (char& c : macro) c = c == '-' ? '_' : char(std::toupper(static_cast<unsigned char>(c)));
+    s += "#define VS_T_" + macro + " " + std::to_string(int(parseTechniqueName(name))) + "\n";
+  }
+  s += "#define VS_TECHNIQUE " + std::to_string(int(v.technique)) + "\n";
+  if (v.trace) s += "#define VS_TRACE\n";
+  if (const char* f = faultDefine(v.fault)) s += std::string("#define ") + f + "\n";
+  s += "#define VS_MAX_TRACE_RECORDS " + std::to_string(kMaxTraceRecords) + "\n";
+  // The shared constants, with the C++ values.
+#define VS_CONSTANT(type, name, value) \
+  s += formatConstant(#type, #name, double(value), std::string(#type) == "int");
+  VS_SHADER_CONSTANTS(VS_CONSTANT)
+#undef VS_CONSTANT
+  // The uniform block, generated from the C++ struct's member list.
+  s += "layout(std140, binding = 0) uniform Frame {\n";
+#define VS_BLOCK_DECL(ctype, gltype, name) s += "  " #gltype " " #name ";\n";
+  VS_FRAME_BLOCK(VS_BLOCK_DECL)
+#undef VS_BLOCK_DECL
+  s += "};\n";
+  return s;
+}
+
+}  // namespace
+
+std::string techniqueName(Technique t) {
+  for (const std::string& name : knownTechniques())
+    if (parseTechniqueName(name) == t) return name;
+  return "?";
+}
+
+std::vector<ShaderStage> passStages(ShaderPass pass) {
+  if (pass == ShaderPass::ShadowVolume) return {ShaderStage::Compute};
+  return {ShaderStage::Vertex, ShaderStage::Fragment};
+}
+
+std::string assembleStage(const ProgramVariant& v, ShaderStage stage) {
+  std::string s = preamble(v, stage);
+  for (const std::string& name : stageFiles(v.pass, stage)) {
+    int n = fileNumber(name);
+    s += "#line 1 " + std::to_string(n) + "\n";
+    s += shaderFiles()[size_t(n - 1)].text;
+    s += "\n";
+  }
+  return s;
+}
+
+std::string variantName(const ProgramVariant& v) {
+  std::string s;
+  switch (v.pass) {
+    case ShaderPass::Raycast:
+      s = "raycast";
+      break;
+    case ShaderPass::ShadowMap:
+      s = "shadow-map-pass";
+      break;
+    case ShaderPass::DeepShadowMap:
+      s = "deep-shadow-map-pass";
+      break;
+    case ShaderPass::ShadowVolume:
+      s = "shadow-volume-pass";
+      break;
+  }
+
+  if (v.pass == ShaderPass::Raycast || v.pass == ShaderPass::ShadowVolume)
+    s += "." + techniqueName(v.technique);
+  if (v.trace) s += ".trace";
+  if (const char* f = faultDefine(v.fault)) s += std::string(".") + f;
+  return s;
+}
+
+std::vector<ProgramVariant> allVariants() {
+  std::vector<ProgramVariant> out;
+  for (const std::string& name : knownTechniques()) {
+    Technique tech = parseTechniqueName(name);
+    out.push_back({ShaderPass::Raycast, tech, false, ShaderFault::None});
+    out.push_back({ShaderPass::Raycast, tech, true, ShaderFault::None});
+    if (isCached(tech)) out.push_back({ShaderPass::ShadowVolume, tech, false, ShaderFault::None});
+  }
+  out.push_back({ShaderPass::ShadowMap, Technique::ShadowMap, false, ShaderFault::None});
+  out.push_back({ShaderPass::DeepShadowMap, Technique::DeepShadowMap, false, ShaderFault::None});
+  out.push_back({ShaderPass::Raycast, Technique::Rays, true, ShaderFault::NoOpacityCorrection});
+  out.push_back(
+      {ShaderPass::Raycast, Technique::DeepShadowMap, true, ShaderFault::DeepShadowLayerOffByOne});
+  out.push_back({ShaderPass::Raycast, Technique::ShadowMap, true, ShaderFault::PcfShifted});
+  return out;
+}
+
+std::string rewriteShaderLog(const std::string& log) {
+  static const std::regex ref(R"((^|[\s(])(\d+):(\d+)(\(\d+\))?)");
+  std::string out;
+  auto begin = std::sregex_iterator(log.begin(), log.end(), ref);
+  size_t last = 0;
+  const auto& files = shaderFiles();
+  for (auto it = begin; it != std::sregex_iterator(); ++it) {
+    const std::smatch& m = *it;
+    out.append(log, last, size_t(m.position(0)) - last);
+    int n = std::stoi(m[2].str());
+    std::string file = n == 0 ? "<preamble>"
+                       : n <= int(files.size())
+                           ? "shaders/" + std::string(files[size_t(n - 1)].name)
+                           : "<source " + m[2].str() + ">";
+    out += m[1].str() + file + ":" + m[3].str() + m[4].str();
+    last = size_t(m.position(0) + m.length(0));
+  }
+  out.append(log, last, std::string::npos);
+  return out;
+}
+
+}  // namespace vs::gpu

@@ -1,0 +1,58 @@
+// @brief The embedded shaders and the assembly of a program stage from them: a generated
+// preamble (version, pass and technique defines, the shared constants and the uniform block of
+// shader_interface.h), then the shader files, each after a `#line 1 N` directive. N - 1 indexes
+// shaderFiles(), so rewriteShaderLog() turns a compiler's "N:line" back into
+// "shaders/<file>.glsl:line".
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "shadow_technique.h"
+
+namespace vs::gpu {
+
+struct ShaderFile {
+  const char* name;  // file name under shaders/
+  const char* text;
+};
+// Generated at build time from shaders/*.glsl (gpu/embed_shaders.cmake).
+const std::vector<ShaderFile>& shaderFiles();
+
+enum class ShaderStage { Vertex, Fragment, Compute };
+// The passes of a frame: light-space map passes, the shadow-volume fill, the raycast.
+enum class ShaderPass { Raycast, ShadowMap, DeepShadowMap, ShadowVolume };
+
+// Deliberately wrong variants, compiled only when a test asks, to show the parity oracle
+// catches each kind of error and names its stage.
+enum class ShaderFault {
+  None,
+  NoOpacityCorrection,      // alpha used as is, not corrected for the step
+  DeepShadowLayerOffByOne,  // the lookup reads the polyline one vertex late
+  PcfShifted                // the PCF kernel one texel off in x
+};
+
+struct ProgramVariant {
+  ShaderPass pass = ShaderPass::Raycast;
+  Technique technique = Technique::None;
+  bool trace = false;  // the raycast writes one pixel's per-sample trace into an SSBO
+  ShaderFault fault = ShaderFault::None;
+  bool r16fVolume = false;  // recorded in the name only: the texture format is not the shader's
+};
+
+// The source of one stage of a variant's program.
+std::string assembleStage(const ProgramVariant& v, ShaderStage stage);
+// The stages a pass has: vertex + fragment, or compute.
+std::vector<ShaderStage> passStages(ShaderPass pass);
+// The scene name of a technique ("deep-shadow-map").
+std::string techniqueName(Technique t);
+// A readable name: "raycast.deep-shadow-map.trace", "shadow-map-pass".
+std::string variantName(const ProgramVariant& v);
+// Every variant a frame of some technique uses (what the compile tests go through).
+std::vector<ProgramVariant> allVariants();
+
+// Rewrites "N:line" source references of a GLSL compiler log (Mesa's "N:L(C):", glslang's
+// "ERROR: N:L:") into "shaders/<file>.glsl:L"; source 0 is "<preamble>".
+std::string rewriteShaderLog(const std::string& log);
+
+}  // namespace vs::gpu

@@ -1,0 +1,157 @@
+// @brief The per-sample math of the raycaster, the twin of reference/common.h: texture
+// sampling, transfer function, opacity correction, gradient, Phong shading, compositing, and
+// the box test. Same names, same operation order, lerp spelled out as a + t * (b - a).
+//
+// The texture reads are explicit texelFetch() calls with the trilinear weights computed here,
+// exactly as sampleVolume() computes them, so the GPU's filtering hardware (8-bit weights on
+// many GPUs) never enters the result. dot/length/normalize are spelled out in glm's order.
+// @warning Results are only as close to the CPU as the driver's exp2/log2/pow and division:
+// see the README's list of the remaining differences.
+
+// The textures of the frame (bindings fixed in gpu/gpu_renderer.cpp).
+layout(binding = 0) uniform sampler3D uVolume;     // R32F (or R16F) intensities
+layout(binding = 1) uniform sampler1D uTransfer;   // RGBA32F table
+layout(binding = 2) uniform usampler3D uSkip;      // R8UI: 1 where a block is empty
+
+float lerp(float a, float b, float t) { return a + t * (b - a); }
+vec4 lerp(vec4 a, vec4 b, float t) { return a + t * (b - a); }
+
+// glm::dot, glm::length, glm::normalize (v * (1 / sqrt(dot(v, v)))), in glm's operation order.
+float dot3(vec3 a, vec3 b) {
+  vec3 t = a * b;
+  return t.x + t.y + t.z;
+}
+float length3(vec3 v) { return sqrt(dot3(v, v)); }
+vec3 normalize3(vec3 v) { return v * (1.0 / sqrt(dot3(v, v))); }
+
+// RaycastSetup::texFromWorld.
+vec3 texFromWorld(vec3 pWorld) { return (pWorld - boxMinWorld.xyz) * invExtentWorld.xyz; }
+
+// Samples t0 + i * dt in [tEntry, tExit) (reference/raycaster.h).
+int sampleCount(float tEntry, float tExit, float dt) {
+  return int(ceil((tExit - tEntry) / dt - kSampleCountEpsilon));
+}
+
+// Trilinear interpolation at `texCoord` in [0,1]^3; texel (i,j,k) sits at ((i,j,k)+0.5)/dims.
+// Outside the box the edge texels repeat (GL_CLAMP_TO_EDGE).
+float sampleVolume(sampler3D tex, ivec3 dims, vec3 size, vec3 texCoord) {
+  // Step 1: continuous texel coordinate, texel centres at integers.
+  vec3 u = texCoord * size - 0.5;
+  vec3 base = floor(u);
+  vec3 f = u - base;
+  int x0 = int(base.x), y0 = int(base.y), z0 = int(base.z);
+  // Step 2: clamp the 2x2x2 footprint to the texture.
+  int x1 = clamp(x0 + 1, 0, dims.x - 1), y1 = clamp(y0 + 1, 0, dims.y - 1),
+      z1 = clamp(z0 + 1, 0, dims.z - 1);
+  x0 = clamp(x0, 0, dims.x - 1);
+  y0 = clamp(y0, 0, dims.y - 1);
+  z0 = clamp(z0, 0, dims.z - 1);
+  // Step 3: lerp along x, then y, then z.
+  float c00 = lerp(texelFetch(tex, ivec3(x0, y0, z0), 0).r, texelFetch(tex, ivec3(x1, y0, z0), 0).r, f.x);
+  float c10 = lerp(texelFetch(tex, ivec3(x0, y1, z0), 0).r, texelFetch(tex, ivec3(x1, y1, z0), 0).r, f.x);
+  float c01 = lerp(texelFetch(tex, ivec3(x0, y0, z1), 0).r, texelFetch(tex, ivec3(x1, y0, z1), 0).r, f.x);
+  float c11 = lerp(texelFetch(tex, ivec3(x0, y1, z1), 0).r, texelFetch(tex, ivec3(x1, y1, z1), 0).r, f.x);
+  float c0 = lerp(c00, c10, f.y);
+  float c1 = lerp(c01, c11, f.y);
+  return lerp(c0, c1, f.z);
+}
+
+// Linear filtering between table entries at entry centres, clamp-to-edge.
+vec4 sampleTransfer(float intensity) {
+  int size = dims.w;
+  float u = intensity * float(size) - 0.5;
+  float base = floor(u);
+  float f = u - base;
+  int j0 = clamp(int(base), 0, size - 1);
+  int j1 = clamp(int(base) + 1, 0, size - 1);
+  return lerp(texelFetch(uTransfer, j0, 0), texelFetch(uTransfer, j1, 0), f);
+}
+
+// Opacity correction for a step of `stepRatio` reference steps: 1 - (1 - alpha)^stepRatio,
+// with exp2/log2. The CPU relies on log2(0) = -inf for alpha = 1; GLSL leaves log2(0)
+// undefined, so that case returns the CPU's exact result, 1, explicitly.
+float correctOpacity(float alpha, float stepRatio) {
+  if (alpha >= 1.0) return 1.0;
+  return 1.0 - exp2(stepRatio * log2(1.0 - alpha));
+}
+
+// One 2x2x2 cell of the gradient footprint (the `cell` lambda of gradientWorld).
+float gradientCell(sampler3D tex, ivec4 ox, ivec4 oy, ivec4 oz, vec3 f, int i, int j, int k) {
+  float c00 = lerp(texelFetch(tex, ivec3(ox[i], oy[j], oz[k]), 0).r,
+                   texelFetch(tex, ivec3(ox[i + 1], oy[j], oz[k]), 0).r, f.x);
+  float c10 = lerp(texelFetch(tex, ivec3(ox[i], oy[j + 1], oz[k]), 0).r,
+                   texelFetch(tex, ivec3(ox[i + 1], oy[j + 1], oz[k]), 0).r, f.x);
+  float c01 = lerp(texelFetch(tex, ivec3(ox[i], oy[j], oz[k + 1]), 0).r,
+                   texelFetch(tex, ivec3(ox[i + 1], oy[j], oz[k + 1]), 0).r, f.x);
+  float c11 = lerp(texelFetch(tex, ivec3(ox[i], oy[j + 1], oz[k + 1]), 0).r,
+                   texelFetch(tex, ivec3(ox[i + 1], oy[j + 1], oz[k + 1]), 0).r, f.x);
+  return lerp(lerp(c00, c10, f.y), lerp(c01, c11, f.y), f.z);
+}
+
+// Gradient of the interpolated field by central differences one texel apart, in intensity per
+// world unit, from the 4x4x4 footprint around the sample (32 distinct texels).
+vec3 gradientWorld(sampler3D tex, ivec3 dims, vec3 size, vec3 texCoord, vec3 spacingWorld) {
+  vec3 u = texCoord * size - 0.5;
+  vec3 base = floor(u);
+  vec3 f = u - base;
+  // Step 1: clamped texel offsets of the footprint, base - 1 .. base + 2 on each axis.
+  ivec4 ox, oy, oz;
+  for (int k = 0; k < 4; ++k) {
+    ox[k] = clamp(int(base.x) - 1 + k, 0, dims.x - 1);
+    oy[k] = clamp(int(base.y) - 1 + k, 0, dims.y - 1);
+    oz[k] = clamp(int(base.z) - 1 + k, 0, dims.z - 1);
+  }
+  // Step 2: trilinear interpolation of the 2x2x2 cell with corner (i,j,k) of the footprint.
+  // Step 3: central differences.
+  vec3 g = vec3(gradientCell(tex, ox, oy, oz, f, 2, 1, 1) - gradientCell(tex, ox, oy, oz, f, 0, 1, 1),
+                gradientCell(tex, ox, oy, oz, f, 1, 2, 1) - gradientCell(tex, ox, oy, oz, f, 1, 0, 1),
+                gradientCell(tex, ox, oy, oz, f, 1, 1, 2) - gradientCell(tex, ox, oy, oz, f, 1, 1, 0));
+  return g / (2.0 * spacingWorld);
+}
+
+// Phong: ambient is never shadowed; `shadow` in [0,1] scales diffuse and specular.
+vec3 shadePhong(vec3 albedo, vec3 gradient, vec3 toLight, vec3 toEye, vec3 lightRadiance,
+                float shadow) {
+  if (flags.x == 0) return albedo;
+  float len = length3(gradient);
+  float nDotL = 1.0, rDotV = 0.0;
+  if (len > kMinGradientMagnitude) {
+    // The normal points out of dense material, against the gradient.
+    vec3 n = -gradient / len;
+    nDotL = max(dot3(n, toLight), 0.0);
+    vec3 r = 2.0 * dot3(n, toLight) * n - toLight;
+    rDotV = max(dot3(r, toEye), 0.0);
+  }
+  float ambientK = phong.x, diffuseK = phong.y, specularK = phong.z, shininess = phong.w;
+  vec3 ambient = ambientK * albedo;
+  vec3 diffuse = diffuseK * nDotL * albedo;
+  // pow(x, 0) is 1 on the CPU; GLSL leaves pow(0, 0) undefined, so it is written out.
+  float highlight = specularK > 0.0 && (rDotV > 0.0 || shininess == 0.0)
+                        ? (shininess == 0.0 ? 1.0 : pow(rDotV, shininess))
+                        : 0.0;
+  vec3 specular = vec3(specularK * highlight);
+  return ambient + shadow * (diffuse + specular) * lightRadiance;
+}
+
+// Front-to-back compositing of premultiplied colour: dst += (1 - dst.a) * alpha * (color, 1).
+void compositeFrontToBack(inout vec4 dst, vec3 color, float alpha) {
+  float w = (1.0 - dst.a) * alpha;
+  dst += vec4(w * color, w);
+}
+
+// Slab test of a ray against an axis-aligned box; false when it misses. Axis-parallel rays use
+// a huge reciprocal with the direction's sign (std::copysign), not inf.
+bool intersectBox(vec3 origin, vec3 dir, vec3 boxMin, vec3 boxMax, out float tNear,
+                  out float tFar) {
+  vec3 inv;
+  for (int a = 0; a < 3; ++a)
+    inv[a] = abs(dir[a]) > kTinyDirection
+                 ? 1.0 / dir[a]
+                 : ((floatBitsToUint(dir[a]) & 0x80000000u) != 0u ? -kHugeReciprocal
+                                                                   : kHugeReciprocal);
+  vec3 t0 = (boxMin - origin) * inv, t1 = (boxMax - origin) * inv;
+  vec3 tMin = min(t0, t1), tMax = max(t0, t1);
+  tNear = max(max(tMin.x, tMin.y), tMin.z);
+  tFar = min(min(tMax.x, tMax.y), tMax.z);
+  return tFar > tNear && tFar > 0.0;
+}

@@ -1,0 +1,211 @@
+// @brief The GPU raycaster, the twin of reference/raycaster.h (beginRay / marchStep / endRay)
+// and of Camera::generateRay. The rasterized back faces of the volume's box decide which pixels
+// run (coverage); each fragment then recomputes its pixel-centre camera ray exactly as the CPU
+// does and intersects it with the box (intersectBox), so entry point, step and every sample
+// position are the reference's, not the interpolated face positions'. Back faces are drawn
+// (front faces culled) so a camera inside the box still covers every pixel.
+
+#ifdef VS_PASS_RAYCAST
+layout(location = 0) out vec4 outColor;     // R, G, B, A
+layout(location = 1) out vec4 outData;      // depth, samples, opacity, shadow
+layout(location = 2) out vec4 outLight;     // light_distance, layers
+
+#ifdef VS_TRACE
+// One pixel's samples, for the parity oracle (gpu/shader_interface.h: TraceHeader, TraceRecord).
+layout(std430, binding = 1) buffer Trace { vec4 traceHeader[2]; vec4 traceRecords[]; };
+bool gTracing = false;
+int gTraceCount = 0;
+void traceSample(int i, float t, float intensity, vec4 rgba, float alpha, float shadow, vec4 dst) {
+  if (!gTracing || gTraceCount >= VS_MAX_TRACE_RECORDS) return;
+  int r = 4 * gTraceCount++;
+  traceRecords[r + 0] = vec4(float(i), t, intensity, alpha);
+  traceRecords[r + 1] = rgba;
+  traceRecords[r + 2] = vec4(shadow, 0.0, 0.0, 0.0);
+  traceRecords[r + 3] = dst;
+}
+#define VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, shadow, dst) \
+  traceSample(i, t, intensity, rgba, alpha, shadow, dst)
+#else
+#define VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, shadow, dst)
+#endif
+
+// Camera::generateRay: the ray through the centre of pixel (px, py), py = 0 the top row.
+void generateRay(int px, int py, out vec3 originWorld, out vec3 dirWorld) {
+  int width = viewport.x, height = viewport.y;
+  float tanHalfFovY = cameraParams.x, halfWidth = cameraParams.y, halfHeight = cameraParams.z;
+  float sx = (2.0 * (float(px) + 0.5) / float(width)) - 1.0;
+  float sy = 1.0 - (2.0 * (float(py) + 0.5) / float(height));
+  if (viewport.z != 0) {
+    originWorld = eyeWorld.xyz + sx * halfWidth * rightWorld.xyz + sy * halfHeight * upWorld.xyz;
+    dirWorld = forwardWorld.xyz;
+  } else {
+    float aspect = float(width) / float(height);
+    originWorld = eyeWorld.xyz;
+    dirWorld = normalize3(forwardWorld.xyz + sx * tanHalfFovY * aspect * rightWorld.xyz +
+                          sy * tanHalfFovY * upWorld.xyz);
+  }
+}
+
+// LightSetup::toLight.
+vec3 toLight(vec3 pWorld) {
+  return flags.y != 0 ? toLightWorld.xyz : normalize3(lightPositionWorld.xyz - pWorld);
+}
+
+// EmptySpaceGrid::blockOf / isEmpty (the grid is an R8UI 3D texture, one texel a block).
+ivec3 blockOf(vec3 u) {
+  ivec3 b = ivec3(floor(u * skipParams.x));
+  return clamp(b, ivec3(0), skipBlocks.xyz - 1);
+}
+bool isEmpty(ivec3 b) { return texelFetch(uSkip, b, 0).r != 0u; }
+
+// Index of the first sample at or after `tWorld` (the ray leaving an empty block).
+int firstSampleAfter(float tWorld, float tEntry, float dt) {
+  return int(ceil((tWorld - tEntry) / dt));
+}
+
+// Parameter where the ray leaves empty block `b`, in texel coordinates u(t) = uO + t * uD.
+float blockExit(ivec3 b, vec3 uO, vec3 uD) {
+  float tExit = kFar;
+  for (int a = 0; a < 3; ++a) {
+    // The first and last block own the clamped border, so their outer faces are far away.
+    float lo = b[a] == 0 ? -kFar : float(b[a] * skipBlocks.w);
+    float hi = b[a] == skipBlocks[a] - 1 ? kFar : float((b[a] + 1) * skipBlocks.w);
+    if (uD[a] > 0.0) tExit = min(tExit, (hi - uO[a]) / uD[a]);
+    if (uD[a] < 0.0) tExit = min(tExit, (lo - uO[a]) / uD[a]);
+  }
+  return tExit;
+}
+
+// The technique's shadow factor at a sample (withShadowFunction in shadow_technique.h).
+float shadowAt(vec3 pWorld, inout int layers) {
+#if VS_TECHNIQUE == VS_T_NONE
+  return 1.0;
+#elif VS_TECHNIQUE == VS_T_RAYS_OPAQUE
+  return shadowRayOpaque(pWorld);
+#elif VS_TECHNIQUE == VS_T_RAYS
+  return shadowRayTransmittance(pWorld);
+#elif VS_TECHNIQUE == VS_T_SHADOW_MAP
+  return shadowMapLookup(pWorld);
+#elif VS_TECHNIQUE == VS_T_DEEP_SHADOW_MAP
+  return deepShadowLookup(pWorld, layers);
+#else
+  return shadowVolumeLookup(pWorld);  // the cached variants
+#endif
+}
+
+// The state of one ray between samples, and its PixelResult fields.
+struct RayMarch {
+  vec3 originWorld, dirWorld;
+  vec3 uO, uD;  // the ray in continuous texel coordinates (centres at integers)
+  float tEntry;
+  int n;     // sample count
+  int i;     // next sample index
+  vec4 dst;  // premultiplied colour and opacity so far
+  float depth, shadowFirst, layersFirst;
+  vec3 firstWorld;
+};
+
+// Step 1: entry and exit against the volume box, and the sample count.
+void beginRay(vec3 originWorld, vec3 dirWorld, out RayMarch r) {
+  r.originWorld = originWorld;
+  r.dirWorld = dirWorld;
+  r.uO = vec3(0.0);
+  r.uD = vec3(0.0);
+  r.tEntry = 0.0;
+  r.n = 0;
+  r.i = 0;
+  r.dst = vec4(0.0);
+  r.depth = -1.0;
+  r.shadowFirst = 1.0;
+  r.layersFirst = 0.0;
+  r.firstWorld = vec3(0.0);
+  float tNear, tFar;
+  if (!intersectBox(originWorld, dirWorld, boxMinWorld.xyz, boxMaxWorld.xyz, tNear, tFar)) return;
+  r.tEntry = max(tNear, 0.0);
+  r.n = sampleCount(r.tEntry, tFar, march.x);
+  r.uO = texFromWorld(originWorld) * dimsReal.xyz - 0.5;
+  r.uD = dirWorld * invExtentWorld.xyz * dimsReal.xyz;
+}
+
+// One sample (or one jump over an empty block). Returns false when the ray has finished.
+bool marchStep(inout RayMarch r) {
+  if (r.i >= r.n) return false;
+  float stepWorld = march.x, stepRatio = march.y, terminationOpacity = march.z;
+  // Step 2: sample position t0 + i * dt (never accumulated, so no drift).
+  int i = r.i++;
+  float t = r.tEntry + float(i) * stepWorld;
+  vec3 pWorld = r.originWorld + t * r.dirWorld;
+  vec3 texCoord = texFromWorld(pWorld);
+  if (flags.z != 0) {
+    ivec3 b = blockOf(texCoord * dimsReal.xyz - 0.5);
+    if (isEmpty(b)) {
+      int next = max(i + 1, firstSampleAfter(blockExit(b, r.uO, r.uD), r.tEntry, stepWorld));
+      r.i = min(next, r.n);
+      return r.i < r.n;
+    }
+  }
+  // Step 3: field value and transfer function.
+  float intensity = sampleVolume(uVolume, dims.xyz, dimsReal.xyz, texCoord);
+  vec4 rgba = sampleTransfer(intensity);
+  if (rgba.a <= 0.0) {
+    VS_TRACE_SAMPLE(i, t, intensity, rgba, 0.0, -1.0, r.dst);
+    return r.i < r.n;
+  }
+  // Step 4: opacity correction for the step length.
+#ifdef VS_FAULT_NO_OPACITY_CORRECTION
+  float alpha = rgba.a;  // the deliberately wrong variant of the parity tests
+#else
+  float alpha = correctOpacity(rgba.a, stepRatio);
+#endif
+  if (alpha <= 0.0) {
+    VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, -1.0, r.dst);
+    return r.i < r.n;
+  }
+  // Step 5: shadow factor and Phong shading.
+  bool first = r.depth < 0.0;
+  int layers = 0;
+  float shadowFactor = shadowAt(pWorld, layers);
+  if (first) {
+    r.depth = t;
+    r.shadowFirst = shadowFactor;
+    r.layersFirst = float(layers);
+    r.firstWorld = pWorld;
+  }
+  vec3 gradient = flags.x != 0 ? gradientWorld(uVolume, dims.xyz, dimsReal.xyz, texCoord, spacingWorld.xyz)
+                               : vec3(0.0);
+  vec3 color = shadePhong(rgba.rgb, gradient, toLight(pWorld), -r.dirWorld, lightRadiance.xyz,
+                          shadowFactor);
+  // Step 6: front-to-back compositing and early ray termination.
+  compositeFrontToBack(r.dst, color, alpha);
+  VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, shadowFactor, r.dst);
+  if (r.dst.a >= terminationOpacity) r.n = r.i;
+  return r.i < r.n;
+}
+
+// Step 7: the background, composited under the ray; the outputs of the pixel.
+void endRay(inout RayMarch r) {
+  vec4 rgba = r.dst + (1.0 - r.dst.a) * background;
+  outColor = rgba;
+  outData = vec4(r.depth, float(r.i), r.dst.a, r.shadowFirst);
+  outLight = vec4(r.depth >= 0.0 ? lightDistance(r.firstWorld) : -1.0, r.layersFirst, 0.0, 0.0);
+}
+
+void main() {
+  int px = int(gl_FragCoord.x);
+  int py = viewport.y - 1 - int(gl_FragCoord.y);  // GL rows count from the bottom
+  vec3 originWorld, dirWorld;
+  generateRay(px, py, originWorld, dirWorld);
+  RayMarch r;
+  beginRay(originWorld, dirWorld, r);
+#ifdef VS_TRACE
+  gTracing = px == tracePixel.x && py == tracePixel.y;
+  if (gTracing) traceHeader[0] = vec4(r.tEntry, float(r.n), r.n > 0 ? 1.0 : 0.0, 0.0);
+#endif
+  while (marchStep(r)) {
+  }
+#ifdef VS_TRACE
+  if (gTracing) traceHeader[0].w = float(gTraceCount);
+#endif
+  endRay(r);
+}
+#endif

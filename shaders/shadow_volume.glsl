@@ -1,0 +1,44 @@
+// @brief The paper's "PP" caching, the twin of reference/shadow_volume.{h,cpp} and of
+// uncachedShadow() in reference/shadow_technique.cpp: a compute pass stores the technique's
+// shadow factor at every cell centre of a 3D R32F texture; the raycaster fetches it with the
+// same explicit trilinear interpolation as the volume.
+
+layout(binding = 6) uniform sampler3D uShadowVolume;
+
+// The shadow factor of the technique at a point, uncached form (what a cell stores).
+float uncachedShadow(vec3 pWorld) {
+  int layers = 0;
+#if VS_TECHNIQUE == VS_T_RAYS_OPAQUE || VS_TECHNIQUE == VS_T_RAYS_OPAQUE_CACHED
+  return shadowRayOpaque(pWorld);
+#elif VS_TECHNIQUE == VS_T_RAYS || VS_TECHNIQUE == VS_T_RAYS_CACHED
+  return shadowRayTransmittance(pWorld);
+#elif VS_TECHNIQUE == VS_T_SHADOW_MAP
+  return shadowMapLookup(pWorld);
+#elif VS_TECHNIQUE == VS_T_DEEP_SHADOW_MAP || VS_TECHNIQUE == VS_T_DEEP_SHADOW_MAP_CACHED
+  return deepShadowLookup(pWorld, layers);
+#else
+  return 1.0;
+#endif
+}
+
+// World position of cell (x, y, z)'s centre.
+vec3 shadowCellWorld(ivec3 res, int x, int y, int z) {
+  vec3 texCoord = (vec3(float(x), float(y), float(z)) + 0.5) / vec3(res);
+  return boxMinWorld.xyz + texCoord * (boxMaxWorld.xyz - boxMinWorld.xyz);
+}
+
+float shadowVolumeLookup(vec3 pWorld) {
+  return sampleVolume(uShadowVolume, shadowVolumeRes.xyz, vec3(shadowVolumeRes.xyz), texFromWorld(pWorld));
+}
+
+#ifdef VS_PASS_SHADOW_VOLUME
+layout(local_size_x = 4, local_size_y = 4, local_size_z = 4) in;
+layout(r32f, binding = 0) uniform writeonly image3D uShadowVolumeOut;
+// Fills every cell with uncachedShadow(cell centre).
+void main() {
+  ivec3 c = ivec3(gl_GlobalInvocationID);
+  if (any(greaterThanEqual(c, shadowVolumeRes.xyz))) return;
+  imageStore(uShadowVolumeOut, c,
+             vec4(uncachedShadow(shadowCellWorld(shadowVolumeRes.xyz, c.x, c.y, c.z)), 0.0, 0.0, 0.0));
+}
+#endif
