@@ -1,5 +1,6 @@
 #include "parity.h"
 
+#include <tbb/task_arena.h>
 #include <xmmintrin.h>
 
 #include <algorithm>
@@ -357,16 +358,22 @@ Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu) {
 ParityRun runParity(const PreparedScene& p, GpuRenderer& gpu, const ParityTolerance& tol,
                     int localizeCount, ShaderFault fault) {
   ParityRun run;
+  // Step 1: the reference, denormals flushed. A TBB arena captures the FP settings of the
+  // thread that creates it and its tasks run with them, so an arena made here carries FTZ/DAZ
+  // to every worker; the shadow data built inside it (the implicit arena would keep the
+  // settings it was created with) and the renderer's own arena inherit them.
   ScopedFlushDenormals ftz;
-  // Step 1: the reference.
+  tbb::task_arena arena;
   std::shared_ptr<ShadowState> cpuShadow;
   try {
-    auto t0 = Clock::now();
-    RenderOptions opt;
-    RenderStats st;
-    renderFrameInto(p, opt, run.cpu, st);
-    run.cpuMs = msSince(t0);
-    cpuShadow = buildShadowState(p, makeRaycastSetup(p), ShadowMode::Discrete);
+    arena.execute([&] {
+      auto t0 = Clock::now();
+      RenderOptions opt;
+      RenderStats st;
+      renderFrameInto(p, opt, run.cpu, st);
+      run.cpuMs = msSince(t0);
+      cpuShadow = buildShadowState(p, makeRaycastSetup(p), ShadowMode::Discrete);
+    });
   } catch (const InputError&) {
     throw;
   } catch (const std::exception& e) {
@@ -405,7 +412,8 @@ ParityRun runParity(const PreparedScene& p, GpuRenderer& gpu, const ParityTolera
   if (int(picks.size()) > localizeCount) picks.resize(size_t(std::max(localizeCount, 0)));
   for (size_t k = 0; k < picks.size(); ++k) {
     auto [x, y] = picks[k];
-    PixelTrace c = traceCpuPixel(p, *cpuShadow, 0.0, x, y);
+    PixelTrace c;
+    arena.execute([&] { c = traceCpuPixel(p, *cpuShadow, 0.0, x, y); });
     PixelTrace g = toPixelTrace(gpu.tracePixel(p, 0.0, x, y, fault, true));
     Localization l = compareTraces(c, g);
     l.px = x;

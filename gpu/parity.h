@@ -97,7 +97,8 @@ PixelTrace toPixelTrace(const GpuTrace& gpu);
 Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu);
 
 // Flushes denormals (FTZ and DAZ in MXCSR) on this thread while it lives, as llvmpipe runs its
-// shaders; TBB arenas created meanwhile capture the setting for their worker threads.
+// shaders; TBB arenas created meanwhile capture the setting for their worker threads (the
+// implicit arena keeps what it was created with: run the work in a new arena).
 class ScopedFlushDenormals {
  public:
   ScopedFlushDenormals();

@@ -8,3 +8,12 @@ target_compile_definitions(volshadow_tests PRIVATE
   VOLSHADOW_CLI="$<TARGET_FILE:volshadow>")
 include(GoogleTest)
 gtest_discover_tests(volshadow_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+
+# Every embedded shader, expanded as the GL path compiles it, passes the reference compiler.
+find_program(GLSLANG_VALIDATOR glslangValidator)
+if(NOT GLSLANG_VALIDATOR)
+  message(FATAL_ERROR "glslangValidator not found: install glslang-tools (tools/setup does)")
+endif()
+add_test(NAME ShadersPassGlslangValidator
+  COMMAND ${CMAKE_COMMAND} -DVOLSHADOW=$<TARGET_FILE:volshadow> -DGLSLANG=${GLSLANG_VALIDATOR}
+          -DDIR=${CMAKE_BINARY_DIR}/test-output/glslang -P ${CMAKE_CURRENT_SOURCE_DIR}/glslang_check.cmake)

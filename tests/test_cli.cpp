@@ -1,7 +1,5 @@
 // The command-line tool end to end: outputs, JSON statistics, and bad input that exits non-zero
 // with one message naming file and field, and never creates or clobbers an output.
-#include <sys/wait.h>
-
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -11,21 +9,7 @@
 namespace vs::test {
 namespace {
 
-struct CliRun {
-  int exitCode;
-  std::string output;  // stdout and stderr
-};
-
-CliRun run(const std::string& args) {
-  std::string cmd = std::string(VOLSHADOW_CLI) + " " + args + " 2>&1";
-  FILE* pipe = popen(cmd.c_str(), "r");
-  std::string out;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, pipe)) > 0) out.append(buf, n);
-  int status = pclose(pipe);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+CliRun run(const std::string& args) { return runCli(args); }
 
 std::string readFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <sys/wait.h>
 
 #include <cstring>
 #include <filesystem>
@@ -19,6 +20,22 @@ inline std::string outputDir(const std::string& name) {
   std::filesystem::path p = std::filesystem::path(VOLSHADOW_TEST_OUTPUT_DIR) / name;
   std::filesystem::create_directories(p);
   return p.string();
+}
+
+// Runs the volshadow tool with `args`; the exit code and stdout + stderr together.
+struct CliRun {
+  int exitCode;
+  std::string output;
+};
+inline CliRun runCli(const std::string& args) {
+  std::string cmd = std::string(VOLSHADOW_CLI) + " " + args + " 2>&1";
+  FILE* pipe = popen(cmd.c_str(), "r");
+  std::string out;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, pipe)) > 0) out.append(buf, n);
+  int status = pclose(pipe);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
 }
 
 inline RawGrid makeGrid(ivec3 dims, const std::function<float(int, int, int)>& f) {

@@ -1,0 +1,119 @@
+// The GPU path against the CPU reference, pixel by pixel: every technique on the built-in
+// synthetic, engine and cloud scenes at 96x96 within the scene's parity tolerance; and the
+// oracle can fail: deliberately wrong shader variants are caught, with the stage named.
+#include "parity.h"
+#include "test_util.h"
+
+namespace vs::test {
+namespace {
+
+using gpu::ShaderFault;
+
+// CI-sized: 96x96 pixels, 128^2 maps, 48^3 shadow volumes (llvmpipe on two cores).
+PreparedScene ciScene(const std::string& scene, const std::string& technique,
+                      std::vector<Override> extra = {}) {
+  std::vector<Override> o = {
+      {"render.width", "96"}, {"render.height", "96"}, {"technique.name", technique}};
+  if (techniqueTakes(technique, "resolution")) o.push_back({"technique.resolution", "128"});
+  if (techniqueTakes(technique, "shadow_volume_resolution"))
+    o.push_back({"technique.shadow_volume_resolution", "[48,48,48]"});
+  for (auto& e : extra) o.push_back(e);
+  return prepareScene(loadScene("builtin:" + scene, o));
+}
+
+// On failure: the images and the heat map in the test-output folder, and the report.
+::testing::AssertionResult withinTolerance(const gpu::ParityRun& run, const std::string& name) {
+  if (run.report.pass()) return ::testing::AssertionSuccess();
+  std::string dir = outputDir("parity/" + name);
+  writeImage(dir + "/cpu.exr", run.cpu);
+  writeImage(dir + "/gpu.exr", run.gpu);
+  writeImage(dir + "/diff.png", gpu::differenceHeatMap(run.cpu, run.gpu, run.report, 1.0 / 255));
+  return ::testing::AssertionFailure()
+         << name << ": " << run.report.toJson().dump(2) << "\nimages in " << dir;
+}
+
+struct Case {
+  std::string scene, technique;
+};
+void PrintTo(const Case& c, std::ostream* os) { *os << c.scene << " " << c.technique; }
+
+class GpuParity : public ::testing::TestWithParam<Case> {};
+
+TEST_P(GpuParity, EveryChannelWithinTheSceneTolerance) {
+  const Case& c = GetParam();
+  PreparedScene p = ciScene(c.scene, c.technique);
+  gpu::GpuRenderer gpu;
+  gpu::ParityRun run = gpu::runParity(p, gpu, gpu::parityToleranceFor("builtin:" + c.scene), 1);
+  EXPECT_TRUE(withinTolerance(run, c.scene + "_" + c.technique));
+  // The discrete events stay rare and the colour error near float rounding.
+  for (const auto& ch : run.report.channels) {
+    if (ch.name == "R" || ch.name == "A" || ch.name == "shadow") {
+      EXPECT_LT(ch.maxAbs, 1e-3) << ch.name;
+    }
+  }
+}
+
+std::vector<Case> allCases() {
+  std::vector<Case> out;
+  for (const char* scene : {"synthetic", "engine", "cloud"})
+    for (const std::string& t : knownTechniques()) out.push_back({scene, t});
+  return out;
+}
+
+INSTANTIATE_TEST_SUITE_P(BuiltinScenes, GpuParity, ::testing::ValuesIn(allCases()),
+                         [](const ::testing::TestParamInfo<Case>& info) {
+                           std::string n = info.param.scene + "_" + info.param.technique;
+                           for (char& ch : n)
+                             if (ch == '-') ch = '_';
+                           return n;
+                         });
+
+// A wrong shader must fail the comparison and the localization must name its stage.
+void expectCaught(const PreparedScene& p, ShaderFault fault, const std::string& stage) {
+  gpu::GpuRenderer gpu;
+  gpu::ParityRun run = gpu::runParity(p, gpu, gpu::ParityTolerance{}, 3, fault);
+  EXPECT_FALSE(run.report.pass()) << "the wrong variant passed parity";
+  ASSERT_FALSE(run.report.localized.empty());
+  for (const auto& l : run.report.localized) {
+    EXPECT_TRUE(l.found) << "pixel (" << l.px << ", " << l.py << "): " << l.detail;
+    EXPECT_EQ(l.stage, stage) << "pixel (" << l.px << ", " << l.py << "): " << l.detail;
+  }
+}
+
+TEST(ParityOracle, CatchesDroppedOpacityCorrectionAtThatStage) {
+  expectCaught(ciScene("synthetic", "rays"), ShaderFault::NoOpacityCorrection,
+               "opacity correction");
+}
+
+TEST(ParityOracle, CatchesADeepShadowLayerOffByOneAtTheShadowLookup) {
+  expectCaught(ciScene("synthetic", "deep-shadow-map"), ShaderFault::DeepShadowLayerOffByOne,
+               "shadow lookup");
+}
+
+TEST(ParityOracle, CatchesAPcfKernelShiftedByATexelAtTheShadowLookup) {
+  expectCaught(ciScene("synthetic", "shadow-map", {{"technique.pcf", "3"}}),
+               ShaderFault::PcfShifted, "shadow lookup");
+}
+
+TEST(ParityOracle, NamesNoStageWhereTheTracesAgree) {
+  PreparedScene p = ciScene("synthetic", "none");
+  gpu::GpuRenderer gpu;
+  gpu::ParityRun run = gpu::runParity(p, gpu, gpu::ParityTolerance{}, 1);
+  ASSERT_EQ(run.report.localized.size(), 1u);
+  EXPECT_FALSE(run.report.localized[0].found) << run.report.localized[0].detail;
+}
+
+TEST(ParityOracle, CpuTraceReproducesTheRenderedPixel) {
+  // The trace reads the reference's own march: its last accumulated colour is the pixel's.
+  PreparedScene p = ciScene("engine", "rays");
+  RenderOptions opt;
+  RenderStats st;
+  Image img = renderFrame(p, opt, st);
+  auto shadow = buildShadowState(p, makeRaycastSetup(p), ShadowMode::Discrete);
+  gpu::PixelTrace t = gpu::traceCpuPixel(p, *shadow, 0.0, 48, 48);
+  ASSERT_FALSE(t.samples.empty());
+  EXPECT_EQ(t.samples.back().dst.a, img.at(48, 48, img.channelIndex("opacity")));
+}
+
+}  // namespace
+}  // namespace vs::test
