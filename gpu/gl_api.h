@@ -67,6 +67,7 @@ namespace vs::gpu {
   X(DrawBuffers, PFNGLDRAWBUFFERSPROC)                         \
   X(ReadBuffer, PFNGLREADBUFFERPROC)                           \
   X(ReadPixels, PFNGLREADPIXELSPROC)                           \
+  X(GetTexImage, PFNGLGETTEXIMAGEPROC)                         \
   X(DeleteFramebuffers, PFNGLDELETEFRAMEBUFFERSPROC)           \
   X(Finish, PFNGLFINISHPROC)                                   \
   X(DispatchCompute, PFNGLDISPATCHCOMPUTEPROC)                 \

@@ -318,6 +318,9 @@ void GpuRenderer::shadowPasses(const ShadowState& st, const FrameBlock& b, Shade
     stats.shadowBuiltWhat += stats.shadowBuiltWhat.empty() ? "shadow volume" : " + shadow volume";
   }
   gl.ActiveTexture(GL_TEXTURE0);
+  lastTechnique_ = t;
+  lastMapRes_ = res;
+  lastShadowVolumeRes_ = ivec3(b.shadowVolumeRes);
   gl.Finish();
   ctx_->check("shadow passes (" + variantName({ShaderPass::Raycast, t}) + ")");
   stats.shadowMs = msSince(t0);
@@ -457,6 +460,39 @@ void GpuRenderer::renderFrame(const PreparedScene& p, double azimuthOffsetDeg, I
   }
   ctx_->check("reading back the frame");
   stats.readbackMs = msSince(t1);
+}
+
+GpuShadowData GpuRenderer::lastShadowData() const {
+  const GlApi& gl = ctx_->gl();
+  GpuShadowData d;
+  d.technique = lastTechnique_;
+  d.mapRes = lastMapRes_;
+  d.shadowVolumeRes = lastShadowVolumeRes_;
+  const Technique t = lastTechnique_;
+  const size_t texels = size_t(lastMapRes_) * size_t(lastMapRes_);
+  gl.ActiveTexture(GL_TEXTURE0 + kUnitScratch);
+  if (t == Technique::ShadowMap) {
+    d.shadowMap.resize(texels);
+    gl.BindTexture(GL_TEXTURE_2D, shadowMapTex_);
+    gl.GetTexImage(GL_TEXTURE_2D, 0, GL_RED, GL_FLOAT, d.shadowMap.data());
+  }
+  if (t == Technique::DeepShadowMap || t == Technique::DeepShadowMapCached) {
+    d.deepLayers.resize(texels * size_t(kMaxGpuDeepLayers / 2));
+    gl.BindTexture(GL_TEXTURE_2D_ARRAY, deepLayersTex_);
+    gl.GetTexImage(GL_TEXTURE_2D_ARRAY, 0, GL_RGBA, GL_FLOAT, d.deepLayers.data());
+    d.deepCount.resize(texels);
+    gl.BindTexture(GL_TEXTURE_2D, deepCountTex_);
+    gl.GetTexImage(GL_TEXTURE_2D, 0, GL_RED, GL_FLOAT, d.deepCount.data());
+  }
+  if (isCached(t)) {
+    ivec3 r = lastShadowVolumeRes_;
+    d.shadowVolume.resize(size_t(r.x) * size_t(r.y) * size_t(r.z));
+    gl.BindTexture(GL_TEXTURE_3D, shadowVolumeTex_);
+    gl.GetTexImage(GL_TEXTURE_3D, 0, GL_RED, GL_FLOAT, d.shadowVolume.data());
+  }
+  gl.ActiveTexture(GL_TEXTURE0);
+  ctx_->check("reading back the shadow data");
+  return d;
 }
 
 GpuTrace GpuRenderer::tracePixel(const PreparedScene& p, double azimuthOffsetDeg, int px, int py,

@@ -42,6 +42,17 @@ struct GpuTrace {
   std::vector<TraceRecord> records;
 };
 
+// The shadow data the last frame's passes built, read back (parity compares it with the CPU's).
+struct GpuShadowData {
+  Technique technique = Technique::None;
+  int mapRes = 0;
+  std::vector<float> shadowMap;       // [j][i] light distance (ShadowMap)
+  std::vector<glm::vec4> deepLayers;  // [layer][j][i]: vertices 2 layer, 2 layer + 1
+  std::vector<float> deepCount;       // [j][i]
+  ivec3 shadowVolumeRes{0};
+  std::vector<float> shadowVolume;  // x fastest
+};
+
 class GpuRenderer {
  public:
   explicit GpuRenderer(const GpuOptions& options = {});
@@ -60,6 +71,7 @@ class GpuRenderer {
   // as it is instead of being built again.
   GpuTrace tracePixel(const PreparedScene& prepared, double azimuthOffsetDeg, int px, int py,
                       ShaderFault fault = ShaderFault::None, bool reuseShadowData = false);
+  GpuShadowData lastShadowData() const;
   // Compiles and links every program variant (the compile test); throws GpuError on the first
   // that fails.
   void compileAll();
@@ -96,6 +108,9 @@ class GpuRenderer {
   const void* uploadedSkip_ = nullptr;
   uint64_t volumeHash_ = 0, tableHash_ = 0, skipHash_ = 0;
   std::vector<float> readback_;
+  Technique lastTechnique_ = Technique::None;
+  int lastMapRes_ = 0;
+  ivec3 lastShadowVolumeRes_{0};
 };
 
 }  // namespace vs::gpu

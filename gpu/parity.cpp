@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <limits>
 
@@ -91,9 +92,25 @@ nlohmann::json ParityReport::toJson() const {
                    {"found", l.found},
                    {"sample", l.sample},
                    {"stage", l.stage},
-                   {"detail", l.detail}});
+                   {"detail", l.detail},
+                   {"samples_compared", l.compared},
+                   {"bitwise_equal",
+                    {{"t", l.bitwiseT},
+                     {"field", l.bitwiseField},
+                     {"transfer", l.bitwiseTransfer},
+                     {"alpha", l.bitwiseAlpha},
+                     {"shadow", l.bitwiseShadow},
+                     {"dst", l.bitwiseDst}}}});
+  nlohmann::json data = nlohmann::json::array();
+  for (const ShadowDataDiff& d : shadowData)
+    data.push_back({{"what", d.what},
+                    {"texels", d.texels},
+                    {"differing", d.differing},
+                    {"event_differs", d.eventDiffers},
+                    {"max_abs", d.maxAbs}});
   return {{"width", width},
           {"height", height},
+          {"shadow_data", data},
           {"pass", pass()},
           {"failures", failures},
           {"channels", ch},
@@ -286,6 +303,19 @@ PixelTrace toPixelTrace(const GpuTrace& g) {
 
 Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu) {
   Localization l;
+  // Step 1: bitwise agreement per stage over the samples both evaluated.
+  for (size_t k = 0; k < std::min(cpu.samples.size(), gpu.samples.size()); ++k) {
+    const SampleTrace &a = cpu.samples[k], &b = gpu.samples[k];
+    if (a.i != b.i) break;
+    ++l.compared;
+    l.bitwiseT += std::memcmp(&a.t, &b.t, sizeof a.t) == 0;
+    l.bitwiseField += std::memcmp(&a.intensity, &b.intensity, sizeof a.intensity) == 0;
+    l.bitwiseTransfer += std::memcmp(&a.rgba, &b.rgba, sizeof a.rgba) == 0;
+    l.bitwiseAlpha += std::memcmp(&a.alpha, &b.alpha, sizeof a.alpha) == 0;
+    l.bitwiseShadow += std::memcmp(&a.shadow, &b.shadow, sizeof a.shadow) == 0;
+    l.bitwiseDst += std::memcmp(&a.dst, &b.dst, sizeof a.dst) == 0;
+  }
+  // Step 2: the first sample and stage beyond float noise.
   char buf[256];
   auto differs = [](float a, float b, float tol) {
     return std::abs(a - b) > tol * std::max(1.0f, std::max(std::abs(a), std::abs(b)));
@@ -355,6 +385,58 @@ Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu) {
   return l;
 }
 
+std::vector<ShadowDataDiff> compareShadowData(const ShadowState& cpu, const GpuShadowData& gpu) {
+  std::vector<ShadowDataDiff> out;
+  auto bitsDiffer = [](float a, float b) { return std::memcmp(&a, &b, sizeof a) != 0; };
+  if (!gpu.shadowMap.empty() && cpu.map.depth.size() == gpu.shadowMap.size()) {
+    ShadowDataDiff d{"shadow map"};
+    for (size_t k = 0; k < gpu.shadowMap.size(); ++k) {
+      float a = cpu.map.depth[k], b = gpu.shadowMap[k];
+      ++d.texels;
+      d.differing += bitsDiffer(a, b);
+      if ((a == kNoHit) != (b == kNoHit))
+        ++d.eventDiffers;
+      else if (a != kNoHit)
+        d.maxAbs = std::max(d.maxAbs, double(std::abs(a - b)));
+    }
+    out.push_back(d);
+  }
+  const size_t texels = size_t(gpu.mapRes) * size_t(gpu.mapRes);
+  if (!gpu.deepCount.empty() && cpu.deepMap.count.size() == texels) {
+    ShadowDataDiff d{"deep shadow map"};
+    for (size_t k = 0; k < texels; ++k) {
+      ++d.texels;
+      int count = cpu.deepMap.count[k];
+      bool differs = float(count) != gpu.deepCount[k], event = differs;
+      for (int v = 0; v < count && !event; ++v) {
+        glm::vec2 a = cpu.deepMap.vertices[k * size_t(cpu.deepMap.layers) + size_t(v)];
+        const glm::vec4& pair = gpu.deepLayers[size_t(v / 2) * texels + k];
+        glm::vec2 b = v % 2 == 0 ? glm::vec2(pair.x, pair.y) : glm::vec2(pair.z, pair.w);
+        differs = differs || bitsDiffer(a.x, b.x) || bitsDiffer(a.y, b.y);
+        // Vertex distances are sample positions: a different one is a different segment break.
+        if (a.x != b.x)
+          event = true;
+        else
+          d.maxAbs = std::max(d.maxAbs, double(std::abs(a.y - b.y)));
+      }
+      d.eventDiffers += event;
+      d.differing += differs;
+    }
+    out.push_back(d);
+  }
+  if (!gpu.shadowVolume.empty() && cpu.volume.factor.size() == gpu.shadowVolume.size()) {
+    ShadowDataDiff d{"shadow volume"};
+    for (size_t k = 0; k < gpu.shadowVolume.size(); ++k) {
+      float a = cpu.volume.factor[k], b = gpu.shadowVolume[k];
+      ++d.texels;
+      d.differing += bitsDiffer(a, b);
+      d.maxAbs = std::max(d.maxAbs, double(std::abs(a - b)));
+    }
+    out.push_back(d);
+  }
+  return out;
+}
+
 ParityRun runParity(const PreparedScene& p, GpuRenderer& gpu, const ParityTolerance& tol,
                     int localizeCount, ShaderFault fault) {
   ParityRun run;
@@ -388,6 +470,7 @@ ParityRun runParity(const PreparedScene& p, GpuRenderer& gpu, const ParityTolera
   // discrete events, then discrete-event pixels by their colour difference.
   const Technique technique = cpuShadow->technique;
   run.report = compareImages(run.cpu, run.gpu, tol, technique);
+  run.report.shadowData = compareShadowData(*cpuShadow, gpu.lastShadowData());
   std::vector<std::pair<int, int>> picks;
   std::vector<std::string> why;
   if (run.report.worstAbs > 0) {

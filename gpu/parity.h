@@ -66,7 +66,22 @@ struct Localization {
   std::string stage;   // entry point | empty-space skipping | field value | transfer function |
                        // opacity correction | shadow lookup | compositing | termination
   std::string detail;  // the two values
+  // Of the samples both traces evaluated at the same index, how many agree to the bit, per
+  // stage: the measure of where float differences enter (transcendentals, division).
+  int compared = 0;
+  int bitwiseT = 0, bitwiseField = 0, bitwiseTransfer = 0, bitwiseAlpha = 0, bitwiseShadow = 0,
+      bitwiseDst = 0;
 };
+
+// The technique's precomputed data, GPU against CPU (built from the same parameters).
+struct ShadowDataDiff {
+  std::string what;         // "shadow map", "deep shadow map", "shadow volume"
+  size_t texels = 0;        // texels (cells) compared
+  size_t differing = 0;     // not bitwise equal
+  size_t eventDiffers = 0;  // a discrete outcome differs: hit / no hit, a polyline vertex
+  double maxAbs = 0;        // largest difference of the values where both agree on the event
+};
+std::vector<ShadowDataDiff> compareShadowData(const ShadowState& cpu, const GpuShadowData& gpu);
 
 struct ParityReport {
   int width = 0, height = 0;
@@ -77,6 +92,7 @@ struct ParityReport {
   int worstX = -1, worstY = -1;
   std::vector<std::string> failures;  // empty: within tolerance
   std::vector<Localization> localized;
+  std::vector<ShadowDataDiff> shadowData;
   bool pass() const { return failures.empty(); }
   nlohmann::json toJson() const;
 };

@@ -124,15 +124,25 @@ int cmdParity(const std::string& scene, const std::vector<std::string>& sets,
         "layers %zu\n",
         r.discrete.any, 100.0 * double(r.discrete.any) / double(pixels), r.discrete.hit,
         r.discrete.samples, r.discrete.shadow, r.discrete.layers);
+    for (const auto& d : r.shadowData)
+      std::printf(
+          "  %s: %zu texels, %zu not bitwise equal, %zu with a different outcome "
+          "(hit, polyline vertex), max abs of the rest %.3g\n",
+          d.what.c_str(), d.texels, d.differing, d.eventDiffers, d.maxAbs);
     std::printf("  worst pixel off the discrete events: (%d, %d) by %.3g\n", r.worstX, r.worstY,
                 r.worstAbs);
-    for (const auto& l : r.localized)
-      std::printf("  pixel (%d, %d) [%s]: %s%s%s\n", l.px, l.py, l.why.c_str(),
-                  l.found ? ("first difference at sample " + std::to_string(l.sample) + ", stage " +
-                             l.stage + ": ")
-                                .c_str()
-                          : "",
-                  l.detail.c_str(), "");
+    for (const auto& l : r.localized) {
+      std::string where = l.found ? "first difference at sample " + std::to_string(l.sample) +
+                                        ", stage " + l.stage + ": "
+                                  : std::string();
+      std::printf("  pixel (%d, %d) [%s]: %s%s\n", l.px, l.py, l.why.c_str(), where.c_str(),
+                  l.detail.c_str());
+      std::printf(
+          "    %d samples traced; bitwise equal: t %d, field %d, transfer %d, alpha %d, "
+          "shadow %d, dst %d\n",
+          l.compared, l.bitwiseT, l.bitwiseField, l.bitwiseTransfer, l.bitwiseAlpha,
+          l.bitwiseShadow, l.bitwiseDst);
+    }
     for (const auto& f : r.failures) std::printf("  FAIL %s\n", f.c_str());
     std::fflush(stdout);
   }
@@ -153,7 +163,7 @@ int cmdBenchGpu(const std::string& scene, const std::vector<std::string>& sets, 
                 scene.c_str(), flags.frames, gpu.description().c_str());
     std::printf("%-24s %14s %14s %10s\n", "technique", "GPU ms/frame", "CPU ms/frame", "GPU/CPU");
   }
-  for (const std::string& t : vs::knownTechniques()) {
+  for (const std::string& t : techniquesOf(flags.technique)) {
     vs::PreparedScene p = vs::prepareScene(vs::loadScene(scene, overridesFor(base, t)));
     // Each backend renders a warm-up frame (compiles programs, uploads textures, spins up the
     // workers), then the timed orbit.

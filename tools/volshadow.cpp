@@ -436,6 +436,8 @@ int main(int argc, char** argv) {
       "bench-gpu", "per technique: GPU and CPU ms/frame, shadow data rebuilt every frame");
   benchGpu->add_option("scene", benchScene, "scene")->capture_default_str();
   benchGpu->add_option("--set", sets, "override a scene value: key=value (repeatable)");
+  benchGpu->add_option("--technique", gpuFlags.technique, "technique name or all")
+      ->capture_default_str();
   benchGpu->add_option("--frames", gpuFlags.frames, "timed frames per technique and backend")
       ->check(CLI::Range(1, 10000))
       ->capture_default_str();
