@@ -18,6 +18,8 @@ class GlContext {
  public:
   explicit GlContext(std::unique_ptr<NativeContext> native);
   const GlApi& gl() const { return gl_; }
+  // Makes this context current on the calling thread (several may exist in one process).
+  void makeCurrent() { native_->makeCurrent(); }
   // "<GL_RENDERER>, <GL_VERSION>" of the context.
   std::string description() const;
   // Throws GpuError with the pending GL error or KHR_debug error message, naming `where`.

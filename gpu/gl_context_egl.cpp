@@ -4,6 +4,7 @@
 #include <EGL/egl.h>
 #include <EGL/eglext.h>
 
+#include <cstdio>
 #include <cstring>
 #include <memory>
 #include <string>
@@ -73,6 +74,11 @@ class EglNative final : public NativeContext {
     if (!eglMakeCurrent(display_, surface_, surface_, context_)) fail("eglMakeCurrent");
   }
   ~EglNative() override { release(); }
+  void makeCurrent() override {
+    if (eglGetCurrentContext() == context_) return;
+    if (!eglMakeCurrent(display_, surface_, surface_, context_))
+      throw GpuError(eglErrorText("eglMakeCurrent"));
+  }
   GetProcFn getProc() const override {
     return
         [](const char* name) -> void* { return reinterpret_cast<void*>(eglGetProcAddress(name)); };

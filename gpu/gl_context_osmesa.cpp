@@ -39,6 +39,11 @@ class OSMesaNative final : public NativeContext {
       throw GpuError("OSMesaMakeCurrent failed");
     }
   }
+  void makeCurrent() override {
+    if (OSMesaGetCurrentContext() == ctx_) return;
+    if (!OSMesaMakeCurrent(ctx_, pixel_, GL_UNSIGNED_BYTE, 1, 1))
+      throw GpuError("OSMesaMakeCurrent failed");
+  }
   ~OSMesaNative() override { OSMesaDestroyContext(ctx_); }
   GetProcFn getProc() const override {
     return [](const char* name) -> void* {

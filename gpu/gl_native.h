@@ -16,6 +16,9 @@ class NativeContext {
  public:
   virtual ~NativeContext() = default;
   virtual GetProcFn getProc() const = 0;
+  // Makes the context current on this thread again (another context may have been made
+  // current since); throws GpuError when it cannot.
+  virtual void makeCurrent() = 0;
 };
 std::unique_ptr<NativeContext> createOSMesaNative();  // gl_context_osmesa.cpp
 std::unique_ptr<NativeContext> createEglNative();     // gl_context_egl.cpp

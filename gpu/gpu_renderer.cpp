@@ -129,6 +129,7 @@ GpuRenderer::GpuRenderer(const GpuOptions& options)
 }
 
 GpuRenderer::~GpuRenderer() {
+  ctx_->makeCurrent();
   const GlApi& gl = ctx_->gl();
   programs_.clear();
   GLuint textures[] = {volumeTex_,       transferTex_,    skipTex_,         shadowMapTex_,
@@ -160,6 +161,7 @@ const GlProgram& GpuRenderer::program(const ProgramVariant& v) {
 }
 
 void GpuRenderer::compileAll() {
+  ctx_->makeCurrent();
   for (const ProgramVariant& v : allVariants()) program(v);
 }
 
@@ -429,6 +431,7 @@ FrameBlock GpuRenderer::beginFrame(const PreparedScene& p, double azimuthOffsetD
 
 void GpuRenderer::renderFrame(const PreparedScene& p, double azimuthOffsetDeg, Image& img,
                               GpuFrameStats& stats, ShaderFault fault) {
+  ctx_->makeCurrent();
   const GlApi& gl = ctx_->gl();
   stats = GpuFrameStats{};
   Technique technique;
@@ -463,6 +466,7 @@ void GpuRenderer::renderFrame(const PreparedScene& p, double azimuthOffsetDeg, I
 }
 
 GpuShadowData GpuRenderer::lastShadowData() const {
+  ctx_->makeCurrent();
   const GlApi& gl = ctx_->gl();
   GpuShadowData d;
   d.technique = lastTechnique_;
@@ -497,6 +501,7 @@ GpuShadowData GpuRenderer::lastShadowData() const {
 
 GpuTrace GpuRenderer::tracePixel(const PreparedScene& p, double azimuthOffsetDeg, int px, int py,
                                  ShaderFault fault, bool reuseShadowData) {
+  ctx_->makeCurrent();
   const GlApi& gl = ctx_->gl();
   const RenderDesc& rd = p.scene.render;
   if (px < 0 || py < 0 || px >= rd.width || py >= rd.height)

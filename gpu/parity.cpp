@@ -9,6 +9,7 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <map>
 
 #include "camera.h"
 #include "error.h"
@@ -64,9 +65,17 @@ ParityTolerance parseParityTolerance(const nlohmann::json& obj, const std::strin
 
 ParityTolerance parityToleranceFor(const std::string& scene) {
   if (scene.rfind("builtin:", 0) == 0) {
-    // The built-in scenes hold to the defaults; a row here is where one would be loosened,
+    // The built-in scenes' tolerances. All hold to the defaults: measured at 96x96 and
+    // 256x256 with every technique, the largest colour difference is below 3e-5 and no
+    // discrete event differs (README, "The GPU path"). A row is where one would be loosened,
     // with the measurement that justifies it.
-    return ParityTolerance{};
+    static const std::map<std::string, ParityTolerance> table = {{"synthetic", ParityTolerance{}},
+                                                                 {"balls", ParityTolerance{}},
+                                                                 {"engine", ParityTolerance{}},
+                                                                 {"cloud", ParityTolerance{}}};
+    auto it = table.find(scene.substr(8));
+    if (it == table.end()) throw InputError(scene, "", "no parity tolerance for this scene");
+    return it->second;
   }
   std::ifstream in(scene);
   if (!in) throw InputError(scene, "", "cannot open the scene file");

@@ -5,6 +5,9 @@
 // The texture reads are explicit texelFetch() calls with the trilinear weights computed here,
 // exactly as sampleVolume() computes them, so the GPU's filtering hardware (8-bit weights on
 // many GPUs) never enters the result. dot/length/normalize are spelled out in glm's order.
+// `precise` marks every multiply-add chain: it forbids the compiler to fuse a * b + c into one
+// FMA (the CPU is built with -ffp-contract=off) or to reassociate. llvmpipe does not fuse even
+// without it (measured: sample positions and field values bitwise equal), GPUs do.
 // @warning Results are only as close to the CPU as the driver's exp2/log2/pow and division:
 // see the README's list of the remaining differences.
 
@@ -13,13 +16,20 @@ layout(binding = 0) uniform sampler3D uVolume;     // R32F (or R16F) intensities
 layout(binding = 1) uniform sampler1D uTransfer;   // RGBA32F table
 layout(binding = 2) uniform usampler3D uSkip;      // R8UI: 1 where a block is empty
 
-float lerp(float a, float b, float t) { return a + t * (b - a); }
-vec4 lerp(vec4 a, vec4 b, float t) { return a + t * (b - a); }
+float lerp(float a, float b, float t) {
+  precise float r = a + t * (b - a);
+  return r;
+}
+vec4 lerp(vec4 a, vec4 b, float t) {
+  precise vec4 r = a + t * (b - a);
+  return r;
+}
 
 // glm::dot, glm::length, glm::normalize (v * (1 / sqrt(dot(v, v)))), in glm's operation order.
 float dot3(vec3 a, vec3 b) {
-  vec3 t = a * b;
-  return t.x + t.y + t.z;
+  precise vec3 t = a * b;
+  precise float r = t.x + t.y + t.z;
+  return r;
 }
 float length3(vec3 v) { return sqrt(dot3(v, v)); }
 vec3 normalize3(vec3 v) { return v * (1.0 / sqrt(dot3(v, v))); }
@@ -36,7 +46,7 @@ int sampleCount(float tEntry, float tExit, float dt) {
 // Outside the box the edge texels repeat (GL_CLAMP_TO_EDGE).
 float sampleVolume(sampler3D tex, ivec3 dims, vec3 size, vec3 texCoord) {
   // Step 1: continuous texel coordinate, texel centres at integers.
-  vec3 u = texCoord * size - 0.5;
+  precise vec3 u = texCoord * size - 0.5;
   vec3 base = floor(u);
   vec3 f = u - base;
   int x0 = int(base.x), y0 = int(base.y), z0 = int(base.z);
@@ -59,7 +69,7 @@ float sampleVolume(sampler3D tex, ivec3 dims, vec3 size, vec3 texCoord) {
 // Linear filtering between table entries at entry centres, clamp-to-edge.
 vec4 sampleTransfer(float intensity) {
   int size = dims.w;
-  float u = intensity * float(size) - 0.5;
+  precise float u = intensity * float(size) - 0.5;
   float base = floor(u);
   float f = u - base;
   int j0 = clamp(int(base), 0, size - 1);
@@ -91,7 +101,7 @@ float gradientCell(sampler3D tex, ivec4 ox, ivec4 oy, ivec4 oz, vec3 f, int i, i
 // Gradient of the interpolated field by central differences one texel apart, in intensity per
 // world unit, from the 4x4x4 footprint around the sample (32 distinct texels).
 vec3 gradientWorld(sampler3D tex, ivec3 dims, vec3 size, vec3 texCoord, vec3 spacingWorld) {
-  vec3 u = texCoord * size - 0.5;
+  precise vec3 u = texCoord * size - 0.5;
   vec3 base = floor(u);
   vec3 f = u - base;
   // Step 1: clamped texel offsets of the footprint, base - 1 .. base + 2 on each axis.
@@ -119,7 +129,7 @@ vec3 shadePhong(vec3 albedo, vec3 gradient, vec3 toLight, vec3 toEye, vec3 light
     // The normal points out of dense material, against the gradient.
     vec3 n = -gradient / len;
     nDotL = max(dot3(n, toLight), 0.0);
-    vec3 r = 2.0 * dot3(n, toLight) * n - toLight;
+    precise vec3 r = 2.0 * dot3(n, toLight) * n - toLight;
     rDotV = max(dot3(r, toEye), 0.0);
   }
   float ambientK = phong.x, diffuseK = phong.y, specularK = phong.z, shininess = phong.w;
@@ -130,13 +140,15 @@ vec3 shadePhong(vec3 albedo, vec3 gradient, vec3 toLight, vec3 toEye, vec3 light
                         ? (shininess == 0.0 ? 1.0 : pow(rDotV, shininess))
                         : 0.0;
   vec3 specular = vec3(specularK * highlight);
-  return ambient + shadow * (diffuse + specular) * lightRadiance;
+  precise vec3 color = ambient + shadow * (diffuse + specular) * lightRadiance;
+  return color;
 }
 
 // Front-to-back compositing of premultiplied colour: dst += (1 - dst.a) * alpha * (color, 1).
 void compositeFrontToBack(inout vec4 dst, vec3 color, float alpha) {
   float w = (1.0 - dst.a) * alpha;
-  dst += vec4(w * color, w);
+  precise vec4 sum = dst + vec4(w * color, w);
+  dst = sum;
 }
 
 // Slab test of a ray against an axis-aligned box; false when it misses. Axis-parallel rays use

@@ -26,8 +26,9 @@ int buildDeepShadowTexel(int i, int j, out vec2 verts[kMaxDeepLayers]) {
   int segmentStart = 0;
   bool hit = false;
   for (int k = 0; k < n; ++k) {
-    float t = tEntry + float(k) * stepWorld;
-    float intensity = sampleVolume(uVolume, dims.xyz, dimsReal.xyz, texFromWorld(originWorld + t * dirWorld));
+    precise float t = tEntry + float(k) * stepWorld;
+    precise vec3 qWorld = originWorld + t * dirWorld;
+    float intensity = sampleVolume(uVolume, dims.xyz, dimsReal.xyz, texFromWorld(qWorld));
     if (!hit) {
       // Step 2: the first hit becomes layer 0.
       if (intensity >= tau) {
@@ -52,7 +53,10 @@ int buildDeepShadowTexel(int i, int j, out vec2 verts[kMaxDeepLayers]) {
     prevT = t, prevA = alpha;
     // Step 4: accumulate this sample's absorption for the samples behind it.
     float a = sampleTransfer(intensity).a;
-    if (a > 0.0) alpha += (1.0 - alpha) * correctOpacity(a, feeler.z);
+    if (a > 0.0) {
+      precise float sum = alpha + (1.0 - alpha) * correctOpacity(a, feeler.z);
+      alpha = sum;
+    }
   }
   // Step 5: the last sample closes the polyline.
   if (hit && count < layers && verts[count - 1].x < prevT) verts[count++] = vec2(prevT, prevA);

@@ -17,7 +17,8 @@ vec2 mapFromWorld(vec3 pWorld, ivec2 res) {
                  ? vec2(dot3(q, lsRightWorld.xyz), dot3(q, lsUpWorld.xyz)) / lsParams.x
                  : vec2(dot3(q, lsRightWorld.xyz), dot3(q, lsUpWorld.xyz)) /
                        (dot3(q, lsForwardWorld.xyz) * lsParams.y);
-  return (ndc * 0.5 + 0.5) * vec2(float(res.x), float(res.y));
+  precise vec2 xy = (ndc * 0.5 + 0.5) * vec2(float(res.x), float(res.y));
+  return xy;
 }
 
 // The ray through the centre of map texel (i, j); its parameter is the light distance.
@@ -25,15 +26,18 @@ void texelRay(int i, int j, ivec2 res, out vec3 originWorld, out vec3 dirWorld) 
   float sx = 2.0 * (float(i) + 0.5) / float(res.x) - 1.0;
   float sy = 2.0 * (float(j) + 0.5) / float(res.y) - 1.0;
   float radius = lsParams.x, tanHalfAngle = lsParams.y;
+  precise vec3 o, d;
   if (lsDirectional()) {
-    originWorld = lsCentreWorld.xyz + sx * radius * lsRightWorld.xyz + sy * radius * lsUpWorld.xyz -
+    o = lsCentreWorld.xyz + sx * radius * lsRightWorld.xyz + sy * radius * lsUpWorld.xyz -
                   radius * lsForwardWorld.xyz;
-    dirWorld = lsForwardWorld.xyz;
+    d = lsForwardWorld.xyz;
   } else {
-    originWorld = lsPositionWorld.xyz;
-    dirWorld = normalize3(lsForwardWorld.xyz + sx * tanHalfAngle * lsRightWorld.xyz +
-                          sy * tanHalfAngle * lsUpWorld.xyz);
+    o = lsPositionWorld.xyz;
+    d = lsForwardWorld.xyz + sx * tanHalfAngle * lsRightWorld.xyz + sy * tanHalfAngle * lsUpWorld.xyz;
+    d = normalize3(d);
   }
+  originWorld = o;
+  dirWorld = d;
 }
 
 // Direction towards the light and the length of the light path inside the volume box.

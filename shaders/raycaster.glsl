@@ -35,15 +35,18 @@ void generateRay(int px, int py, out vec3 originWorld, out vec3 dirWorld) {
   float tanHalfFovY = cameraParams.x, halfWidth = cameraParams.y, halfHeight = cameraParams.z;
   float sx = (2.0 * (float(px) + 0.5) / float(width)) - 1.0;
   float sy = 1.0 - (2.0 * (float(py) + 0.5) / float(height));
+  precise vec3 o, d;
   if (viewport.z != 0) {
-    originWorld = eyeWorld.xyz + sx * halfWidth * rightWorld.xyz + sy * halfHeight * upWorld.xyz;
-    dirWorld = forwardWorld.xyz;
+    o = eyeWorld.xyz + sx * halfWidth * rightWorld.xyz + sy * halfHeight * upWorld.xyz;
+    d = forwardWorld.xyz;
   } else {
     float aspect = float(width) / float(height);
-    originWorld = eyeWorld.xyz;
-    dirWorld = normalize3(forwardWorld.xyz + sx * tanHalfFovY * aspect * rightWorld.xyz +
-                          sy * tanHalfFovY * upWorld.xyz);
+    o = eyeWorld.xyz;
+    d = forwardWorld.xyz + sx * tanHalfFovY * aspect * rightWorld.xyz + sy * tanHalfFovY * upWorld.xyz;
+    d = normalize3(d);
   }
+  originWorld = o;
+  dirWorld = d;
 }
 
 // LightSetup::toLight.
@@ -123,7 +126,8 @@ void beginRay(vec3 originWorld, vec3 dirWorld, out RayMarch r) {
   if (!intersectBox(originWorld, dirWorld, boxMinWorld.xyz, boxMaxWorld.xyz, tNear, tFar)) return;
   r.tEntry = max(tNear, 0.0);
   r.n = sampleCount(r.tEntry, tFar, march.x);
-  r.uO = texFromWorld(originWorld) * dimsReal.xyz - 0.5;
+  precise vec3 uO = texFromWorld(originWorld) * dimsReal.xyz - 0.5;
+  r.uO = uO;
   r.uD = dirWorld * invExtentWorld.xyz * dimsReal.xyz;
 }
 
@@ -133,11 +137,12 @@ bool marchStep(inout RayMarch r) {
   float stepWorld = march.x, stepRatio = march.y, terminationOpacity = march.z;
   // Step 2: sample position t0 + i * dt (never accumulated, so no drift).
   int i = r.i++;
-  float t = r.tEntry + float(i) * stepWorld;
-  vec3 pWorld = r.originWorld + t * r.dirWorld;
+  precise float t = r.tEntry + float(i) * stepWorld;
+  precise vec3 pWorld = r.originWorld + t * r.dirWorld;
   vec3 texCoord = texFromWorld(pWorld);
   if (flags.z != 0) {
-    ivec3 b = blockOf(texCoord * dimsReal.xyz - 0.5);
+    precise vec3 u = texCoord * dimsReal.xyz - 0.5;
+    ivec3 b = blockOf(u);
     if (isEmpty(b)) {
       int next = max(i + 1, firstSampleAfter(blockExit(b, r.uO, r.uD), r.tEntry, stepWorld));
       r.i = min(next, r.n);
@@ -184,7 +189,7 @@ bool marchStep(inout RayMarch r) {
 
 // Step 7: the background, composited under the ray; the outputs of the pixel.
 void endRay(inout RayMarch r) {
-  vec4 rgba = r.dst + (1.0 - r.dst.a) * background;
+  precise vec4 rgba = r.dst + (1.0 - r.dst.a) * background;
   outColor = rgba;
   outData = vec4(r.depth, float(r.i), r.dst.a, r.shadowFirst);
   outLight = vec4(r.depth >= 0.0 ? lightDistance(r.firstWorld) : -1.0, r.layersFirst, 0.0, 0.0);

@@ -17,8 +17,9 @@ float shadowMapTexelDepth(int i, int j) {
   int n = sampleCount(tEntry, tFar, feeler.y);
   // Step 2: the first sample at or above the threshold.
   for (int k = 0; k < n; ++k) {
-    float t = tEntry + float(k) * feeler.y;
-    if (sampleVolume(uVolume, dims.xyz, dimsReal.xyz, texFromWorld(originWorld + t * dirWorld)) >=
+    precise float t = tEntry + float(k) * feeler.y;
+    precise vec3 qWorld = originWorld + t * dirWorld;
+    if (sampleVolume(uVolume, dims.xyz, dimsReal.xyz, texFromWorld(qWorld)) >=
         feeler.w)
       return t;
   }
@@ -32,8 +33,9 @@ float shadowMapLookup(vec3 pWorld) {
   vec2 xy = mapFromWorld(pWorld, mapRes.xy);
   float d = lightDistance(pWorld);
   // Step 2: the k x k texels nearest the point (k = 1: the texel containing it).
-  int i0 = int(floor(xy.x - float(pcfSize - 1) * 0.5));
-  int j0 = int(floor(xy.y - float(pcfSize - 1) * 0.5));
+  precise vec2 corner = xy - float(pcfSize - 1) * 0.5;
+  int i0 = int(floor(corner.x));
+  int j0 = int(floor(corner.y));
 #ifdef VS_FAULT_PCF_SHIFTED
   i0 += 1;  // the deliberately wrong variant of the parity tests
 #endif

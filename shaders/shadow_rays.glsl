@@ -16,7 +16,7 @@ float shadowRayOpaque(vec3 pWorld) {
   int n = feelerSampleCount(lengthWorld);
   // Step 2: march to the first sample at or above the threshold.
   for (int j = 1; j <= n; ++j) {
-    vec3 qWorld = pWorld + (feeler.x + float(j - 1) * feeler.y) * dirWorld;
+    precise vec3 qWorld = pWorld + (feeler.x + float(j - 1) * feeler.y) * dirWorld;
     if (sampleVolume(uVolume, dims.xyz, dimsReal.xyz, texFromWorld(qWorld)) >= feeler.w) return 0.0;
   }
   return 1.0;
@@ -31,7 +31,7 @@ float shadowRayTransmittance(vec3 pWorld) {
   // Step 2: accumulate absorption; no early stop until nothing is left.
   float transmittance = 1.0;
   for (int j = 1; j <= n && transmittance > 0.0; ++j) {
-    vec3 qWorld = pWorld + (feeler.x + float(j - 1) * feeler.y) * dirWorld;
+    precise vec3 qWorld = pWorld + (feeler.x + float(j - 1) * feeler.y) * dirWorld;
     float a = sampleTransfer(sampleVolume(uVolume, dims.xyz, dimsReal.xyz, texFromWorld(qWorld))).a;
     if (a > 0.0) transmittance *= 1.0 - correctOpacity(a, feeler.z);
   }

@@ -24,7 +24,8 @@ float uncachedShadow(vec3 pWorld) {
 // World position of cell (x, y, z)'s centre.
 vec3 shadowCellWorld(ivec3 res, int x, int y, int z) {
   vec3 texCoord = (vec3(float(x), float(y), float(z)) + 0.5) / vec3(res);
-  return boxMinWorld.xyz + texCoord * (boxMaxWorld.xyz - boxMinWorld.xyz);
+  precise vec3 pWorld = boxMinWorld.xyz + texCoord * (boxMaxWorld.xyz - boxMinWorld.xyz);
+  return pWorld;
 }
 
 float shadowVolumeLookup(vec3 pWorld) {
