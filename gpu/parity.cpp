@@ -252,10 +252,11 @@ PixelTrace traceCpuPixel(const PreparedScene& p, const ShadowState& st, double a
   PixelTrace out;
   withShadowFunction(st, s, [&](auto shadowFn) {
     // The shadow callable, wrapped to record the factor of the sample it was called for.
-    float lastShadow = -1;
+    float lastShadow = -1, lastLayers = -1;
     auto recording = [&](vec3 q, int* layers) {
       Real v = shadowFn(q, layers);
       lastShadow = float(v);
+      lastLayers = layers ? float(*layers) : -1.0f;
       return v;
     };
     vec3 o, d;
@@ -269,7 +270,7 @@ PixelTrace traceCpuPixel(const PreparedScene& p, const ShadowState& st, double a
     for (bool more = r.i < r.n; more;) {
       const int i = r.i;
       const uint64_t evaluated = counters.evaluated;
-      lastShadow = -1;
+      lastShadow = -1, lastLayers = -1;
       more = marchStep(s, r, counters, recording);
       if (counters.evaluated == evaluated) continue;  // an empty-space jump
       // The sample's intermediates, by the same pure functions marchStep called.
@@ -284,6 +285,7 @@ PixelTrace traceCpuPixel(const PreparedScene& p, const ShadowState& st, double a
       t.rgba = glm::vec4(rgba);
       t.alpha = rgba.a > Real(0) ? float(correctOpacity(rgba.a, s.stepRatio)) : 0.0f;
       t.shadow = lastShadow;
+      t.layers = lastLayers;
       t.dst = glm::vec4(r.dst);
       out.samples.push_back(t);
     }
@@ -304,6 +306,7 @@ PixelTrace toPixelTrace(const GpuTrace& g) {
     s.alpha = r.sample.w;
     s.rgba = r.rgba;
     s.shadow = r.shadow.x;
+    s.layers = r.shadow.y;
     s.dst = r.dst;
     t.samples.push_back(s);
   }
@@ -376,6 +379,11 @@ Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu) {
       std::snprintf(buf, sizeof buf, "alpha: cpu %.9g, gpu %.9g (tf alpha %.9g)", a.alpha, b.alpha,
                     a.rgba.a);
       return found(a.i, "opacity correction", buf);
+    }
+    if (a.layers != b.layers) {
+      std::snprintf(buf, sizeof buf, "deep shadow map vertices at the texel: cpu %g, gpu %g",
+                    a.layers, b.layers);
+      return found(a.i, "shadow lookup", buf);
     }
     if (differs(a.shadow, b.shadow, 1e-5f)) {
       std::snprintf(buf, sizeof buf, "shadow factor: cpu %.9g, gpu %.9g", a.shadow, b.shadow);

@@ -49,6 +49,7 @@ struct DiscreteCounts {
 struct SampleTrace {
   int i = 0;
   float t = 0, intensity = 0, alpha = 0, shadow = -1;
+  float layers = -1;  // deep shadow map vertices at the first shaded sample's texel; -1: other
   glm::vec4 rgba{0}, dst{0};
 };
 struct PixelTrace {

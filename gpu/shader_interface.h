@@ -99,7 +99,7 @@ struct TraceHeader {
 struct TraceRecord {
   glm::vec4 sample;  // i, t, field value, opacity-corrected alpha (0 when rgba.a <= 0)
   glm::vec4 rgba;    // transfer function
-  glm::vec4 shadow;  // x: shadow factor (-1: not evaluated)
+  glm::vec4 shadow;  // x: shadow factor (-1: not evaluated), y: layers at the first (-1: other)
   glm::vec4 dst;     // accumulated colour after the sample
 };
 constexpr int kMaxTraceRecords = 8192;

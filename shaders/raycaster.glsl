@@ -15,18 +15,19 @@ layout(location = 2) out vec4 outLight;     // light_distance, layers
 layout(std430, binding = 1) buffer Trace { vec4 traceHeader[2]; vec4 traceRecords[]; };
 bool gTracing = false;
 int gTraceCount = 0;
-void traceSample(int i, float t, float intensity, vec4 rgba, float alpha, float shadow, vec4 dst) {
+void traceSample(int i, float t, float intensity, vec4 rgba, float alpha, float shadow,
+                 float layers, vec4 dst) {
   if (!gTracing || gTraceCount >= VS_MAX_TRACE_RECORDS) return;
   int r = 4 * gTraceCount++;
   traceRecords[r + 0] = vec4(float(i), t, intensity, alpha);
   traceRecords[r + 1] = rgba;
-  traceRecords[r + 2] = vec4(shadow, 0.0, 0.0, 0.0);
+  traceRecords[r + 2] = vec4(shadow, layers, 0.0, 0.0);
   traceRecords[r + 3] = dst;
 }
-#define VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, shadow, dst) \
-  traceSample(i, t, intensity, rgba, alpha, shadow, dst)
+#define VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, shadow, layers, dst) \
+  traceSample(i, t, intensity, rgba, alpha, shadow, layers, dst)
 #else
-#define VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, shadow, dst)
+#define VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, shadow, layers, dst)
 #endif
 
 // Camera::generateRay: the ray through the centre of pixel (px, py), py = 0 the top row.
@@ -153,7 +154,7 @@ bool marchStep(inout RayMarch r) {
   float intensity = sampleVolume(uVolume, dims.xyz, dimsReal.xyz, texCoord);
   vec4 rgba = sampleTransfer(intensity);
   if (rgba.a <= 0.0) {
-    VS_TRACE_SAMPLE(i, t, intensity, rgba, 0.0, -1.0, r.dst);
+    VS_TRACE_SAMPLE(i, t, intensity, rgba, 0.0, -1.0, -1.0, r.dst);
     return r.i < r.n;
   }
   // Step 4: opacity correction for the step length.
@@ -163,7 +164,7 @@ bool marchStep(inout RayMarch r) {
   float alpha = correctOpacity(rgba.a, stepRatio);
 #endif
   if (alpha <= 0.0) {
-    VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, -1.0, r.dst);
+    VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, -1.0, -1.0, r.dst);
     return r.i < r.n;
   }
   // Step 5: shadow factor and Phong shading.
@@ -182,7 +183,7 @@ bool marchStep(inout RayMarch r) {
                           shadowFactor);
   // Step 6: front-to-back compositing and early ray termination.
   compositeFrontToBack(r.dst, color, alpha);
-  VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, shadowFactor, r.dst);
+  VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, shadowFactor, first ? float(layers) : -1.0, r.dst);
   if (r.dst.a >= terminationOpacity) r.n = r.i;
   return r.i < r.n;
 }
