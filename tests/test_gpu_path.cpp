@@ -195,6 +195,22 @@ TEST_F(GpuCli, ParityRejectsAnUnknownTechniqueAsBadInput) {
   EXPECT_NE(r.output.find("sparkles"), std::string::npos) << r.output;
 }
 
+TEST_F(GpuCli, NoGlContextIsGpuPathFailedWithItsExitCodes) {
+  // Mesa then offers GL 3.3 at most, so no 4.5 core context can be made.
+  const std::string noGl45 = "MESA_GL_VERSION_OVERRIDE=3.3 ";
+  CliRun r = runCli(
+      "render builtin:synthetic --backend gpu --set render.width=16 "
+      "--set render.height=16 -o " +
+          dir + "/x.exr",
+      noGl45);
+  EXPECT_EQ(r.exitCode, 4) << r.output;
+  EXPECT_NE(r.output.find("GPU path failed"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/x.exr"));
+  r = runCli("parity builtin:synthetic --technique none --out " + dir, noGl45);
+  EXPECT_EQ(r.exitCode, 2) << r.output;
+  EXPECT_NE(r.output.find("GPU path failed"), std::string::npos) << r.output;
+}
+
 TEST_F(GpuCli, EglEitherRendersOrSaysTheGpuPathFailed) {
   // This machine may have no GPU: then the EGL context fails with exit code 4 and one message.
   CliRun r = runCli(

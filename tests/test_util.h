@@ -27,8 +27,9 @@ struct CliRun {
   int exitCode;
   std::string output;
 };
-inline CliRun runCli(const std::string& args) {
-  std::string cmd = std::string(VOLSHADOW_CLI) + " " + args + " 2>&1";
+// `env` is prefixed to the command line ("NAME=value ").
+inline CliRun runCli(const std::string& args, const std::string& env = "") {
+  std::string cmd = env + std::string(VOLSHADOW_CLI) + " " + args + " 2>&1";
   FILE* pipe = popen(cmd.c_str(), "r");
   std::string out;
   char buf[4096];
