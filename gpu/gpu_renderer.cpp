@@ -160,6 +160,11 @@ const GlProgram& GpuRenderer::program(const ProgramVariant& v) {
   return *it->second;
 }
 
+void GpuRenderer::compile(const ProgramVariant& v) {
+  ctx_->makeCurrent();
+  program(v);
+}
+
 void GpuRenderer::compileAll() {
   ctx_->makeCurrent();
   for (const ProgramVariant& v : allVariants()) program(v);

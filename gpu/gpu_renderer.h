@@ -75,6 +75,8 @@ class GpuRenderer {
   // Compiles and links every program variant (the compile test); throws GpuError on the first
   // that fails.
   void compileAll();
+  // Compiles and links one variant (throws GpuError as compileAll does).
+  void compile(const ProgramVariant& variant);
 
  private:
   struct Texture {

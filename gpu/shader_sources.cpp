@@ -59,6 +59,8 @@ const char* faultDefine(ShaderFault f) {
       return "VS_FAULT_DEEP_SHADOW_LAYER_OFF_BY_ONE";
     case ShaderFault::PcfShifted:
       return "VS_FAULT_PCF_SHIFTED";
+    case ShaderFault::FrameBlockSwapped:
+      return "VS_FAULT_FRAME_BLOCK_SWAPPED";
   }
   return nullptr;
 }
@@ -85,10 +87,13 @@ std::string preamble(const ProgramVariant& v, ShaderStage stage) {
   VS_SHADER_CONSTANTS(VS_CONSTANT)
 #undef VS_CONSTANT
   // The uniform block, generated from the C++ struct's member list.
-  s += "layout(std140, binding = 0) uniform Frame {\n";
-#define VS_BLOCK_DECL(ctype, gltype, name) s += "  " #gltype " " #name ";\n";
+  std::vector<std::string> members;
+#define VS_BLOCK_DECL(ctype, gltype, name) members.push_back("  " #gltype " " #name ";\n");
   VS_FRAME_BLOCK(VS_BLOCK_DECL)
 #undef VS_BLOCK_DECL
+  if (v.fault == ShaderFault::FrameBlockSwapped) std::swap(members[0], members[1]);
+  s += "layout(std140, binding = 0) uniform Frame {\n";
+  for (const std::string& m : members) s += m;
   s += "};\n";
   return s;
 }

@@ -29,7 +29,8 @@ enum class ShaderFault {
   None,
   NoOpacityCorrection,      // alpha used as is, not corrected for the step
   DeepShadowLayerOffByOne,  // the lookup reads the polyline one vertex late
-  PcfShifted                // the PCF kernel one texel off in x
+  PcfShifted,               // the PCF kernel one texel off in x
+  FrameBlockSwapped         // the GLSL block with its first two members swapped (link check)
 };
 
 struct ProgramVariant {

@@ -23,6 +23,19 @@ TEST(GpuPath, EveryShaderVariantCompilesAndLinksOnLlvmpipe) {
   EXPECT_NO_THROW(gpu.compileAll()) << gpu.description();
 }
 
+TEST(GpuPath, LinkingRejectsAUniformBlockThatDiffersFromTheCppStruct) {
+  gpu::GpuRenderer gpu;
+  try {
+    gpu.compile(
+        {gpu::ShaderPass::Raycast, Technique::None, false, gpu::ShaderFault::FrameBlockSwapped});
+    FAIL() << "a swapped block linked";
+  } catch (const gpu::GpuError& e) {
+    EXPECT_NE(std::string(e.what()).find("Frame.boxMinWorld is at offset 16 in GLSL, 0 in C++"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
 TEST(GpuPath, TwoRunsGiveIdenticalBytes) {
   for (const std::string technique : {"rays", "deep-shadow-map", "rays-cached"}) {
     std::vector<Override> o = {
