@@ -40,9 +40,10 @@ ScopedFlushDenormals::ScopedFlushDenormals() : saved_(_mm_getcsr()) {
 }
 ScopedFlushDenormals::~ScopedFlushDenormals() { _mm_setcsr(saved_); }
 
-ParityTolerance parseParityTolerance(const nlohmann::json& obj, const std::string& file) {
+ParityTolerance parseParityTolerance(const nlohmann::json& obj, const std::string& file,
+                                     ParityTolerance base) {
   if (!obj.is_object()) throw InputError(file, "parity", "expected an object");
-  ParityTolerance t;
+  ParityTolerance t = base;
   const std::pair<const char*, double*> keys[] = {{"abs_error", &t.absError},
                                                   {"max_share_over", &t.maxShareOver},
                                                   {"max_abs", &t.maxAbs},

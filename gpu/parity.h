@@ -24,8 +24,9 @@ struct ParityTolerance {
   double maxMeanAbs = 1e-4;         // `max_mean_abs`: mean abs difference of a channel
   double maxDiscreteShare = 0.001;  // `max_discrete_share`: discrete-event pixels (0.1%)
 };
-// Reads a `parity` object strictly (unknown keys are errors naming `file`).
-ParityTolerance parseParityTolerance(const nlohmann::json& obj, const std::string& file);
+// Reads a `parity` object strictly over `base` (unknown keys are errors naming `file`).
+ParityTolerance parseParityTolerance(const nlohmann::json& obj, const std::string& file,
+                                     ParityTolerance base = {});
 // The tolerance of `builtin:<name>` (the table) or of a scene file (its `parity` object, else
 // the defaults).
 ParityTolerance parityToleranceFor(const std::string& sceneNameOrPath);

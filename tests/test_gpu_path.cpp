@@ -202,6 +202,20 @@ TEST_F(GpuCli, ParityReadsTheToleranceBesideTheSceneAndRejectsUnknownKeys) {
   EXPECT_EQ(r.exitCode, 0) << r.output;
 }
 
+TEST_F(GpuCli, ParityToleranceOverridesDecideTheExitCode) {
+  // llvmpipe's exp2/log2 leave differences of ~1e-6 (README): a zero max_abs fails on them.
+  const std::string args =
+      "parity builtin:synthetic --technique rays --set render.width=48 "
+      "--set render.height=48 --out " +
+      dir;
+  CliRun r = runCli(args + " --set parity.max_abs=0");
+  EXPECT_EQ(r.exitCode, 1) << r.output;
+  EXPECT_NE(r.output.find("IMAGES DIFFER"), std::string::npos) << r.output;
+  r = runCli(args + " --set parity.max_abs=-1");
+  EXPECT_EQ(r.exitCode, 4) << r.output;
+  EXPECT_NE(r.output.find("parity.max_abs"), std::string::npos) << r.output;
+}
+
 TEST_F(GpuCli, ParityRejectsAnUnknownTechniqueAsBadInput) {
   CliRun r = runCli("parity builtin:synthetic --technique sparkles --out " + dir);
   EXPECT_EQ(r.exitCode, 4) << r.output;

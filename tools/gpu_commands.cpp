@@ -27,6 +27,7 @@ std::vector<vs::Override> overridesFor(const std::vector<std::string>& sets,
   std::vector<vs::Override> out;
   for (const auto& s : sets) {
     vs::Override o = vs::parseOverride(s);
+    if (o.key.rfind("parity.", 0) == 0) continue;  // tolerances, not scene values
     // A technique parameter applies to the techniques that take it.
     if (o.key.rfind("technique.", 0) == 0 && o.key != "technique.name" &&
         !vs::techniqueTakes(technique, o.key.substr(10)))
@@ -58,6 +59,16 @@ int cmdParity(const std::string& scene, const std::vector<std::string>& sets,
   try {
     techniques = techniquesOf(flags.technique);
     tol = vs::gpu::parityToleranceFor(scene);
+    // `--set parity.<key>=<value>` overrides a tolerance.
+    nlohmann::json parity = nlohmann::json::object();
+    for (const auto& s : sets) {
+      vs::Override o = vs::parseOverride(s);
+      if (o.key.rfind("parity.", 0) != 0) continue;
+      nlohmann::json v = nlohmann::json::parse(o.value, nullptr, false);
+      if (v.is_discarded()) throw vs::InputError("<command line>", o.key, "expected a number");
+      parity[o.key.substr(7)] = v;
+    }
+    tol = vs::gpu::parseParityTolerance(parity, "<command line>", tol);
     ensureDir(flags.outDir);
     for (const auto& s : sets) vs::parseOverride(s);
   } catch (const vs::InputError& e) {
