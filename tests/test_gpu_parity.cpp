@@ -1,6 +1,12 @@
 // The GPU path against the CPU reference, pixel by pixel: every technique on the built-in
 // synthetic, engine and cloud scenes at 96x96 within the scene's parity tolerance; and the
 // oracle can fail: deliberately wrong shader variants are caught, with the stage named.
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+#include <xmmintrin.h>
+
+#include <atomic>
+
 #include "parity.h"
 #include "test_util.h"
 
@@ -113,6 +119,31 @@ TEST(ParityOracle, CpuTraceReproducesTheRenderedPixel) {
   gpu::PixelTrace t = gpu::traceCpuPixel(p, *shadow, 0.0, 48, 48);
   ASSERT_FALSE(t.samples.empty());
   EXPECT_EQ(t.samples.back().dst.a, img.at(48, 48, img.channelIndex("opacity")));
+}
+
+TEST(ParityOracle, FlushingDenormalsChangesNoReferencePixelOnTheBuiltins) {
+  // The parity run renders the CPU side with FTZ/DAZ (as llvmpipe runs), every worker of its
+  // arena included; on these scenes no value passes through the denormal range, so denormal
+  // handling is not a source of difference (README).
+  for (const char* scene : {"synthetic", "engine", "cloud"}) {
+    PreparedScene p = ciScene(scene, "rays");
+    RenderOptions opt;
+    RenderStats st;
+    Image plain = renderFrame(p, opt, st), flushed;
+    {
+      gpu::ScopedFlushDenormals ftz;
+      tbb::task_arena arena;  // captures the FP settings for its workers
+      std::atomic<int> withoutFtz{0};
+      arena.execute([&] {
+        tbb::parallel_for(0, 256, [&](int) {
+          if ((_mm_getcsr() & 0x8040u) != 0x8040u) ++withoutFtz;
+        });
+        flushed = renderFrame(p, opt, st);
+      });
+      EXPECT_EQ(withoutFtz.load(), 0) << "an arena worker ran without FTZ/DAZ";
+    }
+    EXPECT_TRUE(imagesIdentical(flushed, plain, std::string("ftz_") + scene));
+  }
 }
 
 }  // namespace
