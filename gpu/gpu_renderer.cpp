@@ -530,6 +530,8 @@ GpuTrace GpuRenderer::tracePixel(const PreparedScene& p, double azimuthOffsetDeg
   trace.tEntry = header.ray.x;
   trace.sampleCount = int(header.ray.y);
   trace.hit = header.ray.z > 0.5f;
+  trace.end = int(header.end.x);
+  trace.endOpacity = header.end.y;
   const int count = std::min(int(header.ray.w), kMaxTraceRecords);
   trace.records.resize(size_t(count));
   if (count > 0)

@@ -39,6 +39,8 @@ struct GpuTrace {
   bool hit = false;
   float tEntry = 0;
   int sampleCount = 0;  // n before early termination
+  int end = 0;          // the index after the last sample when the march ended
+  float endOpacity = 0;
   std::vector<TraceRecord> records;
 };
 

@@ -267,6 +267,7 @@ PixelTrace traceCpuPixel(const PreparedScene& p, const ShadowState& st, double a
     out.hit = r.n > 0;
     out.tEntry = float(r.tEntry);
     out.sampleCount = r.n;
+    out.terminationOpacity = float(s.terminationOpacity);
     RayCounters counters;
     for (bool more = r.i < r.n; more;) {
       const int i = r.i;
@@ -290,6 +291,8 @@ PixelTrace traceCpuPixel(const PreparedScene& p, const ShadowState& st, double a
       t.dst = glm::vec4(r.dst);
       out.samples.push_back(t);
     }
+    out.end = r.i;
+    out.endOpacity = float(r.dst.a);
   });
   return out;
 }
@@ -299,6 +302,8 @@ PixelTrace toPixelTrace(const GpuTrace& g) {
   t.hit = g.hit;
   t.tEntry = g.tEntry;
   t.sampleCount = g.sampleCount;
+  t.end = g.end;
+  t.endOpacity = g.endOpacity;
   for (const TraceRecord& r : g.records) {
     SampleTrace s;
     s.i = int(r.sample.x);
@@ -394,10 +399,18 @@ Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu) {
       return found(a.i, "compositing", "dst: " + pair4(a.dst, b.dst));
   }
   if (cpu.samples.size() != gpu.samples.size()) {
-    const auto& longer = cpu.samples.size() > n ? cpu.samples : gpu.samples;
-    std::snprintf(buf, sizeof buf, "cpu evaluates %zu samples, gpu %zu", cpu.samples.size(),
-                  gpu.samples.size());
-    return found(longer[n].i, "termination", buf);
+    const bool cpuShorter = cpu.samples.size() < gpu.samples.size();
+    const PixelTrace& shorter = cpuShorter ? cpu : gpu;
+    const auto& longer = cpuShorter ? gpu.samples : cpu.samples;
+    // The shorter march either reached the termination opacity first (float noise tipping a
+    // threshold) or stopped with samples left and opacity to spare (a cut-short loop).
+    const bool terminated = shorter.endOpacity >= cpu.terminationOpacity;
+    std::snprintf(buf, sizeof buf,
+                  "cpu evaluates %zu samples, gpu %zu; the %s march ends before sample %d of %d "
+                  "at opacity %.6g",
+                  cpu.samples.size(), gpu.samples.size(), cpuShorter ? "cpu" : "gpu", shorter.end,
+                  shorter.sampleCount, shorter.endOpacity);
+    return found(longer[n].i, terminated ? "termination" : "march ended early", buf);
   }
   l.detail = "no per-sample difference beyond float noise";
   return l;

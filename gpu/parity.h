@@ -57,6 +57,9 @@ struct PixelTrace {
   bool hit = false;
   float tEntry = 0;
   int sampleCount = 0;
+  int end = 0;                       // the index after the last sample when the march ended
+  float endOpacity = 0;              // opacity then
+  float terminationOpacity = 1;      // the scene's early-termination threshold
   std::vector<SampleTrace> samples;  // evaluated samples only (empty-space jumps left out)
 };
 
@@ -66,7 +69,8 @@ struct Localization {
   bool found = false;  // a per-sample difference beyond float noise was found
   int sample = -1;     // its sample index (-1: before the first sample)
   std::string stage;   // entry point | empty-space skipping | field value | transfer function |
-                       // opacity correction | shadow lookup | compositing | termination
+                       // opacity correction | shadow lookup | compositing | termination |
+                       // march ended early
   std::string detail;  // the two values
   // Of the samples both traces evaluated at the same index, how many agree to the bit, per
   // stage: the measure of where float differences enter (transcendentals, division).

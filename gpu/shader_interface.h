@@ -93,8 +93,8 @@ constexpr int kMaxGpuDeepLayers = 8;
 
 // Per-pixel trace records of the trace variant (parity localization), std430.
 struct TraceHeader {
-  glm::vec4 ray;     // tEntry, sample count n, hit (1: the box was hit), records written
-  glm::vec4 unused;  // keeps the records 16-byte aligned
+  glm::vec4 ray;  // tEntry, sample count n, hit (1: the box was hit), records written
+  glm::vec4 end;  // index after the last sample (r.i at the end), final opacity
 };
 struct TraceRecord {
   glm::vec4 sample;  // i, t, field value, opacity-corrected alpha (0 when rgba.a <= 0)

@@ -210,7 +210,10 @@ void main() {
   while (marchStep(r)) {
   }
 #ifdef VS_TRACE
-  if (gTracing) traceHeader[0].w = float(gTraceCount);
+  if (gTracing) {
+    traceHeader[0].w = float(gTraceCount);
+    traceHeader[1] = vec4(float(r.i), r.dst.a, 0.0, 0.0);
+  }
 #endif
   endRay(r);
 }

@@ -8,6 +8,33 @@ int feelerSampleCount(float lengthWorld) {
   return int(floor((lengthWorld - offsetWorld) / stepWorld + kSampleCountEpsilon)) + 1;
 }
 
+// Feeler sample j of the light path from pWorld.
+vec3 feelerSampleWorld(vec3 pWorld, vec3 dirWorld, int j) {
+  precise vec3 qWorld = pWorld + (feeler.x + float(j - 1) * feeler.y) * dirWorld;
+  return qWorld;
+}
+
+// One feeler sample of the opaque test: true at or above the threshold (j beyond n: false).
+bool feelerHits(vec3 pWorld, vec3 dirWorld, int j, int n) {
+  if (j > n) return false;
+  return sampleVolume(uVolume, dims.xyz, dimsReal.xyz,
+                      texFromWorld(feelerSampleWorld(pWorld, dirWorld, j))) >= feeler.w;
+}
+
+// One feeler sample's absorption (j beyond n, or nothing left: no change).
+void feelerAbsorb(vec3 pWorld, vec3 dirWorld, int j, int n, inout float transmittance) {
+  if (j > n || !(transmittance > 0.0)) return;
+  float a = sampleTransfer(sampleVolume(uVolume, dims.xyz, dimsReal.xyz,
+                                        texFromWorld(feelerSampleWorld(pWorld, dirWorld, j)))).a;
+  if (a > 0.0) transmittance *= 1.0 - correctOpacity(a, feeler.z);
+}
+
+// The feeler loops take eight samples an iteration, in order, with the reference's exits after
+// each. @warning llvmpipe ends all loops of a shader invocation after 65535 loop iterations in
+// all (LP_MAX_TGSI_LOOP_ITERATIONS, one counter shared by every loop): a primary ray's feelers
+// one sample an iteration exceed that on builtin:balls and the march is cut short. Eight an
+// iteration give the headroom; a ray needing more still ends early, and parity names it.
+
 float shadowRayOpaque(vec3 pWorld) {
   // Step 1: the light path from the sample.
   vec3 dirWorld;
@@ -15,9 +42,12 @@ float shadowRayOpaque(vec3 pWorld) {
   lightPath(pWorld, dirWorld, lengthWorld);
   int n = feelerSampleCount(lengthWorld);
   // Step 2: march to the first sample at or above the threshold.
-  for (int j = 1; j <= n; ++j) {
-    precise vec3 qWorld = pWorld + (feeler.x + float(j - 1) * feeler.y) * dirWorld;
-    if (sampleVolume(uVolume, dims.xyz, dimsReal.xyz, texFromWorld(qWorld)) >= feeler.w) return 0.0;
+  for (int j = 1; j <= n; j += 8) {
+    if (feelerHits(pWorld, dirWorld, j, n) || feelerHits(pWorld, dirWorld, j + 1, n) ||
+        feelerHits(pWorld, dirWorld, j + 2, n) || feelerHits(pWorld, dirWorld, j + 3, n) ||
+        feelerHits(pWorld, dirWorld, j + 4, n) || feelerHits(pWorld, dirWorld, j + 5, n) ||
+        feelerHits(pWorld, dirWorld, j + 6, n) || feelerHits(pWorld, dirWorld, j + 7, n))
+      return 0.0;
   }
   return 1.0;
 }
@@ -30,10 +60,15 @@ float shadowRayTransmittance(vec3 pWorld) {
   int n = feelerSampleCount(lengthWorld);
   // Step 2: accumulate absorption; no early stop until nothing is left.
   float transmittance = 1.0;
-  for (int j = 1; j <= n && transmittance > 0.0; ++j) {
-    precise vec3 qWorld = pWorld + (feeler.x + float(j - 1) * feeler.y) * dirWorld;
-    float a = sampleTransfer(sampleVolume(uVolume, dims.xyz, dimsReal.xyz, texFromWorld(qWorld))).a;
-    if (a > 0.0) transmittance *= 1.0 - correctOpacity(a, feeler.z);
+  for (int j = 1; j <= n && transmittance > 0.0; j += 8) {
+    feelerAbsorb(pWorld, dirWorld, j, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, j + 1, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, j + 2, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, j + 3, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, j + 4, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, j + 5, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, j + 6, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, j + 7, n, transmittance);
   }
   return transmittance;
 }

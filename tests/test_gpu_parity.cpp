@@ -63,6 +63,10 @@ std::vector<Case> allCases() {
   std::vector<Case> out;
   for (const char* scene : {"synthetic", "engine", "cloud"})
     for (const std::string& t : knownTechniques()) out.push_back({scene, t});
+  // The longest feeler paths: on llvmpipe they need the feeler loops' eight samples an
+  // iteration (shaders/shadow_rays.glsl) to stay inside the driver's loop limit.
+  out.push_back({"balls", "rays-opaque"});
+  out.push_back({"balls", "rays"});
   return out;
 }
 
@@ -99,6 +103,21 @@ TEST(ParityOracle, CatchesADeepShadowLayerOffByOneAtTheShadowLookup) {
 TEST(ParityOracle, CatchesAPcfKernelShiftedByATexelAtTheShadowLookup) {
   expectCaught(ciScene("synthetic", "shadow-map", {{"technique.pcf", "3"}}),
                ShaderFault::PcfShifted, "shadow lookup");
+}
+
+TEST(ParityOracle, NamesAMarchCutShortByTheDriversLoopLimit) {
+  // llvmpipe ends a shader invocation's loops after 65535 iterations in all; feelers 0.05
+  // voxel apart through builtin:balls need more, so its marches stop with samples left.
+  PreparedScene p = prepareScene(loadScene("builtin:balls", {{"render.width", "32"},
+                                                             {"render.height", "32"},
+                                                             {"technique.name", "rays"},
+                                                             {"technique.feeler_step", "0.05"}}));
+  gpu::GpuRenderer gpu;
+  gpu::ParityRun run = gpu::runParity(p, gpu, gpu::ParityTolerance{}, 3);
+  EXPECT_FALSE(run.report.pass());
+  bool named = false;
+  for (const auto& l : run.report.localized) named = named || l.stage == "march ended early";
+  EXPECT_TRUE(named) << run.report.toJson().dump(2);
 }
 
 TEST(ParityOracle, NamesNoStageWhereTheTracesAgree) {
