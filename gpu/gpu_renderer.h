@@ -81,9 +81,6 @@ class GpuRenderer {
   void compile(const ProgramVariant& variant);
 
  private:
-  struct Texture {
-    GLuint id = 0;
-  };
   const GlProgram& program(const ProgramVariant& v);
   void upload(const PreparedScene& prepared);
   // Uploads, fills and binds the frame's uniforms and textures, runs the shadow passes when

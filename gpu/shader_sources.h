@@ -38,7 +38,6 @@ struct ProgramVariant {
   Technique technique = Technique::None;
   bool trace = false;  // the raycast writes one pixel's per-sample trace into an SSBO
   ShaderFault fault = ShaderFault::None;
-  bool r16fVolume = false;  // recorded in the name only: the texture format is not the shader's
 };
 
 // The source of one stage of a variant's program.
