@@ -48,6 +48,7 @@ find_package(embree 3 CONFIG REQUIRED)
 find_package(assimp CONFIG REQUIRED)
 
 add_subdirectory(reference)
+add_subdirectory(gpu)
 add_subdirectory(tools)
 if(VOLSHADOW_TESTS)
   enable_testing()

@@ -1,0 +1,169 @@
+// The GPU path against the CPU reference, pixel by pixel: every technique on the built-in
+// synthetic, engine and cloud scenes at 96x96 within the scene's parity tolerance; and the
+// oracle can fail: deliberately wrong shader variants are caught, with the stage named.
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+#include <xmmintrin.h>
+
+#include <atomic>
+
+#include "parity.h"
+#include "test_util.h"
+
+namespace vs::test {
+namespace {
+
+using gpu::ShaderFault;
+
+// CI-sized: 96x96 pixels, 128^2 maps, 48^3 shadow volumes (llvmpipe on two cores).
+PreparedScene ciScene(const std::string& scene, const std::string& technique,
+                      std::vector<Override> extra = {}) {
+  std::vector<Override> o = {
+      {"render.width", "96"}, {"render.height", "96"}, {"technique.name", technique}};
+  if (techniqueTakes(technique, "resolution")) o.push_back({"technique.resolution", "128"});
+  if (techniqueTakes(technique, "shadow_volume_resolution"))
+    o.push_back({"technique.shadow_volume_resolution", "[48,48,48]"});
+  for (auto& e : extra) o.push_back(e);
+  return prepareScene(loadScene("builtin:" + scene, o));
+}
+
+// On failure: the images and the heat map in the test-output folder, and the report.
+::testing::AssertionResult withinTolerance(const gpu::ParityRun& run, const std::string& name) {
+  if (run.report.pass()) return ::testing::AssertionSuccess();
+  std::string dir = outputDir("parity/" + name);
+  writeImage(dir + "/cpu.exr", run.cpu);
+  writeImage(dir + "/gpu.exr", run.gpu);
+  writeImage(dir + "/diff.png", gpu::differenceHeatMap(run.cpu, run.gpu, run.report, 1.0 / 255));
+  return ::testing::AssertionFailure()
+         << name << ": " << run.report.toJson().dump(2) << "\nimages in " << dir;
+}
+
+struct Case {
+  std::string scene, technique;
+};
+void PrintTo(const Case& c, std::ostream* os) { *os << c.scene << " " << c.technique; }
+
+class GpuParity : public ::testing::TestWithParam<Case> {};
+
+TEST_P(GpuParity, EveryChannelWithinTheSceneTolerance) {
+  const Case& c = GetParam();
+  PreparedScene p = ciScene(c.scene, c.technique);
+  gpu::GpuRenderer gpu;
+  gpu::ParityRun run = gpu::runParity(p, gpu, gpu::parityToleranceFor("builtin:" + c.scene), 1);
+  EXPECT_TRUE(withinTolerance(run, c.scene + "_" + c.technique));
+  // The discrete events stay rare and the colour error near float rounding.
+  for (const auto& ch : run.report.channels) {
+    if (ch.name == "R" || ch.name == "A" || ch.name == "shadow") {
+      EXPECT_LT(ch.maxAbs, 1e-3) << ch.name;
+    }
+  }
+}
+
+std::vector<Case> allCases() {
+  std::vector<Case> out;
+  for (const char* scene : {"synthetic", "engine", "cloud"})
+    for (const std::string& t : knownTechniques()) out.push_back({scene, t});
+  // The longest feeler paths: on llvmpipe they need the feeler loops' eight samples an
+  // iteration (shaders/shadow_rays.glsl) to stay inside the driver's loop limit.
+  out.push_back({"balls", "rays-opaque"});
+  out.push_back({"balls", "rays"});
+  return out;
+}
+
+INSTANTIATE_TEST_SUITE_P(BuiltinScenes, GpuParity, ::testing::ValuesIn(allCases()),
+                         [](const ::testing::TestParamInfo<Case>& info) {
+                           std::string n = info.param.scene + "_" + info.param.technique;
+                           for (char& ch : n)
+                             if (ch == '-') ch = '_';
+                           return n;
+                         });
+
+// A wrong shader must fail the comparison and the localization must name its stage.
+void expectCaught(const PreparedScene& p, ShaderFault fault, const std::string& stage) {
+  gpu::GpuRenderer gpu;
+  gpu::ParityRun run = gpu::runParity(p, gpu, gpu::ParityTolerance{}, 3, fault);
+  EXPECT_FALSE(run.report.pass()) << "the wrong variant passed parity";
+  ASSERT_FALSE(run.report.localized.empty());
+  for (const auto& l : run.report.localized) {
+    EXPECT_TRUE(l.found) << "pixel (" << l.px << ", " << l.py << "): " << l.detail;
+    EXPECT_EQ(l.stage, stage) << "pixel (" << l.px << ", " << l.py << "): " << l.detail;
+  }
+}
+
+TEST(ParityOracle, CatchesDroppedOpacityCorrectionAtThatStage) {
+  expectCaught(ciScene("synthetic", "rays"), ShaderFault::NoOpacityCorrection,
+               "opacity correction");
+}
+
+TEST(ParityOracle, CatchesADeepShadowLayerOffByOneAtTheShadowLookup) {
+  expectCaught(ciScene("synthetic", "deep-shadow-map"), ShaderFault::DeepShadowLayerOffByOne,
+               "shadow lookup");
+}
+
+TEST(ParityOracle, CatchesAPcfKernelShiftedByATexelAtTheShadowLookup) {
+  expectCaught(ciScene("synthetic", "shadow-map", {{"technique.pcf", "3"}}),
+               ShaderFault::PcfShifted, "shadow lookup");
+}
+
+TEST(ParityOracle, NamesAMarchCutShortByTheDriversLoopLimit) {
+  // llvmpipe ends a shader invocation's loops after 65535 iterations in all; feelers 0.05
+  // voxel apart through builtin:balls need more, so its marches stop with samples left.
+  PreparedScene p = prepareScene(loadScene("builtin:balls", {{"render.width", "32"},
+                                                             {"render.height", "32"},
+                                                             {"technique.name", "rays"},
+                                                             {"technique.feeler_step", "0.05"}}));
+  gpu::GpuRenderer gpu;
+  gpu::ParityRun run = gpu::runParity(p, gpu, gpu::ParityTolerance{}, 3);
+  EXPECT_FALSE(run.report.pass());
+  bool named = false;
+  for (const auto& l : run.report.localized) named = named || l.stage == "march ended early";
+  EXPECT_TRUE(named) << run.report.toJson().dump(2);
+}
+
+TEST(ParityOracle, NamesNoStageWhereTheTracesAgree) {
+  PreparedScene p = ciScene("synthetic", "none");
+  gpu::GpuRenderer gpu;
+  gpu::ParityRun run = gpu::runParity(p, gpu, gpu::ParityTolerance{}, 1);
+  ASSERT_EQ(run.report.localized.size(), 1u);
+  EXPECT_FALSE(run.report.localized[0].found) << run.report.localized[0].detail;
+}
+
+TEST(ParityOracle, CpuTraceReproducesTheRenderedPixel) {
+  // The trace reads the reference's own march: its last accumulated colour is the pixel's.
+  PreparedScene p = ciScene("engine", "rays");
+  RenderOptions opt;
+  RenderStats st;
+  Image img = renderFrame(p, opt, st);
+  auto shadow = buildShadowState(p, makeRaycastSetup(p), ShadowMode::Discrete);
+  gpu::PixelTrace t = gpu::traceCpuPixel(p, *shadow, 0.0, 48, 48);
+  ASSERT_FALSE(t.samples.empty());
+  EXPECT_EQ(t.samples.back().dst.a, img.at(48, 48, img.channelIndex("opacity")));
+}
+
+TEST(ParityOracle, FlushingDenormalsChangesNoReferencePixelOnTheBuiltins) {
+  // The parity run renders the CPU side with FTZ/DAZ (as llvmpipe runs), every worker of its
+  // arena included; on these scenes no value passes through the denormal range, so denormal
+  // handling is not a source of difference (README).
+  for (const char* scene : {"synthetic", "engine", "cloud"}) {
+    PreparedScene p = ciScene(scene, "rays");
+    RenderOptions opt;
+    RenderStats st;
+    Image plain = renderFrame(p, opt, st), flushed;
+    {
+      gpu::ScopedFlushDenormals ftz;
+      tbb::task_arena arena;  // captures the FP settings for its workers
+      std::atomic<int> withoutFtz{0};
+      arena.execute([&] {
+        tbb::parallel_for(0, 256, [&](int) {
+          if ((_mm_getcsr() & 0x8040u) != 0x8040u) ++withoutFtz;
+        });
+        flushed = renderFrame(p, opt, st);
+      });
+      EXPECT_EQ(withoutFtz.load(), 0) << "an arena worker ran without FTZ/DAZ";
+    }
+    EXPECT_TRUE(imagesIdentical(flushed, plain, std::string("ftz_") + scene));
+  }
+}
+
+}  // namespace
+}  // namespace vs::test
