@@ -18,6 +18,7 @@ endif()
 set(VOLSHADOW_SHADER_FILES
   ${PROJECT_SOURCE_DIR}/shaders/common.glsl
   ${PROJECT_SOURCE_DIR}/shaders/light_space.glsl
+  ${PROJECT_SOURCE_DIR}/shaders/mesh.glsl
   ${PROJECT_SOURCE_DIR}/shaders/shadow_rays.glsl
   ${PROJECT_SOURCE_DIR}/shaders/shadow_map.glsl
   ${PROJECT_SOURCE_DIR}/shaders/deep_shadow_map.glsl

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cstring>
+#include <glm/gtc/matrix_transform.hpp>
 
 #include "camera.h"
 #include "error.h"
@@ -24,8 +25,13 @@ enum Unit : GLuint {
   kUnitShadowMap = 3,
   kUnitDeepLayers = 4,
   kUnitDeepCount = 5,
-  kUnitShadowVolume = 6
+  kUnitShadowVolume = 6,
+  kUnitMeshTriangles = 8,
+  kUnitMeshHit = 9,
+  kUnitMeshDepth = 10
 };
+// Texels a row of the mesh triangle texture (4 a triangle).
+constexpr int kMeshTextureWidth = 4096;
 constexpr GLuint kFrameBinding = 0, kTraceBinding = 1;
 
 glm::vec4 v4(vec3 v, float w = 0.0f) { return glm::vec4(float(v.x), float(v.y), float(v.z), w); }
@@ -76,6 +82,43 @@ glm::mat4 clipFromWorld(const Camera& c, vec3 boxMin, vec3 boxMax) {
   return glm::mat4(proj * view);
 }
 
+// The light-space mesh pass's raster transform: window pixel (i, j) of a map of res texels is
+// LightSpace::texelRay(i, j)'s texel. Clip z is 0 (the fragment writes its own depth), so only
+// w < 0 (behind a point light) clips.
+glm::mat4 lightClipFromWorld(const LightSpace& ls) {
+  glm::dvec3 r(ls.rightWorld), u(ls.upWorld), f(ls.forwardWorld);
+  glm::dvec3 origin(ls.directional ? ls.centreWorld : ls.positionWorld);
+  glm::dmat4 m(0.0);  // column-major: m[col][row]
+  for (int k = 0; k < 3; ++k) {
+    m[k][0] = r[k];
+    m[k][1] = u[k];
+  }
+  m[3][0] = -glm::dot(r, origin);
+  m[3][1] = -glm::dot(u, origin);
+  if (ls.directional) {
+    m = glm::dmat4(glm::scale(glm::dmat4(1.0), glm::dvec3(1.0 / double(ls.radius)))) * m;
+    m[3][3] = 1.0;
+  } else {
+    const double t = double(ls.tanHalfAngle);
+    for (int k = 0; k < 3; ++k) m[k][3] = f[k] * t;
+    m[3][3] = -glm::dot(f, origin) * t;
+  }
+  return glm::mat4(m);
+}
+
+// A mesh pass's targets on `fbo`: an R32F colour texture and a 32-bit float depth texture of
+// w x h, allocated and attached (the scratch texture unit is active).
+void meshTargets(const GlApi& gl, GLuint fbo, GLuint color, GLuint depth, int w, int h) {
+  gl.BindTexture(GL_TEXTURE_2D, color);
+  gl.TexImage2D(GL_TEXTURE_2D, 0, GL_R32F, w, h, 0, GL_RED, GL_FLOAT, nullptr);
+  gl.BindTexture(GL_TEXTURE_2D, depth);
+  gl.TexImage2D(GL_TEXTURE_2D, 0, GL_DEPTH_COMPONENT32F, w, h, 0, GL_DEPTH_COMPONENT, GL_FLOAT,
+                nullptr);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, fbo);
+  gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, color, 0);
+  gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, depth, 0);
+}
+
 void setNearest(const GlApi& gl, GLenum target) {
   gl.TexParameteri(target, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
   gl.TexParameteri(target, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
@@ -120,9 +163,15 @@ GpuRenderer::GpuRenderer(const GpuOptions& options)
   deepLayersTex_ = makeTexture(GL_TEXTURE_2D_ARRAY);
   deepCountTex_ = makeTexture(GL_TEXTURE_2D);
   shadowVolumeTex_ = makeTexture(GL_TEXTURE_3D);
+  meshTrianglesTex_ = makeTexture(GL_TEXTURE_2D);
+  meshHitTex_ = makeTexture(GL_TEXTURE_2D);
+  meshDepthTex_ = makeTexture(GL_TEXTURE_2D);
+  cameraDepthTex_ = makeTexture(GL_TEXTURE_2D);
+  mapDepthTex_ = makeTexture(GL_TEXTURE_2D);
   for (GLuint& t : frameTargets_) t = makeTexture(GL_TEXTURE_2D);
   gl.GenFramebuffers(1, &frameFbo_);
   gl.GenFramebuffers(1, &mapFbo_);
+  gl.GenFramebuffers(1, &meshFbo_);
   gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
   gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
   ctx_->check("creating the GPU renderer");
@@ -132,12 +181,13 @@ GpuRenderer::~GpuRenderer() {
   ctx_->makeCurrent();
   const GlApi& gl = ctx_->gl();
   programs_.clear();
-  GLuint textures[] = {volumeTex_,       transferTex_,    skipTex_,         shadowMapTex_,
-                       deepLayersTex_,   deepCountTex_,   shadowVolumeTex_, frameTargets_[0],
-                       frameTargets_[1], frameTargets_[2]};
+  GLuint textures[] = {volumeTex_,       transferTex_,     skipTex_,          shadowMapTex_,
+                       deepLayersTex_,   deepCountTex_,    shadowVolumeTex_,  frameTargets_[0],
+                       frameTargets_[1], frameTargets_[2], meshTrianglesTex_, meshHitTex_,
+                       meshDepthTex_,    cameraDepthTex_,  mapDepthTex_};
   gl.DeleteTextures(GLsizei(std::size(textures)), textures);
-  GLuint fbos[] = {frameFbo_, mapFbo_};
-  gl.DeleteFramebuffers(2, fbos);
+  GLuint fbos[] = {frameFbo_, mapFbo_, meshFbo_};
+  gl.DeleteFramebuffers(3, fbos);
   GLuint buffers[] = {ubo_, traceBuffer_};
   gl.DeleteBuffers(2, buffers);
   gl.DeleteVertexArrays(1, &vao_);
@@ -208,6 +258,25 @@ void GpuRenderer::upload(const PreparedScene& p) {
     uploadedSkip_ = skipData;
     skipHash_ = h;
   }
+  // Step 4: the meshes' triangles, four RGBA32F texels each (v0, v1, v2, albedo).
+  if (p.meshes.get() != uploadedMeshes_) {
+    std::vector<glm::vec4> texels;
+    if (p.meshes)
+      for (const TriangleMesh& m : p.meshes->meshes())
+        for (const glm::uvec3& t : m.triangles) {
+          texels.emplace_back(m.positionsWorld[t.x], 0.0f);
+          texels.emplace_back(m.positionsWorld[t.y], 0.0f);
+          texels.emplace_back(m.positionsWorld[t.z], 0.0f);
+          texels.emplace_back(m.color, 1.0f);
+        }
+    meshTriangles_ = int(texels.size() / 4);
+    const int rows = std::max(1, int((texels.size() + kMeshTextureWidth - 1) / kMeshTextureWidth));
+    texels.resize(size_t(rows) * kMeshTextureWidth, glm::vec4(0));
+    gl.BindTexture(GL_TEXTURE_2D, meshTrianglesTex_);
+    gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, kMeshTextureWidth, rows, 0, GL_RGBA, GL_FLOAT,
+                  texels.data());
+    uploadedMeshes_ = p.meshes.get();
+  }
   gl.ActiveTexture(GL_TEXTURE0);
   ctx_->check("uploading the volume textures");
 }
@@ -238,7 +307,13 @@ FrameBlock GpuRenderer::frameBlock(const PreparedScene& p, const RaycastSetup& s
   b.cameraParams = glm::vec4(c.tanHalfFovY, c.halfWidth, c.halfHeight, 0.0f);
   b.viewport = glm::ivec4(c.width, c.height, c.orthographic ? 1 : 0, 0);
   b.tracePixel = glm::ivec4(-1);
-  b.clipFromWorld = clipFromWorld(c, s.boxMinWorld, s.boxMaxWorld);
+  // The raster transform's depth range covers the volume box and the meshes.
+  vec3 boundsMin = s.boxMinWorld, boundsMax = s.boxMaxWorld;
+  if (p.meshes) {
+    boundsMin = glm::min(boundsMin, p.meshes->boundsMinWorld());
+    boundsMax = glm::max(boundsMax, p.meshes->boundsMaxWorld());
+  }
+  b.clipFromWorld = clipFromWorld(c, boundsMin, boundsMax);
   if (s.skip) {
     b.skipBlocks = glm::ivec4(s.skip->blocks, s.skip->blockSize);
     b.skipParams = glm::vec4(s.skip->invBlockSize, 0, 0, 0);
@@ -263,6 +338,14 @@ FrameBlock GpuRenderer::frameBlock(const PreparedScene& p, const RaycastSetup& s
   b.deepParams = glm::ivec4(st.deep.maxSegmentSamples, 0, 0, 0);
   ivec3 svRes = td.shadowVolumeResolution ? *td.shadowVolumeResolution : p.volume.dims;
   b.shadowVolumeRes = glm::ivec4(svRes, 0);
+  b.meshParams = glm::ivec4(p.meshes ? 1 : 0, meshTriangles_, kMeshTextureWidth, 0);
+  b.lightClipFromWorld = lightClipFromWorld(ls);
+  // gl_FragDepth of the light pass: light distances lie within [0, 2 radius] (directional) or
+  // [0, distance + radius] (point) over the scene's bounding sphere.
+  const double range = ls.directional ? 4.0 * double(ls.radius)
+                                      : glm::length(glm::dvec3(ls.centreWorld - ls.positionWorld)) +
+                                            2.0 * double(ls.radius);
+  b.meshDepth = glm::vec4(0.0f, float(1.0 / range), 0.0f, 0.0f);
   return b;
 }
 
@@ -275,6 +358,28 @@ void GpuRenderer::shadowPasses(const ShadowState& st, const FrameBlock& b, Shade
   gl.Disable(GL_CULL_FACE);
   gl.Disable(GL_SCISSOR_TEST);
   const int res = b.mapRes.x;
+  if (b.meshParams.x != 0 && t != Technique::None) {
+    // The meshes' light-space depth map: one fragment per texel centre a triangle covers, the
+    // nearest kept by the depth test on its light distance.
+    meshTargets(gl, mapFbo_, meshDepthTex_, mapDepthTex_, res, res);
+    const GLenum buffers[] = {GL_COLOR_ATTACHMENT0};
+    gl.DrawBuffers(1, buffers);
+    checkFramebuffer(gl, "mesh light pass");
+    gl.Viewport(0, 0, res, res);
+    const float noHit[4] = {kNoHit, 0, 0, 0}, far[1] = {1.0f};
+    gl.ClearBufferfv(GL_COLOR, 0, noHit);
+    gl.ClearBufferfv(GL_DEPTH, 0, far);
+    gl.Enable(GL_DEPTH_TEST);
+    gl.UseProgram(program({ShaderPass::MeshLight, Technique::None, false, ShaderFault::None}).id());
+    gl.DrawArrays(GL_TRIANGLES, 0, 3 * b.meshParams.y);
+    gl.Disable(GL_DEPTH_TEST);
+    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, 0, 0);
+    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, 0, 0);
+    stats.shadowBuiltWhat = "mesh depth map";
+  }
+  auto also = [&](const char* what) {
+    stats.shadowBuiltWhat += stats.shadowBuiltWhat.empty() ? what : std::string(" + ") + what;
+  };
   if (t == Technique::ShadowMap) {
     // Light-space pass: one fragment per texel centre into an R32F target.
     gl.BindTexture(GL_TEXTURE_2D, shadowMapTex_);
@@ -287,7 +392,7 @@ void GpuRenderer::shadowPasses(const ShadowState& st, const FrameBlock& b, Shade
     gl.Viewport(0, 0, res, res);
     gl.UseProgram(program({ShaderPass::ShadowMap, t, false, ShaderFault::None}).id());
     gl.DrawArrays(GL_TRIANGLES, 0, 3);
-    stats.shadowBuiltWhat = "shadow map";
+    also("shadow map");
   }
   if (t == Technique::DeepShadowMap || t == Technique::DeepShadowMapCached) {
     // Light-space pass: the polyline into 4 RGBA32F layers (two vertices each) and the count.
@@ -311,7 +416,7 @@ void GpuRenderer::shadowPasses(const ShadowState& st, const FrameBlock& b, Shade
     for (int l = 0; l < 5; ++l)
       gl.FramebufferTexture2D(GL_FRAMEBUFFER, GLenum(GL_COLOR_ATTACHMENT0 + l), GL_TEXTURE_2D, 0,
                               0);
-    stats.shadowBuiltWhat = "deep shadow map";
+    also("deep shadow map");
   }
   if (isCached(t)) {
     // Compute pass: the uncached factor at every cell centre of the shadow volume.
@@ -322,7 +427,7 @@ void GpuRenderer::shadowPasses(const ShadowState& st, const FrameBlock& b, Shade
     gl.UseProgram(program({ShaderPass::ShadowVolume, t, false, fault}).id());
     gl.DispatchCompute(GLuint((r.x + 3) / 4), GLuint((r.y + 3) / 4), GLuint((r.z + 3) / 4));
     gl.MemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
-    stats.shadowBuiltWhat += stats.shadowBuiltWhat.empty() ? "shadow volume" : " + shadow volume";
+    also("shadow volume");
   }
   gl.ActiveTexture(GL_TEXTURE0);
   lastTechnique_ = t;
@@ -341,6 +446,9 @@ void GpuRenderer::ensureTargets(int width, int height) {
     gl.BindTexture(GL_TEXTURE_2D, t);
     gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, width, height, 0, GL_RGBA, GL_FLOAT, nullptr);
   }
+  // The meshes' camera pass: the visible triangle per pixel, and its depth buffer.
+  meshTargets(gl, meshFbo_, meshHitTex_, cameraDepthTex_, width, height);
+  checkFramebuffer(gl, "mesh camera pass");
   gl.BindFramebuffer(GL_FRAMEBUFFER, frameFbo_);
   for (int k = 0; k < 3; ++k)
     gl.FramebufferTexture2D(GL_FRAMEBUFFER, GLenum(GL_COLOR_ATTACHMENT0 + k), GL_TEXTURE_2D,
@@ -355,14 +463,30 @@ void GpuRenderer::raycastPass(const FrameBlock& b, Technique technique, bool tra
                               ShaderFault fault) {
   const GlApi& gl = ctx_->gl();
   ensureTargets(b.viewport.x, b.viewport.y);
+  const bool meshes = b.meshParams.x != 0;
+  if (meshes) {
+    // The meshes first, as renderer.cpp's shadeMesh: the triangle each pixel's ray ends at.
+    gl.BindFramebuffer(GL_FRAMEBUFFER, meshFbo_);
+    const GLenum meshBuffers[] = {GL_COLOR_ATTACHMENT0};
+    gl.DrawBuffers(1, meshBuffers);
+    gl.Viewport(0, 0, b.viewport.x, b.viewport.y);
+    const float none[4] = {-1.0f, 0, 0, 0}, far[1] = {1.0f};
+    gl.ClearBufferfv(GL_COLOR, 0, none);
+    gl.ClearBufferfv(GL_DEPTH, 0, far);
+    gl.Enable(GL_DEPTH_TEST);
+    gl.UseProgram(
+        program({ShaderPass::MeshCamera, Technique::None, false, ShaderFault::None}).id());
+    gl.DrawArrays(GL_TRIANGLES, 0, 3 * b.meshParams.y);
+    gl.Disable(GL_DEPTH_TEST);
+  }
   gl.BindFramebuffer(GL_FRAMEBUFFER, frameFbo_);
   const GLenum buffers[] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
   gl.DrawBuffers(3, buffers);
   gl.Viewport(0, 0, b.viewport.x, b.viewport.y);
   // Pixels the box does not cover keep what a missed ray gives on the CPU.
   const float miss0[4] = {b.background.x, b.background.y, b.background.z, b.background.w};
-  const float miss1[4] = {-1.0f, 0.0f, 0.0f, 1.0f};  // depth, samples, opacity, shadow
-  const float miss2[4] = {-1.0f, 0.0f, 0.0f, 0.0f};  // light_distance, layers
+  const float miss1[4] = {-1.0f, 0.0f, 0.0f, 1.0f};   // depth, samples, opacity, shadow
+  const float miss2[4] = {-1.0f, 0.0f, -1.0f, 0.0f};  // light_distance, layers, mesh_triangle
   if (trace) {
     gl.Enable(GL_SCISSOR_TEST);
     gl.Scissor(b.tracePixel.x, b.viewport.y - 1 - b.tracePixel.y, 1, 1);
@@ -372,8 +496,14 @@ void GpuRenderer::raycastPass(const FrameBlock& b, Technique technique, bool tra
   gl.ClearBufferfv(GL_COLOR, 0, miss0);
   gl.ClearBufferfv(GL_COLOR, 1, miss1);
   gl.ClearBufferfv(GL_COLOR, 2, miss2);
-  gl.Enable(GL_CULL_FACE);
-  gl.CullFace(GL_FRONT);
+  // With meshes every pixel runs (box.vert.glsl draws one viewport-covering triangle), since a
+  // mesh outside the box's footprint is seen too.
+  if (meshes) {
+    gl.Disable(GL_CULL_FACE);
+  } else {
+    gl.Enable(GL_CULL_FACE);
+    gl.CullFace(GL_FRONT);
+  }
   gl.UseProgram(program({ShaderPass::Raycast, technique, trace, fault}).id());
   gl.DrawArrays(GL_TRIANGLES, 0, 36);
   gl.Disable(GL_CULL_FACE);
@@ -390,7 +520,7 @@ std::shared_ptr<ShadowState> shadowParameters(const PreparedScene& p, const Rayc
   std::shared_ptr<ShadowState> st = buildShadowState(p, s, ShadowMode::Exact);
   st->mode = ShadowMode::Discrete;
   // The map frame, with the discrete mode's check of a point light inside the volume.
-  st->lightSpace = makeLightSpace(s.light, s.boxMinWorld, s.boxMaxWorld, usesMap(st->technique));
+  st->lightSpace = sceneLightSpace(p, s, usesMap(st->technique));
   if (usesMap(st->technique) && st->deep.layers > kMaxGpuDeepLayers &&
       st->technique != Technique::ShadowMap)
     throw InputError(p.scene.sourceName, "technique.layers",
@@ -423,7 +553,10 @@ FrameBlock GpuRenderer::beginFrame(const PreparedScene& p, double azimuthOffsetD
       {kUnitShadowMap, {GL_TEXTURE_2D, shadowMapTex_}},
       {kUnitDeepLayers, {GL_TEXTURE_2D_ARRAY, deepLayersTex_}},
       {kUnitDeepCount, {GL_TEXTURE_2D, deepCountTex_}},
-      {kUnitShadowVolume, {GL_TEXTURE_3D, shadowVolumeTex_}}};
+      {kUnitShadowVolume, {GL_TEXTURE_3D, shadowVolumeTex_}},
+      {kUnitMeshTriangles, {GL_TEXTURE_2D, meshTrianglesTex_}},
+      {kUnitMeshHit, {GL_TEXTURE_2D, meshHitTex_}},
+      {kUnitMeshDepth, {GL_TEXTURE_2D, meshDepthTex_}}};
   for (const auto& [unit, tex] : bindings) {
     gl.ActiveTexture(GL_TEXTURE0 + unit);
     gl.BindTexture(tex.first, tex.second);
@@ -450,15 +583,14 @@ void GpuRenderer::renderFrame(const PreparedScene& p, double azimuthOffsetDeg, I
   const int w = block.viewport.x, h = block.viewport.y;
   img.width = w;
   img.height = h;
-  img.channels = {"R",     "G", "B", "A", "depth", "samples", "opacity", "shadow", "light_distance",
-                  "layers"};
+  img.channels = frameChannels();
   img.pixels.resize(size_t(w) * h * img.channels.size());
   readback_.resize(size_t(w) * h * 4);
   gl.BindFramebuffer(GL_FRAMEBUFFER, frameFbo_);
   for (int k = 0; k < 3; ++k) {
     gl.ReadBuffer(GLenum(GL_COLOR_ATTACHMENT0 + k));
     gl.ReadPixels(0, 0, w, h, GL_RGBA, GL_FLOAT, readback_.data());
-    const int channels = k < 2 ? 4 : 2;
+    const int channels = k < 2 ? 4 : 3;
     for (int y = 0; y < h; ++y)
       for (int x = 0; x < w; ++x) {
         const float* src = &readback_[(size_t(h - 1 - y) * w + x) * 4];

@@ -102,6 +102,11 @@ class GpuRenderer {
   GLuint volumeTex_ = 0, transferTex_ = 0, skipTex_ = 0, shadowMapTex_ = 0, deepLayersTex_ = 0,
          deepCountTex_ = 0, shadowVolumeTex_ = 0;
   GLuint frameFbo_ = 0, mapFbo_ = 0, frameTargets_[3] = {0, 0, 0};
+  // Meshes: triangles, the camera pass's triangle per pixel and depth, the light pass's depth map.
+  GLuint meshFbo_ = 0, meshTrianglesTex_ = 0, meshHitTex_ = 0, meshDepthTex_ = 0,
+         cameraDepthTex_ = 0, mapDepthTex_ = 0;
+  int meshTriangles_ = 0;
+  const void* uploadedMeshes_ = nullptr;
   int targetWidth_ = 0, targetHeight_ = 0;
   // What the volume textures hold (re-uploaded when the prepared scene's data changes).
   const void* uploadedVolume_ = nullptr;

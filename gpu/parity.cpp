@@ -73,7 +73,8 @@ ParityTolerance parityToleranceFor(const std::string& scene) {
     static const std::map<std::string, ParityTolerance> table = {{"synthetic", ParityTolerance{}},
                                                                  {"balls", ParityTolerance{}},
                                                                  {"engine", ParityTolerance{}},
-                                                                 {"cloud", ParityTolerance{}}};
+                                                                 {"cloud", ParityTolerance{}},
+                                                                 {"mixed", ParityTolerance{}}};
     auto it = table.find(scene.substr(8));
     if (it == table.end()) throw InputError(scene, "", "no parity tolerance for this scene");
     return it->second;
@@ -129,6 +130,7 @@ nlohmann::json ParityReport::toJson() const {
             {"samples", discrete.samples},
             {"shadow_test", discrete.shadow},
             {"layers", discrete.layers},
+            {"mesh_triangle", discrete.mesh},
             {"any", discrete.any}}},
           {"worst_non_discrete", {{"abs", worstAbs}, {"pixel", {worstX, worstY}}}},
           {"localized", loc}};
@@ -143,7 +145,8 @@ ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityToler
   r.height = cpu.height;
   const size_t pixels = size_t(cpu.width) * cpu.height;
   const int depthC = cpu.channelIndex("depth"), samplesC = cpu.channelIndex("samples"),
-            shadowC = cpu.channelIndex("shadow"), layersC = cpu.channelIndex("layers");
+            shadowC = cpu.channelIndex("shadow"), layersC = cpu.channelIndex("layers"),
+            meshC = cpu.channelIndex("mesh_triangle");
   // Step 1: the discrete events, per pixel.
   r.discreteMask.assign(pixels, 0);
   for (int y = 0; y < cpu.height; ++y)
@@ -154,11 +157,13 @@ ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityToler
       bool shadow = thresholdShadow(technique) &&
                     std::abs(cpu.at(x, y, shadowC) - gpu.at(x, y, shadowC)) > 1e-6f;
       bool layers = cpu.at(x, y, layersC) != gpu.at(x, y, layersC);
+      bool mesh = cpu.at(x, y, meshC) != gpu.at(x, y, meshC);
       r.discrete.hit += hit;
+      r.discrete.mesh += mesh;
       r.discrete.samples += samples;
       r.discrete.shadow += shadow;
       r.discrete.layers += layers;
-      if (hit || samples || shadow || layers) {
+      if (hit || samples || shadow || layers || mesh) {
         ++r.discrete.any;
         r.discreteMask[size_t(y) * cpu.width + x] = 1;
       }
@@ -262,8 +267,12 @@ PixelTrace traceCpuPixel(const PreparedScene& p, const ShadowState& st, double a
     };
     vec3 o, d;
     camera.generateRay(px, py, o, d);
+    // The mesh the ray ends at, as the renderer finds it.
+    Real tStop = kNoStop;
+    MeshHit hit;
+    if (p.meshes && p.meshes->intersect(o, d, Real(0), kNoStop, hit)) tStop = hit.t;
     RayMarch r;
-    beginRay(s, o, d, r);
+    beginRay(s, o, d, r, tStop);
     out.hit = r.n > 0;
     out.tEntry = float(r.tEntry);
     out.sampleCount = r.n;
@@ -530,6 +539,17 @@ ParityRun runParity(const PreparedScene& p, GpuRenderer& gpu, const ParityTolera
     arena.execute([&] { c = traceCpuPixel(p, *cpuShadow, 0.0, x, y); });
     PixelTrace g = toPixelTrace(gpu.tracePixel(p, 0.0, x, y, fault, true));
     Localization l = compareTraces(c, g);
+    // Before any sample: which mesh triangle the ray ends at (Embree on the CPU, the
+    // rasterizer on the GPU; they can differ on a triangle's edge).
+    const int meshC = run.cpu.channelIndex("mesh_triangle");
+    const float triC = run.cpu.at(x, y, meshC), triG = run.gpu.at(x, y, meshC);
+    if (triC != triG) {
+      l.found = true;
+      l.sample = -1;
+      l.stage = "mesh hit";
+      l.detail = "cpu triangle " + std::to_string(int(triC)) + ", gpu triangle " +
+                 std::to_string(int(triG)) + " (-1: none)";
+    }
     l.px = x;
     l.py = y;
     l.why = why[k];

@@ -43,6 +43,7 @@ struct DiscreteCounts {
   size_t samples = 0;  // termination step (samples channel) differs
   size_t shadow = 0;   // an opaque technique's 0/1 (or PCF count) shadow test differs
   size_t layers = 0;   // deep shadow map layers differ
+  size_t mesh = 0;     // the mesh triangle a ray ends at differs (rasterizer vs Embree at edges)
   size_t any = 0;      // pixels with at least one of these
 };
 
@@ -68,9 +69,9 @@ struct Localization {
   std::string why;     // "largest colour difference", "discrete event: samples", ...
   bool found = false;  // a per-sample difference beyond float noise was found
   int sample = -1;     // its sample index (-1: before the first sample)
-  std::string stage;   // entry point | empty-space skipping | field value | transfer function |
-                       // opacity correction | shadow lookup | compositing | termination |
-                       // march ended early
+  std::string stage;   // mesh hit | entry point | empty-space skipping | field value | transfer
+                      // function | opacity correction | shadow lookup | compositing | termination |
+                      // march ended early
   std::string detail;  // the two values
   // Of the samples both traces evaluated at the same index, how many agree to the bit, per
   // stage: the measure of where float differences enter (transcendentals, division).

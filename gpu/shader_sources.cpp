@@ -13,10 +13,14 @@ namespace {
 // The files a stage reads, in order. The technique and pass files are all included: the
 // defines of the preamble select what each pass compiles.
 std::vector<std::string> stageFiles(ShaderPass pass, ShaderStage stage) {
-  if (stage == ShaderStage::Vertex)
+  const bool meshPass = pass == ShaderPass::MeshCamera || pass == ShaderPass::MeshLight;
+  if (stage == ShaderStage::Vertex) {
+    if (meshPass) return {"mesh.glsl"};
     return {pass == ShaderPass::Raycast ? "box.vert.glsl" : "fullscreen.vert.glsl"};
-  return {"common.glsl",          "light_space.glsl",   "shadow_rays.glsl", "shadow_map.glsl",
-          "deep_shadow_map.glsl", "shadow_volume.glsl", "raycaster.glsl"};
+  }
+  if (meshPass) return {"common.glsl", "light_space.glsl", "mesh.glsl"};
+  return {"common.glsl",     "light_space.glsl",     "mesh.glsl",          "shadow_rays.glsl",
+          "shadow_map.glsl", "deep_shadow_map.glsl", "shadow_volume.glsl", "raycaster.glsl"};
 }
 
 int fileNumber(const std::string& name) {
@@ -45,6 +49,10 @@ const char* passDefine(ShaderPass p) {
       return "VS_PASS_DEEP_SHADOW_MAP";
     case ShaderPass::ShadowVolume:
       return "VS_PASS_SHADOW_VOLUME";
+    case ShaderPass::MeshCamera:
+      return "VS_PASS_MESH_CAMERA";
+    case ShaderPass::MeshLight:
+      return "VS_PASS_MESH_LIGHT";
   }
   return "";
 }
@@ -70,6 +78,7 @@ std::string preamble(const ProgramVariant& v, ShaderStage stage) {
   if (stage != ShaderStage::Vertex) s += "precision highp float;\nprecision highp int;\n";
   s += std::string("#define ") + passDefine(v.pass) + "\n";
   if (stage == ShaderStage::Compute) s += "#define VS_STAGE_COMPUTE\n";
+  if (stage == ShaderStage::Vertex) s += "#define VS_STAGE_VERTEX\n";
   // Techniques by number; the enum's values, so a new technique cannot desynchronize them.
 
   for (const std::string& name : knownTechniques()) {
@@ -137,6 +146,12 @@ std::string variantName(const ProgramVariant& v) {
     case ShaderPass::ShadowVolume:
       s = "shadow-volume-pass";
       break;
+    case ShaderPass::MeshCamera:
+      s = "mesh-camera-pass";
+      break;
+    case ShaderPass::MeshLight:
+      s = "mesh-light-pass";
+      break;
   }
 
   if (v.pass == ShaderPass::Raycast || v.pass == ShaderPass::ShadowVolume)
@@ -156,6 +171,8 @@ std::vector<ProgramVariant> allVariants() {
   }
   out.push_back({ShaderPass::ShadowMap, Technique::ShadowMap, false, ShaderFault::None});
   out.push_back({ShaderPass::DeepShadowMap, Technique::DeepShadowMap, false, ShaderFault::None});
+  out.push_back({ShaderPass::MeshCamera, Technique::None, false, ShaderFault::None});
+  out.push_back({ShaderPass::MeshLight, Technique::None, false, ShaderFault::None});
   out.push_back({ShaderPass::Raycast, Technique::Rays, true, ShaderFault::NoOpacityCorrection});
   out.push_back(
       {ShaderPass::Raycast, Technique::DeepShadowMap, true, ShaderFault::DeepShadowLayerOffByOne});

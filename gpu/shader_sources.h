@@ -20,8 +20,9 @@ struct ShaderFile {
 const std::vector<ShaderFile>& shaderFiles();
 
 enum class ShaderStage { Vertex, Fragment, Compute };
-// The passes of a frame: light-space map passes, the shadow-volume fill, the raycast.
-enum class ShaderPass { Raycast, ShadowMap, DeepShadowMap, ShadowVolume };
+// The passes of a frame: the meshes' camera and light-space passes, light-space map passes, the
+// shadow-volume fill, the raycast.
+enum class ShaderPass { Raycast, ShadowMap, DeepShadowMap, ShadowVolume, MeshCamera, MeshLight };
 
 // Deliberately wrong variants, compiled only when a test asks, to show the parity oracle
 // catches each kind of error and names its stage.

@@ -44,8 +44,11 @@ MeshScene::MeshScene(std::vector<TriangleMesh> meshes)
   rtcSetSceneBuildQuality(embree_->scene, RTC_BUILD_QUALITY_HIGH);
   boundsMin_ = vec3(std::numeric_limits<Real>::max());
   boundsMax_ = vec3(-std::numeric_limits<Real>::max());
+  int triangles = 0;
   for (size_t i = 0; i < meshes_.size(); ++i) {
     const TriangleMesh& m = meshes_[i];
+    firstTriangle_.push_back(triangles);
+    triangles += int(m.triangles.size());
     RTCGeometry g = rtcNewGeometry(embree_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
     auto* v =
         static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
@@ -89,10 +92,17 @@ bool MeshScene::intersect(vec3 o, vec3 d, Real tNear, Real tFar, MeshHit& hit) c
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(embree_->scene, &ctx, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
-  hit.t = Real(rh.ray.tfar);
-  vec3 n = glm::normalize(vec3(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z));
+  // Embree finds the triangle; its plane gives t and the normal, by the formulas the GPU twin
+  // (shaders/mesh.glsl) evaluates for the triangle its rasterizer found, so both agree to the
+  // last bits rather than to Embree's own rounding.
+  const TriangleMesh& m = meshes_[rh.hit.geomID];
+  const glm::uvec3 tri = m.triangles[rh.hit.primID];
+  const vec3 v0(m.positionsWorld[tri.x]), v1(m.positionsWorld[tri.y]), v2(m.positionsWorld[tri.z]);
+  vec3 n = triangleNormal(v0, v1, v2);
+  hit.t = planeHit(o, d, v0, n);
   hit.normalWorld = glm::dot(n, d) > 0 ? -n : n;
   hit.mesh = int(rh.hit.geomID);
+  hit.triangle = firstTriangle_[rh.hit.geomID] + int(rh.hit.primID);
   return true;
 }
 

@@ -7,14 +7,25 @@
 #include <memory>
 #include <vector>
 
+#include "common.h"
 #include "mesh.h"
 
 namespace vs {
+
+// The unit normal of triangle (v0, v1, v2), counter-clockwise front.
+VS_INLINE vec3 triangleNormal(vec3 v0, vec3 v1, vec3 v2) {
+  return glm::normalize(glm::cross(v1 - v0, v2 - v0));
+}
+// The ray parameter where o + t d meets the plane through v0 with normal n.
+VS_INLINE Real planeHit(vec3 o, vec3 d, vec3 v0, vec3 n) {
+  return glm::dot(v0 - o, n) / glm::dot(d, n);
+}
 
 struct MeshHit {
   Real t = 0;           // ray parameter of the hit (world units for a unit direction)
   vec3 normalWorld{0};  // unit geometric normal, turned to face the ray's origin
   int mesh = -1;        // index into the scene's meshes
+  int triangle = -1;    // index over all meshes' triangles, in order (the GPU's numbering)
 };
 
 class MeshScene {
@@ -38,6 +49,7 @@ class MeshScene {
   struct Embree;
   std::unique_ptr<Embree> embree_;
   std::vector<TriangleMesh> meshes_;
+  std::vector<int> firstTriangle_;  // per mesh, the global index of its first triangle
   vec3 boundsMin_{0}, boundsMax_{0};
 };
 

@@ -55,9 +55,10 @@ struct PixelResult {
   Real samples = 0;  // sample positions up to termination (index of the last one + 1)
   Real opacity = 0;  // accumulated opacity before the background
   // At the first sample with non-zero opacity (the channels the parity oracle compares):
-  Real shadowFirst = 1;  // its shadow factor S
-  Real layersFirst = 0;  // deep shadow map layers at its texel
-  vec3 firstWorld{0};    // its position (valid when depth >= 0)
+  Real shadowFirst = 1;    // its shadow factor S
+  Real layersFirst = 0;    // deep shadow map layers at its texel
+  vec3 firstWorld{0};      // its position (valid when depth >= 0)
+  Real meshTriangle = -1;  // the mesh triangle the ray ended at (index over all meshes); -1: none
 };
 
 struct RayCounters {

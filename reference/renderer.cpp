@@ -30,6 +30,7 @@ struct MeshShade {
   Real shadow = 1;
   int layers = 0;
   vec3 pWorld{0};
+  int triangle = -1;
 };
 
 template <class ShadowFn>
@@ -44,11 +45,27 @@ MeshShade shadeMesh(const MeshScene& meshes, const RaycastSetup& s, vec3 originW
   vec3 color = shadePhong(s.phong, meshes.meshes()[size_t(hit.mesh)].color, -hit.normalWorld,
                           s.light.toLight(m.pWorld), -dirWorld, s.light.radiance, m.shadow);
   m.stop.tStopWorld = hit.t;
+  m.triangle = hit.triangle;
   m.stop.behind = vec4(color, Real(1));
   return m;
 }
 
 }  // namespace
+
+const std::vector<std::string>& frameChannels() {
+  static const std::vector<std::string> names = {"R",
+                                                 "G",
+                                                 "B",
+                                                 "A",
+                                                 "depth",
+                                                 "samples",
+                                                 "opacity",
+                                                 "shadow",
+                                                 "light_distance",
+                                                 "layers",
+                                                 "mesh_triangle"};
+  return names;
+}
 
 int Image::channelIndex(const std::string& name) const {
   for (size_t i = 0; i < channels.size(); ++i)
@@ -139,8 +156,7 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   const RenderDesc& rd = p.scene.render;
   img.width = rd.width;
   img.height = rd.height;
-  img.channels = {"R",     "G", "B", "A", "depth", "samples", "opacity", "shadow", "light_distance",
-                  "layers"};
+  img.channels = frameChannels();
   img.pixels.resize(size_t(img.width) * img.height * img.channels.size());
   const Camera camera = makeCamera(p.scene.camera, p.volume.extentWorld(), rd.width, rd.height,
                                    options.azimuthOffsetDeg);
@@ -228,6 +244,7 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
                 r[k].firstWorld = mesh[k].pWorld;
               }
               if (stops[k].behind) ++c.meshHits;
+              r[k].meshTriangle = Real(mesh[k].triangle);
               int q = first + k;
               float* px = &img.at(x0 + q % tw, y0 + q / tw, 0);
               px[0] = float(r[k].rgba.r);
@@ -240,6 +257,7 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
               px[7] = float(r[k].shadowFirst);
               px[8] = r[k].depth >= 0 ? float(lightSpace.lightDistance(r[k].firstWorld)) : -1.0f;
               px[9] = float(r[k].layersFirst);
+              px[10] = float(r[k].meshTriangle);
             }
           }
           size_t done = ++tilesDone;

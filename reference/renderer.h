@@ -49,6 +49,9 @@ struct Image {
   int channelIndex(const std::string& name) const;  // -1 if absent
 };
 
+// The channels of a rendered frame, in order (the CPU and the GPU path write the same).
+const std::vector<std::string>& frameChannels();
+
 struct RenderStats {
   double renderMs = 0;
   int threads = 0;
@@ -102,7 +105,8 @@ struct RenderOptions {
 RaycastSetup makeRaycastSetup(const PreparedScene& prepared);
 
 // Renders channels R, G, B, A (premultiplied over the background), depth, samples, opacity,
-// and at the first sample with non-zero opacity: shadow (S), light_distance, layers.
+// and at the first sample with non-zero opacity: shadow (S), light_distance, layers; and
+// mesh_triangle, the mesh triangle the ray ended at (-1: none).
 Image renderFrame(const PreparedScene& prepared, const RenderOptions& options, RenderStats& stats);
 // The same into `image`, reusing its storage when the size matches (frame loops, benchmarks):
 // every pixel is overwritten.

@@ -63,6 +63,15 @@ Real uncachedShadow(const ShadowState& st, const RaycastSetup& s, vec3 pWorld, i
   return Real(1);
 }
 
+LightSpace sceneLightSpace(const PreparedScene& p, const RaycastSetup& s, bool forMaps) {
+  vec3 boundsMin = s.boxMinWorld, boundsMax = s.boxMaxWorld;
+  if (p.meshes) {
+    boundsMin = glm::min(boundsMin, p.meshes->boundsMinWorld());
+    boundsMax = glm::max(boundsMax, p.meshes->boundsMaxWorld());
+  }
+  return makeLightSpace(s.light, boundsMin, boundsMax, forMaps);
+}
+
 std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const RaycastSetup& s,
                                               ShadowMode mode, const ProgressFn& progress) {
   auto t0 = std::chrono::steady_clock::now();
@@ -71,15 +80,8 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
   const double voxel = p.volume.minSpacing();
   st->technique = parseTechniqueName(td.name);
   st->mode = mode;
-  // The light's frame covers the volume box and every mesh, so meshes cast into the maps.
   st->meshes = p.meshes.get();
-  vec3 boundsMin = s.boxMinWorld, boundsMax = s.boxMaxWorld;
-  if (st->meshes) {
-    boundsMin = glm::min(boundsMin, st->meshes->boundsMinWorld());
-    boundsMax = glm::max(boundsMax, st->meshes->boundsMaxWorld());
-  }
-  st->lightSpace = makeLightSpace(s.light, boundsMin, boundsMax,
-                                  usesMap(st->technique) && mode == ShadowMode::Discrete);
+  st->lightSpace = sceneLightSpace(p, s, usesMap(st->technique) && mode == ShadowMode::Discrete);
   // A twentieth of a voxel clears the float error of a mesh hit point (about 1e-7 of the
   // scene's size) without missing a real occluder.
   st->meshNearWorld = Real(0.05 * voxel);

@@ -61,6 +61,10 @@ struct ShadowState {
 std::string shadowCacheKey(const Scene& scene, ShadowMode mode);
 
 struct PreparedScene;
+// The light's frame of a scene: over the volume box and every mesh, so meshes cast into the maps.
+// With `forMaps`, a point light inside that bounding sphere is an InputError.
+LightSpace sceneLightSpace(const PreparedScene& prepared, const RaycastSetup& setup, bool forMaps);
+
 std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& prepared,
                                               const RaycastSetup& setup, ShadowMode mode,
                                               const ProgressFn& progress = {});

@@ -8,6 +8,12 @@ const int kBoxCorners[36] = int[36](0, 4, 6, 0, 6, 2,   // -x
                                     0, 2, 3, 0, 3, 1,   // -z
                                     4, 5, 7, 4, 7, 6);  // +z
 void main() {
+  if (meshParams.x != 0) {
+    // With meshes every pixel runs: vertices 0-2 cover the viewport, the rest are degenerate.
+    int v = min(gl_VertexID, 2);
+    gl_Position = vec4(float((v & 1) * 4 - 1), float((v >> 1) * 4 - 1), 0.0, 1.0);
+    return;
+  }
   int c = kBoxCorners[gl_VertexID];
   vec3 corner = vec3(float(c & 1), float((c >> 1) & 1), float((c >> 2) & 1));
   vec3 pWorld = boxMinWorld.xyz + corner * (boxMaxWorld.xyz - boxMinWorld.xyz);

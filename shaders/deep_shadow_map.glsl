@@ -18,7 +18,9 @@ int buildDeepShadowTexel(int i, int j, out vec2 verts[kMaxDeepLayers]) {
   float tNear, tFar;
   if (!intersectBox(originWorld, dirWorld, boxMinWorld.xyz, boxMaxWorld.xyz, tNear, tFar)) return 0;
   float tEntry = max(tNear, 0.0);
-  int n = sampleCount(tEntry, tFar, stepWorld);
+  // An opaque mesh ends the texel's ray (the mesh itself is the separate mesh depth test).
+  float tStopWorld = meshDepthTexel(i, j);
+  int n = max(sampleCount(tEntry, min(tFar, tStopWorld), stepWorld), 0);
   int count = 0;
   float alpha = 0.0;  // opacity in front of the current sample
   // The open segment: its start vertex, the admissible slope window, the previous sample.

@@ -40,8 +40,10 @@ void texelRay(int i, int j, ivec2 res, out vec3 originWorld, out vec3 dirWorld) 
   dirWorld = d;
 }
 
-// Direction towards the light and the length of the light path inside the volume box.
-void lightPath(vec3 pWorld, out vec3 dirWorld, out float lengthWorld) {
+// Direction towards the light, and where the light path from the point runs inside the volume
+// box: from `startWorld` (0 inside the box; the entry distance for a point outside it, such as
+// a mesh surface) to `lengthWorld`; both 0 when it misses the box.
+void lightPath(vec3 pWorld, out vec3 dirWorld, out float startWorld, out float lengthWorld) {
   float limit = kFar;
   if (lsDirectional()) {
     dirWorld = lsToLightWorld.xyz;
@@ -51,7 +53,10 @@ void lightPath(vec3 pWorld, out vec3 dirWorld, out float lengthWorld) {
     dirWorld = d / limit;
   }
   float tNear, tFar;
-  lengthWorld = intersectBox(pWorld, dirWorld, boxMinWorld.xyz, boxMaxWorld.xyz, tNear, tFar)
-                    ? min(max(tFar, 0.0), limit)
-                    : 0.0;
+  startWorld = 0.0;
+  lengthWorld = 0.0;
+  if (intersectBox(pWorld, dirWorld, boxMinWorld.xyz, boxMaxWorld.xyz, tNear, tFar)) {
+    lengthWorld = min(max(tFar, 0.0), limit);
+    startWorld = min(max(tNear, 0.0), lengthWorld);
+  }
 }

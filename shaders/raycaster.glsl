@@ -8,7 +8,7 @@
 #ifdef VS_PASS_RAYCAST
 layout(location = 0) out vec4 outColor;     // R, G, B, A
 layout(location = 1) out vec4 outData;      // depth, samples, opacity, shadow
-layout(location = 2) out vec4 outLight;     // light_distance, layers
+layout(location = 2) out vec4 outLight;     // light_distance, layers, mesh_triangle
 
 #ifdef VS_TRACE
 // One pixel's samples, for the parity oracle (gpu/shader_interface.h: TraceHeader, TraceRecord).
@@ -85,15 +85,17 @@ float shadowAt(vec3 pWorld, inout int layers) {
 #if VS_TECHNIQUE == VS_T_NONE
   return 1.0;
 #elif VS_TECHNIQUE == VS_T_RAYS_OPAQUE
-  return shadowRayOpaque(pWorld);
+  return shadowRayOpaque(pWorld) * meshShadow(pWorld, feeler.x);
 #elif VS_TECHNIQUE == VS_T_RAYS
-  return shadowRayTransmittance(pWorld);
+  return shadowRayTransmittance(pWorld) * meshShadow(pWorld, feeler.x);
 #elif VS_TECHNIQUE == VS_T_SHADOW_MAP
   return shadowMapLookup(pWorld);
 #elif VS_TECHNIQUE == VS_T_DEEP_SHADOW_MAP
-  return deepShadowLookup(pWorld, layers);
+  return deepShadowLookup(pWorld, layers) * meshShadow(pWorld, technique.x);
 #else
-  return shadowVolumeLookup(pWorld);  // the cached variants
+  // The cached variants; mesh points outside the volume box have no cells.
+  if (meshParams.x != 0 && !insideBox(pWorld)) return uncachedShadow(pWorld, layers);
+  return shadowVolumeLookup(pWorld);
 #endif
 }
 
@@ -104,13 +106,16 @@ struct RayMarch {
   float tEntry;
   int n;     // sample count
   int i;     // next sample index
-  vec4 dst;  // premultiplied colour and opacity so far
+  vec4 dst;     // premultiplied colour and opacity so far
+  vec4 behind;  // what the ray sees past its last sample: the background or a mesh
   float depth, shadowFirst, layersFirst;
   vec3 firstWorld;
+  float meshTriangle;  // the mesh triangle the ray ended at; -1: none
 };
 
-// Step 1: entry and exit against the volume box, and the sample count.
-void beginRay(vec3 originWorld, vec3 dirWorld, out RayMarch r) {
+// Step 1: entry and exit against the volume box, and the sample count. An opaque mesh at ray
+// parameter tStopWorld ends the ray: only samples before it count.
+void beginRay(vec3 originWorld, vec3 dirWorld, out RayMarch r, float tStopWorld) {
   r.originWorld = originWorld;
   r.dirWorld = dirWorld;
   r.uO = vec3(0.0);
@@ -119,14 +124,16 @@ void beginRay(vec3 originWorld, vec3 dirWorld, out RayMarch r) {
   r.n = 0;
   r.i = 0;
   r.dst = vec4(0.0);
+  r.behind = background;
   r.depth = -1.0;
   r.shadowFirst = 1.0;
   r.layersFirst = 0.0;
   r.firstWorld = vec3(0.0);
+  r.meshTriangle = -1.0;
   float tNear, tFar;
   if (!intersectBox(originWorld, dirWorld, boxMinWorld.xyz, boxMaxWorld.xyz, tNear, tFar)) return;
   r.tEntry = max(tNear, 0.0);
-  r.n = sampleCount(r.tEntry, tFar, march.x);
+  r.n = max(sampleCount(r.tEntry, min(tFar, tStopWorld), march.x), 0);
   precise vec3 uO = texFromWorld(originWorld) * dimsReal.xyz - 0.5;
   r.uO = uO;
   r.uD = dirWorld * invExtentWorld.xyz * dimsReal.xyz;
@@ -188,12 +195,14 @@ bool marchStep(inout RayMarch r) {
   return r.i < r.n;
 }
 
-// Step 7: the background, composited under the ray; the outputs of the pixel.
+// Step 7: the background (or the mesh the ray ended at), composited under the ray; the outputs
+// of the pixel.
 void endRay(inout RayMarch r) {
-  precise vec4 rgba = r.dst + (1.0 - r.dst.a) * background;
+  precise vec4 rgba = r.dst + (1.0 - r.dst.a) * r.behind;
   outColor = rgba;
   outData = vec4(r.depth, float(r.i), r.dst.a, r.shadowFirst);
-  outLight = vec4(r.depth >= 0.0 ? lightDistance(r.firstWorld) : -1.0, r.layersFirst, 0.0, 0.0);
+  outLight = vec4(r.depth >= 0.0 ? lightDistance(r.firstWorld) : -1.0, r.layersFirst,
+                  r.meshTriangle, 0.0);
 }
 
 void main() {
@@ -201,13 +210,42 @@ void main() {
   int py = viewport.y - 1 - int(gl_FragCoord.y);  // GL rows count from the bottom
   vec3 originWorld, dirWorld;
   generateRay(px, py, originWorld, dirWorld);
+  // Step 1 (renderer.cpp, shadeMesh): the mesh this pixel's ray ends at, Phong-shaded with the
+  // technique's shadow factor at the hit.
+  float tStop = kFar;
+  vec4 behind = background;
+  float meshShadowFactor = 1.0;
+  int meshLayers = 0;
+  vec3 meshWorld = vec3(0.0);
+  int tri = meshParams.x != 0 ? int(texelFetch(uMeshHit, ivec2(gl_FragCoord.xy), 0).r) : -1;
+  if (tri >= 0) {
+    vec3 normalWorld, albedo;
+    meshHitOnRay(tri, originWorld, dirWorld, tStop, normalWorld, albedo);
+    precise vec3 p = originWorld + tStop * dirWorld;
+    meshWorld = p;
+    meshShadowFactor = shadowAt(meshWorld, meshLayers);
+    // The normal as a gradient: shadePhong turns -gradient into the surface normal.
+    behind = vec4(shadePhong(albedo, -normalWorld, toLight(meshWorld), -dirWorld,
+                             lightRadiance.xyz, meshShadowFactor),
+                  1.0);
+  }
+  // Step 2: the volume in front of it.
   RayMarch r;
-  beginRay(originWorld, dirWorld, r);
+  beginRay(originWorld, dirWorld, r, tStop);
+  r.behind = behind;
 #ifdef VS_TRACE
   gTracing = px == tracePixel.x && py == tracePixel.y;
   if (gTracing) traceHeader[0] = vec4(r.tEntry, float(r.n), r.n > 0 ? 1.0 : 0.0, 0.0);
 #endif
   while (marchStep(r)) {
+  }
+  r.meshTriangle = float(tri);
+  // A mesh seen through empty space is the pixel's first contributing sample.
+  if (r.depth < 0.0 && tri >= 0) {
+    r.depth = tStop;
+    r.shadowFirst = meshShadowFactor;
+    r.layersFirst = float(meshLayers);
+    r.firstWorld = meshWorld;
   }
 #ifdef VS_TRACE
   if (gTracing) {

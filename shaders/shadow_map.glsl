@@ -54,6 +54,8 @@ layout(location = 0) out vec4 outShadowDepth;
 // One fragment per map texel: texel (i, j) is window pixel (i, j), row 0 at the bottom as in
 // the reference's texelRay (j = 0 at sy = -1).
 void main() {
-  outShadowDepth = vec4(shadowMapTexelDepth(int(gl_FragCoord.x), int(gl_FragCoord.y)), 0.0, 0.0, 0.0);
+  int i = int(gl_FragCoord.x), j = int(gl_FragCoord.y);
+  // Meshes are occluders at their own depth.
+  outShadowDepth = vec4(min(shadowMapTexelDepth(i, j), meshDepthTexel(i, j)), 0.0, 0.0, 0.0);
 }
 #endif

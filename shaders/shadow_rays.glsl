@@ -2,30 +2,33 @@
 // from the sample towards the light, in the raycaster's fragment shader (and in the shadow-
 // volume pass for the cached variants). Frame.feeler = (offset, step, stepRatio, tau).
 
-int feelerSampleCount(float lengthWorld) {
-  float offsetWorld = feeler.x, stepWorld = feeler.y;
-  if (lengthWorld < offsetWorld) return 0;
-  return int(floor((lengthWorld - offsetWorld) / stepWorld + kSampleCountEpsilon)) + 1;
+float feelerFirst(float startWorld) { return max(feeler.x, startWorld); }
+
+int feelerSampleCount(float firstWorld, float lengthWorld) {
+  float stepWorld = feeler.y;
+  if (lengthWorld < firstWorld) return 0;
+  return int(floor((lengthWorld - firstWorld) / stepWorld + kSampleCountEpsilon)) + 1;
 }
 
-// Feeler sample j of the light path from pWorld.
-vec3 feelerSampleWorld(vec3 pWorld, vec3 dirWorld, int j) {
-  precise vec3 qWorld = pWorld + (feeler.x + float(j - 1) * feeler.y) * dirWorld;
+// Feeler sample j of the light path from pWorld, the first `first` away.
+vec3 feelerSampleWorld(vec3 pWorld, vec3 dirWorld, float first, int j) {
+  precise vec3 qWorld = pWorld + (first + float(j - 1) * feeler.y) * dirWorld;
   return qWorld;
 }
 
 // One feeler sample of the opaque test: true at or above the threshold (j beyond n: false).
-bool feelerHits(vec3 pWorld, vec3 dirWorld, int j, int n) {
+bool feelerHits(vec3 pWorld, vec3 dirWorld, float first, int j, int n) {
   if (j > n) return false;
   return sampleVolume(uVolume, dims.xyz, dimsReal.xyz,
-                      texFromWorld(feelerSampleWorld(pWorld, dirWorld, j))) >= feeler.w;
+                      texFromWorld(feelerSampleWorld(pWorld, dirWorld, first, j))) >= feeler.w;
 }
 
 // One feeler sample's absorption (j beyond n, or nothing left: no change).
-void feelerAbsorb(vec3 pWorld, vec3 dirWorld, int j, int n, inout float transmittance) {
+void feelerAbsorb(vec3 pWorld, vec3 dirWorld, float first, int j, int n,
+                  inout float transmittance) {
   if (j > n || !(transmittance > 0.0)) return;
   float a = sampleTransfer(sampleVolume(uVolume, dims.xyz, dimsReal.xyz,
-                                        texFromWorld(feelerSampleWorld(pWorld, dirWorld, j)))).a;
+                                        texFromWorld(feelerSampleWorld(pWorld, dirWorld, first, j)))).a;
   if (a > 0.0) transmittance *= 1.0 - correctOpacity(a, feeler.z);
 }
 
@@ -38,15 +41,16 @@ void feelerAbsorb(vec3 pWorld, vec3 dirWorld, int j, int n, inout float transmit
 float shadowRayOpaque(vec3 pWorld) {
   // Step 1: the light path from the sample.
   vec3 dirWorld;
-  float lengthWorld;
-  lightPath(pWorld, dirWorld, lengthWorld);
-  int n = feelerSampleCount(lengthWorld);
+  float startWorld, lengthWorld;
+  lightPath(pWorld, dirWorld, startWorld, lengthWorld);
+  float first = feelerFirst(startWorld);
+  int n = feelerSampleCount(first, lengthWorld);
   // Step 2: march to the first sample at or above the threshold.
   for (int j = 1; j <= n; j += 8) {
-    if (feelerHits(pWorld, dirWorld, j, n) || feelerHits(pWorld, dirWorld, j + 1, n) ||
-        feelerHits(pWorld, dirWorld, j + 2, n) || feelerHits(pWorld, dirWorld, j + 3, n) ||
-        feelerHits(pWorld, dirWorld, j + 4, n) || feelerHits(pWorld, dirWorld, j + 5, n) ||
-        feelerHits(pWorld, dirWorld, j + 6, n) || feelerHits(pWorld, dirWorld, j + 7, n))
+    if (feelerHits(pWorld, dirWorld, first, j, n) || feelerHits(pWorld, dirWorld, first, j + 1, n) ||
+        feelerHits(pWorld, dirWorld, first, j + 2, n) || feelerHits(pWorld, dirWorld, first, j + 3, n) ||
+        feelerHits(pWorld, dirWorld, first, j + 4, n) || feelerHits(pWorld, dirWorld, first, j + 5, n) ||
+        feelerHits(pWorld, dirWorld, first, j + 6, n) || feelerHits(pWorld, dirWorld, first, j + 7, n))
       return 0.0;
   }
   return 1.0;
@@ -55,20 +59,21 @@ float shadowRayOpaque(vec3 pWorld) {
 float shadowRayTransmittance(vec3 pWorld) {
   // Step 1: the light path from the sample.
   vec3 dirWorld;
-  float lengthWorld;
-  lightPath(pWorld, dirWorld, lengthWorld);
-  int n = feelerSampleCount(lengthWorld);
+  float startWorld, lengthWorld;
+  lightPath(pWorld, dirWorld, startWorld, lengthWorld);
+  float first = feelerFirst(startWorld);
+  int n = feelerSampleCount(first, lengthWorld);
   // Step 2: accumulate absorption; no early stop until nothing is left.
   float transmittance = 1.0;
   for (int j = 1; j <= n && transmittance > 0.0; j += 8) {
-    feelerAbsorb(pWorld, dirWorld, j, n, transmittance);
-    feelerAbsorb(pWorld, dirWorld, j + 1, n, transmittance);
-    feelerAbsorb(pWorld, dirWorld, j + 2, n, transmittance);
-    feelerAbsorb(pWorld, dirWorld, j + 3, n, transmittance);
-    feelerAbsorb(pWorld, dirWorld, j + 4, n, transmittance);
-    feelerAbsorb(pWorld, dirWorld, j + 5, n, transmittance);
-    feelerAbsorb(pWorld, dirWorld, j + 6, n, transmittance);
-    feelerAbsorb(pWorld, dirWorld, j + 7, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, first, j, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, first, j + 1, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, first, j + 2, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, first, j + 3, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, first, j + 4, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, first, j + 5, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, first, j + 6, n, transmittance);
+    feelerAbsorb(pWorld, dirWorld, first, j + 7, n, transmittance);
   }
   return transmittance;
 }

@@ -6,19 +6,23 @@
 layout(binding = 6) uniform sampler3D uShadowVolume;
 
 // The shadow factor of the technique at a point, uncached form (what a cell stores).
-float uncachedShadow(vec3 pWorld) {
-  int layers = 0;
+float uncachedShadow(vec3 pWorld, inout int layers) {
 #if VS_TECHNIQUE == VS_T_RAYS_OPAQUE || VS_TECHNIQUE == VS_T_RAYS_OPAQUE_CACHED
-  return shadowRayOpaque(pWorld);
+  return shadowRayOpaque(pWorld) * meshShadow(pWorld, feeler.x);
 #elif VS_TECHNIQUE == VS_T_RAYS || VS_TECHNIQUE == VS_T_RAYS_CACHED
-  return shadowRayTransmittance(pWorld);
+  return shadowRayTransmittance(pWorld) * meshShadow(pWorld, feeler.x);
 #elif VS_TECHNIQUE == VS_T_SHADOW_MAP
   return shadowMapLookup(pWorld);
 #elif VS_TECHNIQUE == VS_T_DEEP_SHADOW_MAP || VS_TECHNIQUE == VS_T_DEEP_SHADOW_MAP_CACHED
-  return deepShadowLookup(pWorld, layers);
+  return deepShadowLookup(pWorld, layers) * meshShadow(pWorld, technique.x);
 #else
   return 1.0;
 #endif
+}
+
+// insideBox (reference/shadow_technique.h): shadow volumes cover the volume box.
+bool insideBox(vec3 pWorld) {
+  return all(greaterThanEqual(pWorld, boxMinWorld.xyz)) && all(lessThanEqual(pWorld, boxMaxWorld.xyz));
 }
 
 // World position of cell (x, y, z)'s centre.
@@ -39,7 +43,9 @@ layout(r32f, binding = 0) uniform writeonly image3D uShadowVolumeOut;
 void main() {
   ivec3 c = ivec3(gl_GlobalInvocationID);
   if (any(greaterThanEqual(c, shadowVolumeRes.xyz))) return;
+  int layers = 0;
   imageStore(uShadowVolumeOut, c,
-             vec4(uncachedShadow(shadowCellWorld(shadowVolumeRes.xyz, c.x, c.y, c.z)), 0.0, 0.0, 0.0));
+             vec4(uncachedShadow(shadowCellWorld(shadowVolumeRes.xyz, c.x, c.y, c.z), layers), 0.0,
+                  0.0, 0.0));
 }
 #endif

@@ -1,5 +1,5 @@
 // The GPU path against the CPU reference, pixel by pixel: every technique on the built-in
-// synthetic, engine and cloud scenes at 96x96 within the scene's parity tolerance; and the
+// synthetic, engine, cloud and mixed scenes at 96x96 within the scene's parity tolerance; and the
 // oracle can fail: deliberately wrong shader variants are caught, with the stage named.
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -51,9 +51,15 @@ TEST_P(GpuParity, EveryChannelWithinTheSceneTolerance) {
   gpu::GpuRenderer gpu;
   gpu::ParityRun run = gpu::runParity(p, gpu, gpu::parityToleranceFor("builtin:" + c.scene), 1);
   EXPECT_TRUE(withinTolerance(run, c.scene + "_" + c.technique));
-  // The discrete events stay rare and the colour error near float rounding.
+  // The discrete events stay rare and the colour error near float rounding; a pixel whose ray
+  // ends on a different mesh triangle (a tie on a shared edge: the rasterizer's rule against
+  // Embree's) sees another facet's normal, so with such pixels only the error off the discrete
+  // events is held to that.
+  EXPECT_LT(run.report.worstAbs, 1e-3);
+  EXPECT_LE(run.report.discrete.mesh, 3u);
   for (const auto& ch : run.report.channels) {
-    if (ch.name == "R" || ch.name == "A" || ch.name == "shadow") {
+    if (run.report.discrete.mesh == 0 &&
+        (ch.name == "R" || ch.name == "A" || ch.name == "shadow")) {
       EXPECT_LT(ch.maxAbs, 1e-3) << ch.name;
     }
   }
@@ -61,7 +67,8 @@ TEST_P(GpuParity, EveryChannelWithinTheSceneTolerance) {
 
 std::vector<Case> allCases() {
   std::vector<Case> out;
-  for (const char* scene : {"synthetic", "engine", "cloud"})
+  // `mixed` adds meshes: the camera and light-space mesh passes, mesh shadows in every technique.
+  for (const char* scene : {"synthetic", "engine", "cloud", "mixed"})
     for (const std::string& t : knownTechniques()) out.push_back({scene, t});
   // The longest feeler paths: on llvmpipe they need the feeler loops' eight samples an
   // iteration (shaders/shadow_rays.glsl) to stay inside the driver's loop limit.
