@@ -358,6 +358,7 @@ void GpuRenderer::shadowPasses(const ShadowState& st, const FrameBlock& b, Shade
   gl.Disable(GL_CULL_FACE);
   gl.Disable(GL_SCISSOR_TEST);
   const int res = b.mapRes.x;
+  lastMeshMap_ = false;
   if (b.meshParams.x != 0 && t != Technique::None) {
     // The meshes' light-space depth map: one fragment per texel centre a triangle covers, the
     // nearest kept by the depth test on its light distance.
@@ -376,6 +377,7 @@ void GpuRenderer::shadowPasses(const ShadowState& st, const FrameBlock& b, Shade
     gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, 0, 0);
     gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, 0, 0);
     stats.shadowBuiltWhat = "mesh depth map";
+    lastMeshMap_ = true;
   }
   auto also = [&](const char* what) {
     stats.shadowBuiltWhat += stats.shadowBuiltWhat.empty() ? what : std::string(" + ") + what;
@@ -624,6 +626,11 @@ GpuShadowData GpuRenderer::lastShadowData() const {
     d.deepCount.resize(texels);
     gl.BindTexture(GL_TEXTURE_2D, deepCountTex_);
     gl.GetTexImage(GL_TEXTURE_2D, 0, GL_RED, GL_FLOAT, d.deepCount.data());
+  }
+  if (lastMeshMap_) {
+    d.meshDepth.resize(texels);
+    gl.BindTexture(GL_TEXTURE_2D, meshDepthTex_);
+    gl.GetTexImage(GL_TEXTURE_2D, 0, GL_RED, GL_FLOAT, d.meshDepth.data());
   }
   if (isCached(t)) {
     ivec3 r = lastShadowVolumeRes_;

@@ -53,6 +53,7 @@ struct GpuShadowData {
   std::vector<float> deepCount;       // [j][i]
   ivec3 shadowVolumeRes{0};
   std::vector<float> shadowVolume;  // x fastest
+  std::vector<float> meshDepth;     // [j][i] the meshes' light-space depth map (with meshes)
 };
 
 class GpuRenderer {
@@ -106,6 +107,7 @@ class GpuRenderer {
   GLuint meshFbo_ = 0, meshTrianglesTex_ = 0, meshHitTex_ = 0, meshDepthTex_ = 0,
          cameraDepthTex_ = 0, mapDepthTex_ = 0;
   int meshTriangles_ = 0;
+  bool lastMeshMap_ = false;  // the last frame built a mesh depth map
   const void* uploadedMeshes_ = nullptr;
   int targetWidth_ = 0, targetHeight_ = 0;
   // What the volume textures hold (re-uploaded when the prepared scene's data changes).

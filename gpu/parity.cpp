@@ -1,5 +1,6 @@
 #include "parity.h"
 
+#include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <xmmintrin.h>
 
@@ -64,6 +65,17 @@ ParityTolerance parseParityTolerance(const nlohmann::json& obj, const std::strin
   return t;
 }
 
+// `mixed`: one mesh-depth texel at the torus's light-space silhouette can differ (llvmpipe snaps
+// vertices to 1/256 pixel, Embree tests exactly); through a cached technique's trilinear
+// shadow-volume cells it reaches 0.10-0.11% of the pixels at 256x256 (64^3 cells, maps 512^2,
+// measured), each flagged as a `mesh map texel` event. Off the events the colour difference
+// stays below 6e-5, as elsewhere.
+static ParityTolerance mixedTolerance() {
+  ParityTolerance t;
+  t.maxDiscreteShare = 0.002;
+  return t;
+}
+
 ParityTolerance parityToleranceFor(const std::string& scene) {
   if (scene.rfind("builtin:", 0) == 0) {
     // The built-in scenes' tolerances. All hold to the defaults: measured at 96x96 and
@@ -74,7 +86,7 @@ ParityTolerance parityToleranceFor(const std::string& scene) {
                                                                  {"balls", ParityTolerance{}},
                                                                  {"engine", ParityTolerance{}},
                                                                  {"cloud", ParityTolerance{}},
-                                                                 {"mixed", ParityTolerance{}}};
+                                                                 {"mixed", mixedTolerance()}};
     auto it = table.find(scene.substr(8));
     if (it == table.end()) throw InputError(scene, "", "no parity tolerance for this scene");
     return it->second;
@@ -131,13 +143,114 @@ nlohmann::json ParityReport::toJson() const {
             {"shadow_test", discrete.shadow},
             {"layers", discrete.layers},
             {"mesh_triangle", discrete.mesh},
+            {"mesh_map_texel", discrete.meshMap},
             {"any", discrete.any}}},
           {"worst_non_discrete", {{"abs", worstAbs}, {"pixel", {worstX, worstY}}}},
           {"localized", loc}};
 }
 
+// A mesh depth texel's outcome: hit or not, and which surface (another triangle's depth, not
+// float noise of the same one's).
+static bool meshDepthEventDiffers(float a, float b) {
+  if ((a == kNoHit) != (b == kNoHit)) return true;
+  return a != kNoHit && std::abs(a - b) > 1e-3f * std::max(1.0f, std::abs(a));
+}
+
+std::vector<uint8_t> meshMapEventPixels(const PreparedScene& p, const ShadowState& st,
+                                        const GpuShadowData& gpu) {
+  if (!st.meshes || gpu.meshDepth.size() != st.meshMap.depth.size()) return {};
+  // Step 1: the texels whose outcome differs.
+  const ivec3 res = st.meshMap.res;
+  std::vector<uint8_t> texel(st.meshMap.depth.size(), 0);
+  size_t differing = 0;
+  for (size_t k = 0; k < texel.size(); ++k)
+    if (meshDepthEventDiffers(st.meshMap.depth[k], gpu.meshDepth[k])) texel[k] = 1, ++differing;
+  if (differing == 0) return {};
+  const RaycastSetup s = makeRaycastSetup(p);
+  const LightSpace& ls = st.lightSpace;
+  ShadowMap gpuMesh{res, gpu.meshDepth}, gpuMap{res, gpu.shadowMap};
+  auto texelOf = [&](vec3 q) {
+    vec2 xy = ls.mapFromWorld(q, res);
+    int i = std::clamp(int(std::floor(xy.x)), 0, res.x - 1);
+    int j = std::clamp(int(std::floor(xy.y)), 0, res.y - 1);
+    return size_t(j) * size_t(res.x) + size_t(i);
+  };
+  // Step 2: whether the uncached factor at a point can differ because of those texels: the mesh
+  // test with the CPU's map against the GPU's, and for a deep shadow map also the polyline of a
+  // texel whose ray stopped at a different mesh depth; the shadow map compares its lookups.
+  auto uncachedDiffers = [&](vec3 q) {
+    switch (st.technique) {
+      case Technique::ShadowMap:
+        return shadowMapLookup(st.map, ls, st.pcf, st.biasWorld, q) !=
+               shadowMapLookup(gpuMap, ls, st.pcf, st.biasWorld, q);
+      case Technique::DeepShadowMap:
+      case Technique::DeepShadowMapCached:
+        return texel[texelOf(q)] != 0 || meshShadowLookup(st.meshMap, ls, st.biasWorld, q) !=
+                                             meshShadowLookup(gpuMesh, ls, st.biasWorld, q);
+      default:
+        return meshShadowLookup(st.meshMap, ls, st.feeler.offsetWorld, q) !=
+               meshShadowLookup(gpuMesh, ls, st.feeler.offsetWorld, q);
+    }
+  };
+  // Cached techniques: the cells whose stored factor can differ, then the 8 cells a lookup
+  // blends.
+  std::vector<uint8_t> cell;
+  const ivec3 cres = st.volume.res;
+  if (isCached(st.technique)) {
+    cell.assign(size_t(cres.x) * cres.y * cres.z, 0);
+    tbb::parallel_for(0, cres.z, [&](int z) {
+      for (int y = 0; y < cres.y; ++y)
+        for (int x = 0; x < cres.x; ++x)
+          cell[(size_t(z) * cres.y + y) * cres.x + x] =
+              uncachedDiffers(shadowCellWorld(s, cres, x, y, z));
+    });
+  }
+  auto queryDiffers = [&](vec3 q) {
+    if (!isCached(st.technique) || !insideBox(s, q)) return uncachedDiffers(q);
+    vec3 u = s.texFromWorld(q) * vec3(cres) - Real(0.5);
+    ivec3 b = ivec3(glm::floor(u));
+    for (int dz = 0; dz < 2; ++dz)
+      for (int dy = 0; dy < 2; ++dy)
+        for (int dx = 0; dx < 2; ++dx) {
+          ivec3 c = glm::clamp(b + ivec3(dx, dy, dz), ivec3(0), cres - 1);
+          if (cell[(size_t(c.z) * cres.y + c.y) * cres.x + c.x]) return true;
+        }
+    return false;
+  };
+  // Step 3: every pixel's shadow queries, by the reference's own march.
+  const RenderDesc& rd = p.scene.render;
+  const Camera camera = makeCamera(p.scene.camera, p.volume.extentWorld(), rd.width, rd.height);
+  std::vector<uint8_t> mask(size_t(rd.width) * size_t(rd.height), 0);
+  withShadowFunction(st, s, [&](auto shadowFn) {
+    tbb::parallel_for(0, rd.height, [&](int y) {
+      for (int x = 0; x < rd.width; ++x) {
+        bool touched = false;
+        auto watching = [&](vec3 q, int* layers) {
+          touched = touched || queryDiffers(q);
+          return shadowFn(q, layers);
+        };
+        vec3 o, d;
+        camera.generateRay(x, y, o, d);
+        Real tStop = kNoStop;
+        MeshHit hit;
+        if (p.meshes->intersect(o, d, Real(0), kNoStop, hit)) {
+          tStop = hit.t;
+          watching(o + hit.t * d, nullptr);
+        }
+        RayMarch r;
+        beginRay(s, o, d, r, tStop);
+        RayCounters counters;
+        while (!touched && marchStep(s, r, counters, watching)) {
+        }
+        mask[size_t(y) * size_t(rd.width) + size_t(x)] = touched;
+      }
+    });
+  });
+  return mask;
+}
+
 ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityTolerance& tol,
-                           Technique technique) {
+                           Technique technique, const std::vector<uint8_t>& meshMapEvents) {
   if (cpu.width != gpu.width || cpu.height != gpu.height || cpu.channels != gpu.channels)
     throw GpuError("the GPU image's size or channels differ from the reference's");
   ParityReport r;
@@ -158,12 +271,14 @@ ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityToler
                     std::abs(cpu.at(x, y, shadowC) - gpu.at(x, y, shadowC)) > 1e-6f;
       bool layers = cpu.at(x, y, layersC) != gpu.at(x, y, layersC);
       bool mesh = cpu.at(x, y, meshC) != gpu.at(x, y, meshC);
+      bool meshMap = !meshMapEvents.empty() && meshMapEvents[size_t(y) * cpu.width + x];
       r.discrete.hit += hit;
       r.discrete.mesh += mesh;
+      r.discrete.meshMap += meshMap;
       r.discrete.samples += samples;
       r.discrete.shadow += shadow;
       r.discrete.layers += layers;
-      if (hit || samples || shadow || layers || mesh) {
+      if (hit || samples || shadow || layers || mesh || meshMap) {
         ++r.discrete.any;
         r.discreteMask[size_t(y) * cpu.width + x] = 1;
       }
@@ -428,6 +543,19 @@ Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu) {
 std::vector<ShadowDataDiff> compareShadowData(const ShadowState& cpu, const GpuShadowData& gpu) {
   std::vector<ShadowDataDiff> out;
   auto bitsDiffer = [](float a, float b) { return std::memcmp(&a, &b, sizeof a) != 0; };
+  if (!gpu.meshDepth.empty() && cpu.meshMap.depth.size() == gpu.meshDepth.size()) {
+    ShadowDataDiff d{"mesh depth map"};
+    for (size_t k = 0; k < gpu.meshDepth.size(); ++k) {
+      float a = cpu.meshMap.depth[k], b = gpu.meshDepth[k];
+      ++d.texels;
+      d.differing += bitsDiffer(a, b);
+      if (meshDepthEventDiffers(a, b))
+        ++d.eventDiffers;
+      else if (a != kNoHit)
+        d.maxAbs = std::max(d.maxAbs, double(std::abs(a - b)));
+    }
+    out.push_back(d);
+  }
   if (!gpu.shadowMap.empty() && cpu.map.depth.size() == gpu.shadowMap.size()) {
     ShadowDataDiff d{"shadow map"};
     for (size_t k = 0; k < gpu.shadowMap.size(); ++k) {
@@ -509,8 +637,11 @@ ParityRun runParity(const PreparedScene& p, GpuRenderer& gpu, const ParityTolera
   // Step 3: compare, then localize the worst pixels: the largest colour difference off the
   // discrete events, then discrete-event pixels by their colour difference.
   const Technique technique = cpuShadow->technique;
-  run.report = compareImages(run.cpu, run.gpu, tol, technique);
-  run.report.shadowData = compareShadowData(*cpuShadow, gpu.lastShadowData());
+  const GpuShadowData gpuData = gpu.lastShadowData();
+  std::vector<uint8_t> meshMapEvents;
+  arena.execute([&] { meshMapEvents = meshMapEventPixels(p, *cpuShadow, gpuData); });
+  run.report = compareImages(run.cpu, run.gpu, tol, technique, meshMapEvents);
+  run.report.shadowData = compareShadowData(*cpuShadow, gpuData);
   std::vector<std::pair<int, int>> picks;
   std::vector<std::string> why;
   if (run.report.worstAbs > 0) {

@@ -44,6 +44,7 @@ struct DiscreteCounts {
   size_t shadow = 0;   // an opaque technique's 0/1 (or PCF count) shadow test differs
   size_t layers = 0;   // deep shadow map layers differ
   size_t mesh = 0;     // the mesh triangle a ray ends at differs (rasterizer vs Embree at edges)
+  size_t meshMap = 0;  // a shadow query read a mesh depth texel whose hit differs (see below)
   size_t any = 0;      // pixels with at least one of these
 };
 
@@ -104,8 +105,19 @@ struct ParityReport {
   nlohmann::json toJson() const;
 };
 
+// Pixels whose march (or mesh hit) asked for a shadow that depends on a mesh-depth-map texel
+// whose outcome (hit or not, which surface) differs between the CPU's Embree rays and the GPU's
+// rasterization: at a mesh's silhouette in light space the rasterizer's subpixel snapping
+// (1/256 texel in llvmpipe) and Embree's exact test can disagree. A query counts when its mesh
+// test (or shadow-map lookup) gives another answer with the GPU's map, or for a deep shadow map
+// when its texel's ray stopped elsewhere, or for a cached technique when one of the 8 cells it
+// blends was such a query. Empty when no texel differs.
+std::vector<uint8_t> meshMapEventPixels(const PreparedScene& p, const ShadowState& cpu,
+                                        const GpuShadowData& gpu);
+
+// `meshMapEvents` (per pixel, may be empty) adds meshMapEventPixels() to the discrete events.
 ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityTolerance& tol,
-                           Technique technique);
+                           Technique technique, const std::vector<uint8_t>& meshMapEvents = {});
 // Per pixel: black (equal) -> red -> yellow -> white at `scale` of colour difference;
 // discrete-event pixels magenta.
 Image differenceHeatMap(const Image& cpu, const Image& gpu, const ParityReport& report,

@@ -132,9 +132,10 @@ int cmdParity(const std::string& scene, const std::vector<std::string>& sets,
                   c.meanAbs, c.rmse, std::isinf(c.psnr) ? 999.0 : c.psnr, c.over, c.differing);
     std::printf(
         "  discrete-event pixels: %zu (%.4f%%): first hit %zu, samples %zu, shadow test %zu, "
-        "layers %zu, mesh triangle %zu\n",
+        "layers %zu, mesh triangle %zu, mesh map texel %zu\n",
         r.discrete.any, 100.0 * double(r.discrete.any) / double(pixels), r.discrete.hit,
-        r.discrete.samples, r.discrete.shadow, r.discrete.layers, r.discrete.mesh);
+        r.discrete.samples, r.discrete.shadow, r.discrete.layers, r.discrete.mesh,
+        r.discrete.meshMap);
     for (const auto& d : r.shadowData)
       std::printf(
           "  %s: %zu texels, %zu not bitwise equal, %zu with a different outcome "
