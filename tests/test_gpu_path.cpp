@@ -1,6 +1,7 @@
 // The GPU path as a program: every shader variant compiles and links on llvmpipe, frames are
 // deterministic to the byte, compile errors name shaders/<file>.glsl, and bad input or a
 // missing context is a clear error (the tool says "GPU path failed").
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 
@@ -238,8 +239,35 @@ TEST_F(GpuCli, NoGlContextIsGpuPathFailedWithItsExitCodes) {
   EXPECT_NE(r.output.find("GPU path failed"), std::string::npos) << r.output;
 }
 
+// Appends `option` to the environment variable `name` for the lifetime of the object.
+class ScopedEnvAppend {
+ public:
+  ScopedEnvAppend(const char* name, const std::string& option) : name_(name) {
+    const char* v = std::getenv(name);
+    had_ = v != nullptr;
+    saved_ = had_ ? v : "";
+    setenv(name, (saved_ + (saved_.empty() ? "" : ":") + option).c_str(), 1);
+  }
+  ~ScopedEnvAppend() {
+    if (had_)
+      setenv(name_, saved_.c_str(), 1);
+    else
+      unsetenv(name_);
+  }
+
+ private:
+  const char* name_;
+  bool had_ = false;
+  std::string saved_;
+};
+
 TEST_F(GpuCli, EglEitherRendersOrSaysTheGpuPathFailed) {
   // This machine may have no GPU: then the EGL context fails with exit code 4 and one message.
+  // Under the sanitizer pass, Mesa's EGL leaves 112 bytes from a driver module it has already
+  // unloaded at exit, whose frames LeakSanitizer cannot name (so tools/lsan.supp cannot match
+  // them); leak checking is off for this one child process (ASAN_OPTIONS carries
+  // detect_leaks in the sanitizer pass).
+  ScopedEnvAppend noLeakCheck("ASAN_OPTIONS", "detect_leaks=0");
   CliRun r = runCli(
       "render builtin:synthetic --backend gpu --gl egl --set render.width=16 "
       "--set render.height=16 -o " +
