@@ -543,32 +543,25 @@ Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu) {
 std::vector<ShadowDataDiff> compareShadowData(const ShadowState& cpu, const GpuShadowData& gpu) {
   std::vector<ShadowDataDiff> out;
   auto bitsDiffer = [](float a, float b) { return std::memcmp(&a, &b, sizeof a) != 0; };
-  if (!gpu.meshDepth.empty() && cpu.meshMap.depth.size() == gpu.meshDepth.size()) {
-    ShadowDataDiff d{"mesh depth map"};
-    for (size_t k = 0; k < gpu.meshDepth.size(); ++k) {
-      float a = cpu.meshMap.depth[k], b = gpu.meshDepth[k];
+  // A depth map texel by texel: bitwise, the discrete outcome, the values where it agrees.
+  auto compareDepths = [&](const char* what, const std::vector<float>& c,
+                           const std::vector<float>& g, auto eventDiffers) {
+    if (g.empty() || c.size() != g.size()) return;
+    ShadowDataDiff d{what};
+    for (size_t k = 0; k < g.size(); ++k) {
+      float a = c[k], b = g[k];
       ++d.texels;
       d.differing += bitsDiffer(a, b);
-      if (meshDepthEventDiffers(a, b))
+      if (eventDiffers(a, b))
         ++d.eventDiffers;
       else if (a != kNoHit)
         d.maxAbs = std::max(d.maxAbs, double(std::abs(a - b)));
     }
     out.push_back(d);
-  }
-  if (!gpu.shadowMap.empty() && cpu.map.depth.size() == gpu.shadowMap.size()) {
-    ShadowDataDiff d{"shadow map"};
-    for (size_t k = 0; k < gpu.shadowMap.size(); ++k) {
-      float a = cpu.map.depth[k], b = gpu.shadowMap[k];
-      ++d.texels;
-      d.differing += bitsDiffer(a, b);
-      if ((a == kNoHit) != (b == kNoHit))
-        ++d.eventDiffers;
-      else if (a != kNoHit)
-        d.maxAbs = std::max(d.maxAbs, double(std::abs(a - b)));
-    }
-    out.push_back(d);
-  }
+  };
+  compareDepths("mesh depth map", cpu.meshMap.depth, gpu.meshDepth, meshDepthEventDiffers);
+  compareDepths("shadow map", cpu.map.depth, gpu.shadowMap,
+                [](float a, float b) { return (a == kNoHit) != (b == kNoHit); });
   const size_t texels = size_t(gpu.mapRes) * size_t(gpu.mapRes);
   if (!gpu.deepCount.empty() && cpu.deepMap.count.size() == texels) {
     ShadowDataDiff d{"deep shadow map"};
