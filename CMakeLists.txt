@@ -12,6 +12,15 @@ option(VOLSHADOW_DOUBLE "Run the reference math in double precision" OFF)
 option(VOLSHADOW_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(VOLSHADOW_TESTS "Build the test suites" ON)
 
+# ccache where it is installed: worktrees of one checkout share their objects (paths are hashed
+# relative to the source directory).
+find_program(VOLSHADOW_CCACHE ccache)
+if(VOLSHADOW_CCACHE)
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${CMAKE_COMMAND} -E env CCACHE_BASEDIR=${CMAKE_SOURCE_DIR}
+      CCACHE_NOHASHDIR=1 ${VOLSHADOW_CCACHE})
+  set(CMAKE_C_COMPILER_LAUNCHER ${CMAKE_CXX_COMPILER_LAUNCHER})
+endif()
+
 # Warnings and the floating-point contract live in one INTERFACE target every target links.
 add_library(volshadow_options INTERFACE)
 target_compile_options(volshadow_options INTERFACE -Wall -Wextra -Wno-deprecated-declarations
