@@ -328,7 +328,7 @@ FrameBlock GpuRenderer::frameBlock(const PreparedScene& p, const RaycastSetup& s
   b.lsForwardWorld = v4(ls.forwardWorld);
   b.lsToLightWorld = v4(ls.toLightWorld);
   b.lsPositionWorld = v4(ls.positionWorld);
-  b.lsParams = glm::vec4(ls.radius, ls.tanHalfAngle, 0, 0);
+  b.lsParams = glm::vec4(ls.radius, ls.tanHalfAngle, ls.distanceWorld, ls.nearWorld);
   b.lsFlags = glm::ivec4(ls.directional ? 1 : 0, 0, 0, 0);
   b.feeler =
       glm::vec4(st.feeler.offsetWorld, st.feeler.stepWorld, st.feeler.stepRatio, st.feeler.tau);
@@ -340,11 +340,10 @@ FrameBlock GpuRenderer::frameBlock(const PreparedScene& p, const RaycastSetup& s
   b.shadowVolumeRes = glm::ivec4(svRes, 0);
   b.meshParams = glm::ivec4(p.meshes ? 1 : 0, meshTriangles_, kMeshTextureWidth, 0);
   b.lightClipFromWorld = lightClipFromWorld(ls);
-  // gl_FragDepth of the light pass: light distances lie within [0, 2 radius] (directional) or
-  // [0, distance + radius] (point) over the scene's bounding sphere.
-  const double range = ls.directional ? 4.0 * double(ls.radius)
-                                      : glm::length(glm::dvec3(ls.centreWorld - ls.positionWorld)) +
-                                            2.0 * double(ls.radius);
+  // gl_FragDepth of the light pass: light distances lie within [0, 2 radius] over the scene's
+  // bounding sphere (from the near plane or sphere), for both kinds of light; a point light
+  // inside the sphere (feelers' mesh map only) measures from the light, within [0, 2 radius] too.
+  const double range = 4.0 * double(ls.radius);
   b.meshDepth = glm::vec4(0.0f, float(1.0 / range), 0.0f, 0.0f);
   return b;
 }

@@ -72,10 +72,81 @@ VS_INLINE vec4 sampleTransfer(const TransferTexture& tf, Real intensity) {
   return lerp(vec4(tf.texels[j0]), vec4(tf.texels[j1]), f);
 }
 
-// Opacity correction for a step of `stepRatio` reference steps: 1 - (1 - alpha)^stepRatio,
-// written with exp2/log2 as the shader's pow is. Exact for alpha = 1 (log2(0) = -inf).
+// Where 1 - x or 1 - 2^y would round the low bits of a small x or y away (float keeps 24 bits
+// of 1 - x, so 1 - x == 1 for x below 6e-8), the two functions below switch to their series.
+constexpr Real kSeriesBelow = Real(1) / Real(16);
+constexpr Real kLn2 = Real(0.693147180559945309);
+constexpr Real kLog2e = Real(1.44269504088896341);
+// Series coefficients 1/k and 1/k! (1/2 and 1/4 are exact in binary and written inline).
+constexpr Real kInv3 = Real(1) / Real(3), kInv5 = Real(1) / Real(5), kInv6 = Real(1) / Real(6);
+constexpr Real kInv24 = Real(1) / Real(24), kInv120 = Real(1) / Real(120),
+               kInv720 = Real(1) / Real(720);
+
+// log2(1 - a) for a in [0, 1); -inf at a = 1 (the shader returns early there).
+// Below kSeriesBelow: -(a + a^2/2 + ... + a^6/6) / ln 2; the truncation is below a^7/(7(1 - a)),
+// a relative error under 1e-8 (a sixth of a float ulp), so a tiny a keeps all its bits instead
+// of vanishing in 1 - a. Above it, 1 - a is exact to 2^-25 and log2 is the library's.
+VS_INLINE Real log2OneMinus(Real a) {
+  if (a < kSeriesBelow) {
+    Real series =
+        a * (Real(1) + a * (Real(0.5) + a * (kInv3 + a * (Real(0.25) + a * (kInv5 + a * kInv6)))));
+    return -series * kLog2e;
+  }
+  return std::log2(Real(1) - a);
+}
+
+// 1 - 2^y for y <= 0. Above -kSeriesBelow: -(z + z^2/2! + ... + z^6/6!) with z = y ln 2
+// (|z| < 0.044, truncation below |z|^7/5040: relative error under 2e-12), so a tiny y gives
+// its tiny result to full relative precision instead of 1 - 2^y rounding to 0.
+VS_INLINE Real oneMinusExp2(Real y) {
+  if (y > -kSeriesBelow) {
+    Real z = y * kLn2;
+    Real series =
+        z * (Real(1) + z * (Real(0.5) + z * (kInv6 + z * (kInv24 + z * (kInv120 + z * kInv720)))));
+    return -series;
+  }
+  return Real(1) - std::exp2(y);
+}
+
+// Opacity correction for a step of `stepRatio` reference steps: 1 - (1 - alpha)^stepRatio, as
+// 1 - 2^(stepRatio log2(1 - alpha)). Exact for alpha = 1 (log2(0) = -inf, 2^-inf = 0); within a
+// few ulp relative for every alpha in (0, 1) and every step ratio, down to denormal alphas.
 VS_INLINE Real correctOpacity(Real alpha, Real stepRatio) {
-  return Real(1) - std::exp2(stepRatio * std::log2(Real(1) - alpha));
+  return oneMinusExp2(stepRatio * log2OneMinus(alpha));
+}
+
+// Optical depth at which a transmittance 2^-depth is below the smallest normal float (1.2e-38):
+// light paths stop there and report 0, so no denormal (flushed on GPUs) reaches a result.
+constexpr Real kOpaqueDepthLog2 = Real(126);
+
+// Optical depth, in log2 units (transmittance 2^-depth), of a step of `stepRatio` reference steps
+// through material of alpha per reference step: -stepRatio log2(1 - alpha), with log2OneMinus's
+// bound. Summing depths and taking 2^-sum once keeps what a product of (1 - a_k) near 1 loses
+// (each factor rounds to 1 when a_k < 6e-8). Callers treat alpha >= 1 as opaque before calling.
+VS_INLINE Real opticalDepthLog2(Real alpha, Real stepRatio) {
+  return -stepRatio * log2OneMinus(alpha);
+}
+
+// Transmittance of an accumulated optical depth (log2 units): 0 once kOpaqueDepthLog2 is reached.
+VS_INLINE Real transmittanceOfDepth(Real depthLog2) {
+  return depthLog2 < kOpaqueDepthLog2 ? std::exp2(-depthLog2) : Real(0);
+}
+
+// |v| without overflow or underflow in the squares: scaled by the largest component first
+// (glm::length squares first, and a light 1e20 away overflows float). 0 for the zero vector.
+VS_INLINE Real stableLength(vec3 v) {
+  Real m = std::max(std::max(std::abs(v.x), std::abs(v.y)), std::abs(v.z));
+  if (!(m > Real(0))) return Real(0);
+  vec3 u = v / m;
+  return m * std::sqrt(glm::dot(u, u));
+}
+
+// v / |v| by the same scaling; the zero vector for the zero vector (a light on the sample).
+VS_INLINE vec3 stableNormalize(vec3 v) {
+  Real m = std::max(std::max(std::abs(v.x), std::abs(v.y)), std::abs(v.z));
+  if (!(m > Real(0))) return vec3(0);
+  vec3 u = v / m;
+  return u * (Real(1) / std::sqrt(glm::dot(u, u)));
 }
 
 // Gradient of the interpolated field by central differences one texel apart, in intensity per
@@ -121,13 +192,15 @@ struct PhongParams {
 // is lit as if facing the light and gets no highlight, so homogeneous regions do not go dark.
 constexpr Real kMinGradientMagnitude = Real(1e-4);
 
-// Phong: ambient is never shadowed; `shadow` in [0,1] scales diffuse and specular.
+// Phong: ambient is never shadowed; `shadow` in [0,1] scales diffuse and specular. A zero
+// `toLight` is a point light on the sample itself: it lights the sample as if facing it, with no
+// highlight (there is no reflection direction), the rule of a sample without a normal.
 VS_INLINE vec3 shadePhong(const PhongParams& p, vec3 albedo, vec3 gradient, vec3 toLight,
                           vec3 toEye, vec3 lightRadiance, Real shadow) {
   if (!p.enabled) return albedo;
   Real len = glm::length(gradient);
   Real nDotL = Real(1), rDotV = Real(0);
-  if (len > kMinGradientMagnitude) {
+  if (len > kMinGradientMagnitude && toLight != vec3(0)) {
     // The normal points out of dense material, against the gradient.
     vec3 n = -gradient / len;
     nDotL = std::max(glm::dot(n, toLight), Real(0));

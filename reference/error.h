@@ -31,4 +31,11 @@ class InputError : public std::runtime_error {
   std::string file_, field_;
 };
 
+// A render produced a value that is not finite (NaN or infinity): a defect of the renderer, not
+// of the input, so the tool reports it as an internal error and writes nothing.
+class NonFiniteError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
 }  // namespace vs

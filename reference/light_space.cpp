@@ -17,15 +17,17 @@ LightSpace makeLightSpace(const LightSetup& light, vec3 boxMinWorld, vec3 boxMax
     ls.forwardWorld = -light.toLightWorld;
   } else {
     vec3 d = ls.centreWorld - light.positionWorld;
-    Real dist = glm::length(d);
+    Real dist = stableLength(d);
     if (forMaps && !(dist > ls.radius))
       throw InputError("", "light.position",
                        "a point light must lie outside the volume's bounding sphere for shadow "
                        "maps (distance " +
                            std::to_string(double(dist)) + ", radius " +
                            std::to_string(double(ls.radius)) + ")");
-    ls.forwardWorld = dist > 0 ? d / dist : vec3(0, -1, 0);
+    ls.forwardWorld = dist > 0 ? stableNormalize(d) : vec3(0, -1, 0);
     ls.tanHalfAngle = dist > ls.radius ? std::tan(std::asin(ls.radius / dist)) : Real(1);
+    ls.distanceWorld = dist;
+    ls.nearWorld = dist > ls.radius ? dist - ls.radius : Real(0);
   }
   vec3 helper = std::abs(ls.forwardWorld.y) < Real(0.9) ? vec3(0, 1, 0) : vec3(1, 0, 0);
   ls.rightWorld = glm::normalize(glm::cross(ls.forwardWorld, helper));

@@ -22,7 +22,7 @@ ShadowMap buildMeshDepthMap(const MeshScene& meshes, const LightSpace& ls, ivec3
 }
 
 Real meshShadowExact(const MeshScene& meshes, const LightSpace& ls, Real nearWorld, vec3 pWorld) {
-  vec3 toLight = ls.directional ? ls.toLightWorld : glm::normalize(ls.positionWorld - pWorld);
+  vec3 toLight = ls.directional ? ls.toLightWorld : stableNormalize(ls.positionWorld - pWorld);
   return meshes.occluded(pWorld, toLight, nearWorld, ls.distanceToLight(pWorld)) ? Real(0)
                                                                                  : Real(1);
 }

@@ -21,8 +21,9 @@ struct LightSetup {
   vec3 toLightWorld{0, 1, 0};  // directional: unit vector from the scene towards the light
   vec3 positionWorld{0};       // point
   vec3 radiance{1};            // colour * intensity
+  // Zero for a point light on the point itself (shadePhong's rule for it).
   vec3 toLight(vec3 pWorld) const {
-    return directional ? toLightWorld : glm::normalize(positionWorld - pWorld);
+    return directional ? toLightWorld : stableNormalize(positionWorld - pWorld);
   }
 };
 

@@ -7,9 +7,11 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 
 #include "builtin_scenes.h"
 #include "camera.h"
+#include "error.h"
 #include "exact_raycast.h"
 #include "shadow_technique.h"
 
@@ -279,6 +281,20 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   stats.samplesEvaluated = total.evaluated;
   stats.samplesSkipped = total.skipped;
   stats.samplesShaded = total.shaded;
+  requireFinite(img, "the CPU reference");
+}
+
+void requireFinite(const Image& image, const std::string& who) {
+  size_t bad = 0, first = 0;
+  for (size_t k = 0; k < image.pixels.size(); ++k)
+    if (!std::isfinite(image.pixels[k]) && bad++ == 0) first = k;
+  if (bad == 0) return;
+  const size_t channels = image.channels.size(), pixel = first / channels;
+  throw NonFiniteError(who + " produced " + std::to_string(bad) +
+                       " non-finite values; the first is channel " +
+                       image.channels[first % channels] + " of pixel (" +
+                       std::to_string(pixel % size_t(image.width)) + ", " +
+                       std::to_string(pixel / size_t(image.width)) + "); nothing was written");
 }
 
 }  // namespace vs

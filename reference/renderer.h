@@ -113,4 +113,8 @@ Image renderFrame(const PreparedScene& prepared, const RenderOptions& options, R
 void renderFrameInto(const PreparedScene& prepared, const RenderOptions& options, Image& image,
                      RenderStats& stats);
 
+// Throws NonFiniteError naming `who`, the number of non-finite values and the first one's pixel
+// and channel, when any value of `image` is NaN or infinite: no NaN is ever written silently.
+void requireFinite(const Image& image, const std::string& who);
+
 }  // namespace vs

@@ -1,7 +1,9 @@
 // @brief Shadow rays (the paper's section 3.1): from a sample, a feeler marches towards the light
 // with its own step. Opaque occluders ("B", `rays-opaque`): S = 0 at the first feeler sample
 // with intensity >= tau, else 1. Semi-transparent occluders ("A", `rays`): S = prod(1 - a_k)
-// over the feeler samples, a_k the opacity-corrected transfer-function alpha.
+// over the feeler samples, a_k the opacity-corrected transfer-function alpha, evaluated as
+// 2^-(sum of the samples' optical depths) (common.h opticalDepthLog2), which keeps absorption a
+// product of factors near 1 would round away; S = 0 once the depth reaches kOpaqueDepthLog2.
 //
 // Feeler samples sit at p + (first + (j - 1) * dt_s) * L for j = 1 .. n, n =
 // floor((len - first) / dt_s + 1e-4) + 1, len the far end of the light path inside the volume
@@ -59,14 +61,16 @@ VS_INLINE Real shadowRayTransmittance(const RaycastSetup& s, const LightSpace& l
   ls.lightPath(s, pWorld, dirWorld, startWorld, lengthWorld);
   const Real first = feelerFirst(f, startWorld);
   const int n = feelerSampleCount(f, first, lengthWorld);
-  // Step 2: accumulate absorption; no early stop until nothing is left.
-  Real transmittance = Real(1);
-  for (int j = 1; j <= n && transmittance > Real(0); ++j) {
+  // Step 2: accumulate optical depth; stop when nothing is left (an opaque sample or the floor).
+  Real depthLog2 = Real(0);
+  for (int j = 1; j <= n && depthLog2 < kOpaqueDepthLog2; ++j) {
     vec3 qWorld = pWorld + (first + Real(j - 1) * f.stepWorld) * dirWorld;
     Real a = sampleTransfer(s.transfer, sampleVolume(s.volume, s.texFromWorld(qWorld))).a;
-    if (a > Real(0)) transmittance *= Real(1) - correctOpacity(a, f.stepRatio);
+    if (a >= Real(1)) return Real(0);
+    if (a > Real(0)) depthLog2 = depthLog2 + opticalDepthLog2(a, f.stepRatio);
   }
-  return transmittance;
+  // Step 3: the transmittance of the whole path.
+  return transmittanceOfDepth(depthLog2);
 }
 
 }  // namespace vs

@@ -77,12 +77,60 @@ vec4 sampleTransfer(float intensity) {
   return lerp(texelFetch(uTransfer, j0, 0), texelFetch(uTransfer, j1, 0), f);
 }
 
-// Opacity correction for a step of `stepRatio` reference steps: 1 - (1 - alpha)^stepRatio,
-// with exp2/log2. The CPU relies on log2(0) = -inf for alpha = 1; GLSL leaves log2(0)
-// undefined, so that case returns the CPU's exact result, 1, explicitly.
+// log2(1 - a) for a in [0, 1) (reference/common.h log2OneMinus): the series below kSeriesBelow,
+// where 1 - a would round a tiny a away.
+float log2OneMinus(float a) {
+  if (a < kSeriesBelow) {
+    precise float series = a * (1.0 + a * (0.5 + a * (kInv3 + a * (0.25 + a * (kInv5 + a * kInv6)))));
+    precise float r = -series * kLog2e;
+    return r;
+  }
+  return log2(1.0 - a);
+}
+
+// 1 - 2^y for y <= 0 (oneMinusExp2): the series above -kSeriesBelow.
+float oneMinusExp2(float y) {
+  if (y > -kSeriesBelow) {
+    precise float z = y * kLn2;
+    precise float series = z * (1.0 + z * (0.5 + z * (kInv6 + z * (kInv24 + z * (kInv120 + z * kInv720)))));
+    return -series;
+  }
+  return 1.0 - exp2(y);
+}
+
+// Opacity correction for a step of `stepRatio` reference steps: 1 - (1 - alpha)^stepRatio. The
+// CPU relies on log2(0) = -inf for alpha = 1; GLSL leaves log2(0) undefined, so that case returns
+// the CPU's exact result, 1, explicitly.
 float correctOpacity(float alpha, float stepRatio) {
   if (alpha >= 1.0) return 1.0;
-  return 1.0 - exp2(stepRatio * log2(1.0 - alpha));
+  precise float y = stepRatio * log2OneMinus(alpha);
+  return oneMinusExp2(y);
+}
+
+// Optical depth of a step in log2 units (opticalDepthLog2); callers handle alpha >= 1 first.
+float opticalDepthLog2(float alpha, float stepRatio) {
+  precise float d = -stepRatio * log2OneMinus(alpha);
+  return d;
+}
+
+// Transmittance of an accumulated optical depth: 0 from kOpaqueDepthLog2 on.
+float transmittanceOfDepth(float depthLog2) {
+  return depthLog2 < kOpaqueDepthLog2 ? exp2(-depthLog2) : 0.0;
+}
+
+// |v| and v / |v| scaled by the largest component first (stableLength, stableNormalize).
+float stableLength(vec3 v) {
+  float m = max(max(abs(v.x), abs(v.y)), abs(v.z));
+  if (!(m > 0.0)) return 0.0;
+  vec3 u = v / m;
+  precise float r = m * sqrt(dot3(u, u));
+  return r;
+}
+vec3 stableNormalize(vec3 v) {
+  float m = max(max(abs(v.x), abs(v.y)), abs(v.z));
+  if (!(m > 0.0)) return vec3(0.0);
+  vec3 u = v / m;
+  return u * (1.0 / sqrt(dot3(u, u)));
 }
 
 // One 2x2x2 cell of the gradient footprint (the `cell` lambda of gradientWorld).
@@ -119,13 +167,14 @@ vec3 gradientWorld(sampler3D tex, ivec3 dims, vec3 size, vec3 texCoord, vec3 spa
   return g / (2.0 * spacingWorld);
 }
 
-// Phong: ambient is never shadowed; `shadow` in [0,1] scales diffuse and specular.
+// Phong: ambient is never shadowed; `shadow` in [0,1] scales diffuse and specular. A zero
+// `toLight` (a point light on the sample) lights it as if facing it, with no highlight.
 vec3 shadePhong(vec3 albedo, vec3 gradient, vec3 toLight, vec3 toEye, vec3 lightRadiance,
                 float shadow) {
   if (flags.x == 0) return albedo;
   float len = length3(gradient);
   float nDotL = 1.0, rDotV = 0.0;
-  if (len > kMinGradientMagnitude) {
+  if (len > kMinGradientMagnitude && toLight != vec3(0.0)) {
     // The normal points out of dense material, against the gradient.
     vec3 n = -gradient / len;
     nDotL = max(dot3(n, toLight), 0.0);

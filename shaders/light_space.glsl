@@ -4,24 +4,37 @@
 
 bool lsDirectional() { return lsFlags.x != 0; }
 
-// World distance from the light (directional: from the near plane) to `pWorld`.
+// lsParams: x radius, y tanHalfAngle, z the point light's distance D from the centre, w near.
+float lsNearMinusDistance() { return lsParams.w > 0.0 ? -lsParams.x : -lsParams.z; }
+
+// World distance of `pWorld` beyond the near surface (reference/light_space.h lightDistance):
+// for a point light |p - L| - D = dot(q, q/D + 2 f) / (|q/D + f| + 1), q = p - centre.
 float lightDistance(vec3 pWorld) {
-  if (lsDirectional()) return dot3(pWorld - lsCentreWorld.xyz, lsForwardWorld.xyz) + lsParams.x;
-  return length3(pWorld - lsPositionWorld.xyz);
+  vec3 q = pWorld - lsCentreWorld.xyz;
+  if (lsDirectional()) return dot3(q, lsForwardWorld.xyz) + lsParams.x;
+  if (lsParams.w > 0.0) {
+    vec3 qd = q / lsParams.z;
+    precise vec3 twoF = qd + 2.0 * lsForwardWorld.xyz;
+    precise float r = dot3(q, twoF) / (length3(qd + lsForwardWorld.xyz) + 1.0) + lsParams.x;
+    return r;
+  }
+  return stableLength(pWorld - lsPositionWorld.xyz);
 }
 
 // Continuous map coordinates of `pWorld`, texel centres at i + 0.5, for a map of `res`.
 vec2 mapFromWorld(vec3 pWorld, ivec2 res) {
-  vec3 q = pWorld - (lsDirectional() ? lsCentreWorld.xyz : lsPositionWorld.xyz);
+  vec3 q = pWorld - lsCentreWorld.xyz;
+  precise float wPoint = dot3(q, lsForwardWorld.xyz) + lsParams.z;
   vec2 ndc = lsDirectional()
                  ? vec2(dot3(q, lsRightWorld.xyz), dot3(q, lsUpWorld.xyz)) / lsParams.x
                  : vec2(dot3(q, lsRightWorld.xyz), dot3(q, lsUpWorld.xyz)) /
-                       (dot3(q, lsForwardWorld.xyz) * lsParams.y);
+                       (wPoint * lsParams.y);
   precise vec2 xy = (ndc * 0.5 + 0.5) * vec2(float(res.x), float(res.y));
   return xy;
 }
 
-// The ray through the centre of map texel (i, j); its parameter is the light distance.
+// The ray through the centre of map texel (i, j); its parameter is the light distance. A point
+// light's starts on the near sphere: centre + (f (near - D - D (k - 1)) + w near) / k.
 void texelRay(int i, int j, ivec2 res, out vec3 originWorld, out vec3 dirWorld) {
   float sx = 2.0 * (float(i) + 0.5) / float(res.x) - 1.0;
   float sy = 2.0 * (float(j) + 0.5) / float(res.y) - 1.0;
@@ -32,9 +45,13 @@ void texelRay(int i, int j, ivec2 res, out vec3 originWorld, out vec3 dirWorld) 
                   radius * lsForwardWorld.xyz;
     d = lsForwardWorld.xyz;
   } else {
-    o = lsPositionWorld.xyz;
-    d = lsForwardWorld.xyz + sx * tanHalfAngle * lsRightWorld.xyz + sy * tanHalfAngle * lsUpWorld.xyz;
-    d = normalize3(d);
+    precise vec3 w = sx * tanHalfAngle * lsRightWorld.xyz + sy * tanHalfAngle * lsUpWorld.xyz;
+    float ww = dot3(w, w);
+    precise float k = sqrt(1.0 + ww);
+    precise float kMinusOneD = lsParams.z * (ww / (1.0 + k));
+    o = lsCentreWorld.xyz +
+        (lsForwardWorld.xyz * (lsNearMinusDistance() - kMinusOneD) + w * lsParams.w) / k;
+    d = (lsForwardWorld.xyz + w) / k;
   }
   originWorld = o;
   dirWorld = d;
@@ -48,9 +65,10 @@ void lightPath(vec3 pWorld, out vec3 dirWorld, out float startWorld, out float l
   if (lsDirectional()) {
     dirWorld = lsToLightWorld.xyz;
   } else {
+    // A light on the point: zero length and direction, so the path is empty (S = 1).
     vec3 d = lsPositionWorld.xyz - pWorld;
-    limit = length3(d);
-    dirWorld = d / limit;
+    limit = stableLength(d);
+    dirWorld = stableNormalize(d);
   }
   float tNear, tFar;
   startWorld = 0.0;

@@ -52,7 +52,7 @@ void generateRay(int px, int py, out vec3 originWorld, out vec3 dirWorld) {
 
 // LightSetup::toLight.
 vec3 toLight(vec3 pWorld) {
-  return flags.y != 0 ? toLightWorld.xyz : normalize3(lightPositionWorld.xyz - pWorld);
+  return flags.y != 0 ? toLightWorld.xyz : stableNormalize(lightPositionWorld.xyz - pWorld);
 }
 
 // EmptySpaceGrid::blockOf / isEmpty (the grid is an R8UI 3D texture, one texel a block).

@@ -23,13 +23,18 @@ bool feelerHits(vec3 pWorld, vec3 dirWorld, float first, int j, int n) {
                       texFromWorld(feelerSampleWorld(pWorld, dirWorld, first, j))) >= feeler.w;
 }
 
-// One feeler sample's absorption (j beyond n, or nothing left: no change).
-void feelerAbsorb(vec3 pWorld, vec3 dirWorld, float first, int j, int n,
-                  inout float transmittance) {
-  if (j > n || !(transmittance > 0.0)) return;
+// One feeler sample's optical depth (j beyond n, or nothing left: no change); an opaque
+// sample sets the depth to kOpaqueDepthLog2, where the reference returns 0.
+void feelerAbsorb(vec3 pWorld, vec3 dirWorld, float first, int j, int n, inout float depthLog2) {
+  if (j > n || !(depthLog2 < kOpaqueDepthLog2)) return;
   float a = sampleTransfer(sampleVolume(uVolume, dims.xyz, dimsReal.xyz,
                                         texFromWorld(feelerSampleWorld(pWorld, dirWorld, first, j)))).a;
-  if (a > 0.0) transmittance *= 1.0 - correctOpacity(a, feeler.z);
+  if (a >= 1.0) {
+    depthLog2 = kOpaqueDepthLog2;
+  } else if (a > 0.0) {
+    precise float d = depthLog2 + opticalDepthLog2(a, feeler.z);
+    depthLog2 = d;
+  }
 }
 
 // The feeler loops take eight samples an iteration, in order, with the reference's exits after
@@ -63,17 +68,18 @@ float shadowRayTransmittance(vec3 pWorld) {
   lightPath(pWorld, dirWorld, startWorld, lengthWorld);
   float first = feelerFirst(startWorld);
   int n = feelerSampleCount(first, lengthWorld);
-  // Step 2: accumulate absorption; no early stop until nothing is left.
-  float transmittance = 1.0;
-  for (int j = 1; j <= n && transmittance > 0.0; j += 8) {
-    feelerAbsorb(pWorld, dirWorld, first, j, n, transmittance);
-    feelerAbsorb(pWorld, dirWorld, first, j + 1, n, transmittance);
-    feelerAbsorb(pWorld, dirWorld, first, j + 2, n, transmittance);
-    feelerAbsorb(pWorld, dirWorld, first, j + 3, n, transmittance);
-    feelerAbsorb(pWorld, dirWorld, first, j + 4, n, transmittance);
-    feelerAbsorb(pWorld, dirWorld, first, j + 5, n, transmittance);
-    feelerAbsorb(pWorld, dirWorld, first, j + 6, n, transmittance);
-    feelerAbsorb(pWorld, dirWorld, first, j + 7, n, transmittance);
+  // Step 2: accumulate optical depth; stop when nothing is left (an opaque sample or the floor).
+  float depthLog2 = 0.0;
+  for (int j = 1; j <= n && depthLog2 < kOpaqueDepthLog2; j += 8) {
+    feelerAbsorb(pWorld, dirWorld, first, j, n, depthLog2);
+    feelerAbsorb(pWorld, dirWorld, first, j + 1, n, depthLog2);
+    feelerAbsorb(pWorld, dirWorld, first, j + 2, n, depthLog2);
+    feelerAbsorb(pWorld, dirWorld, first, j + 3, n, depthLog2);
+    feelerAbsorb(pWorld, dirWorld, first, j + 4, n, depthLog2);
+    feelerAbsorb(pWorld, dirWorld, first, j + 5, n, depthLog2);
+    feelerAbsorb(pWorld, dirWorld, first, j + 6, n, depthLog2);
+    feelerAbsorb(pWorld, dirWorld, first, j + 7, n, depthLog2);
   }
-  return transmittance;
+  // Step 3: the transmittance of the whole path.
+  return transmittanceOfDepth(depthLog2);
 }

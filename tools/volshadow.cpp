@@ -162,6 +162,7 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
     if (gpu) {
       vs::gpu::GpuFrameStats gs;
       gpu->renderFrame(prepared, opt.azimuthOffsetDeg, image, gs);
+      vs::requireFinite(image, "the GPU path");
       st = vs::RenderStats{};
       st.renderMs = gs.renderMs + gs.readbackMs;
       st.shadowBuilt = true;
