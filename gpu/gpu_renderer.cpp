@@ -7,6 +7,7 @@
 #include "camera.h"
 #include "error.h"
 #include "gpu_error.h"
+#include "memory_budget.h"
 
 namespace vs::gpu {
 namespace {
@@ -284,8 +285,10 @@ void GpuRenderer::upload(const PreparedScene& p) {
 FrameBlock GpuRenderer::frameBlock(const PreparedScene& p, const RaycastSetup& s,
                                    const ShadowState& st, double azimuthOffsetDeg) const {
   const RenderDesc& rd = p.scene.render;
-  const Camera c =
-      makeCamera(p.scene.camera, p.volume.extentWorld(), rd.width, rd.height, azimuthOffsetDeg);
+  const Camera c = namingFile(p.scene.sourceName, [&] {
+    return makeCamera(p.scene.camera, p.volume.extentWorld(), rd.width, rd.height,
+                      azimuthOffsetDeg);
+  });
   FrameBlock b;
   b.boxMinWorld = v4(s.boxMinWorld);
   b.boxMaxWorld = v4(s.boxMaxWorld);
@@ -522,7 +525,8 @@ std::shared_ptr<ShadowState> shadowParameters(const PreparedScene& p, const Rayc
   std::shared_ptr<ShadowState> st = buildShadowState(p, s, ShadowMode::Exact);
   st->mode = ShadowMode::Discrete;
   // The map frame, with the discrete mode's check of a point light inside the volume.
-  st->lightSpace = sceneLightSpace(p, s, usesMap(st->technique));
+  st->lightSpace =
+      namingFile(p.scene.sourceName, [&] { return sceneLightSpace(p, s, usesMap(st->technique)); });
   if (usesMap(st->technique) && st->deep.layers > kMaxGpuDeepLayers &&
       st->technique != Technique::ShadowMap)
     throw InputError(p.scene.sourceName, "technique.layers",
@@ -530,6 +534,47 @@ std::shared_ptr<ShadowState> shadowParameters(const PreparedScene& p, const Rayc
                          " deep shadow map layers (4 RGBA32F targets), got " +
                          std::to_string(st->deep.layers));
   return st;
+}
+
+// The scene's sizes against what this GL context can hold: a size over its limits is bad
+// input for the GPU path (named by its key), not a GL error after the upload.
+void checkGpuLimits(const PreparedScene& p, const GlApi& gl) {
+  GLint max2d = 0, max3d = 0, viewport[2] = {0, 0};
+  gl.GetIntegerv(GL_MAX_TEXTURE_SIZE, &max2d);
+  gl.GetIntegerv(GL_MAX_3D_TEXTURE_SIZE, &max3d);
+  gl.GetIntegerv(GL_MAX_VIEWPORT_DIMS, viewport);
+  const std::string& file = p.scene.sourceName;
+  const auto over = [&](const std::string& key, const std::string& what, int size, int limit) {
+    if (size > limit)
+      throw InputError(file, key,
+                       what + " of " + std::to_string(size) +
+                           " is over this GL context's limit of " + std::to_string(limit) +
+                           " for the GPU path");
+  };
+  const ivec3 d = p.volume.dims;
+  over("volume", "a volume axis", std::max(d.x, std::max(d.y, d.z)), max3d);
+  over("transfer_function.table_size", "a transfer table", p.scene.transfer.tableSize, max2d);
+  const int limit2d = std::min(max2d, std::min(viewport[0], viewport[1]));
+  over("render.width", "an image width", p.scene.render.width, limit2d);
+  over("render.height", "an image height", p.scene.render.height, limit2d);
+  const TechniqueDesc& td = p.scene.technique;
+  const Technique t = parseTechniqueName(td.name);
+  if (usesMap(t) || (p.meshes && t != Technique::None))
+    over("technique.resolution", "a map resolution", td.mapResolution, limit2d);
+  if (isCached(t)) {
+    const ivec3 r = td.shadowVolumeResolution ? *td.shadowVolumeResolution : d;
+    over("technique.shadow_volume_resolution", "a shadow volume axis",
+         std::max(r.x, std::max(r.y, r.z)), max3d);
+  }
+  if (p.meshes) {
+    const uint64_t rows = (uint64_t(p.meshes->triangleCount()) * 4 + kMeshTextureWidth - 1) /
+                          uint64_t(kMeshTextureWidth);
+    if (rows > uint64_t(max2d))
+      throw InputError(file, "meshes",
+                       std::to_string(p.meshes->triangleCount()) +
+                           " triangles are over what the GPU path's triangle texture holds (" +
+                           std::to_string(uint64_t(max2d) * kMeshTextureWidth / 4) + ")");
+  }
 }
 
 }  // namespace
@@ -541,6 +586,8 @@ FrameBlock GpuRenderer::beginFrame(const PreparedScene& p, double azimuthOffsetD
   const RaycastSetup setup = makeRaycastSetup(p);
   std::shared_ptr<ShadowState> st = shadowParameters(p, setup);
   technique = st->technique;
+  checkGpuLimits(p, gl);
+  checkMemory(estimateRenderMemory(p.scene, p.volume.dims, false, true), p.scene.sourceName);
   upload(p);
   FrameBlock block = frameBlock(p, setup, *st, azimuthOffsetDeg);
   // Step 1: uniforms and textures of the frame.

@@ -91,10 +91,8 @@ ParityTolerance parityToleranceFor(const std::string& scene) {
     if (it == table.end()) throw InputError(scene, "", "no parity tolerance for this scene");
     return it->second;
   }
-  std::ifstream in(scene);
-  if (!in) throw InputError(scene, "", "cannot open the scene file");
-  nlohmann::json doc = nlohmann::json::parse(in, nullptr, false);
-  if (doc.is_discarded() || !doc.is_object()) throw InputError(scene, "", "not a JSON object");
+  const nlohmann::json doc = readJsonFile(scene);
+  if (!doc.is_object()) throw InputError(scene, "", "a scene must be a JSON object");
   return doc.contains("parity") ? parseParityTolerance(doc["parity"], scene) : ParityTolerance{};
 }
 

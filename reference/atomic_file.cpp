@@ -47,4 +47,18 @@ void AtomicFile::commit() {
   committed_ = true;
 }
 
+AtomicFile& OutputBatch::add(const std::string& targetPath, const std::string& field) {
+  checkWritable(targetPath, field);
+  const fs::path target = fs::absolute(targetPath).lexically_normal();
+  for (const auto& f : files_)
+    if (fs::absolute(f->targetPath()).lexically_normal() == target)
+      throw InputError(targetPath, field, "is given twice as an output");
+  files_.push_back(std::make_unique<AtomicFile>(targetPath));
+  return *files_.back();
+}
+
+void OutputBatch::commit() {
+  for (auto& f : files_) f->commit();
+}
+
 }  // namespace vs

@@ -3,7 +3,9 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <string>
+#include <vector>
 
 namespace vs {
 
@@ -24,6 +26,23 @@ class AtomicFile {
  private:
   std::string target_, temp_;
   bool committed_ = false;
+};
+
+// Several outputs committed together: each is written under its temporary name, and none is
+// renamed into place until commit(), after every write has succeeded; a batch destroyed
+// without commit() removes its temporaries and leaves every target as it was. (The renames
+// themselves are not one atomic step: after all writes succeeded, a rename that still fails is
+// reported, and the targets renamed before it keep their new contents.)
+class OutputBatch {
+ public:
+  // Checks the target (as AtomicFile does) and that no earlier entry has the same path;
+  // throws InputError naming `field` otherwise.
+  AtomicFile& add(const std::string& targetPath, const std::string& field = "output");
+  void commit();
+  size_t size() const { return files_.size(); }
+
+ private:
+  std::vector<std::unique_ptr<AtomicFile>> files_;
 };
 
 // Throws InputError(path, field) if a file could not be created at `path`'s directory.

@@ -16,10 +16,12 @@ class InputError : public std::runtime_error {
   InputError(std::string file, std::string field, const std::string& message)
       : std::runtime_error(format(file, field, message)),
         file_(std::move(file)),
-        field_(std::move(field)) {}
+        field_(std::move(field)),
+        message_(message) {}
 
   const std::string& file() const { return file_; }
   const std::string& field() const { return field_; }
+  const std::string& message() const { return message_; }
 
  private:
   static std::string format(const std::string& file, const std::string& field,
@@ -28,7 +30,24 @@ class InputError : public std::runtime_error {
     if (!field.empty()) out += ": " + field;
     return out + ": " + message;
   }
-  std::string file_, field_;
+  std::string file_, field_, message_;
 };
+
+// `e` naming `file` when it names no file.
+inline InputError withFile(const InputError& e, const std::string& file) {
+  return e.file().empty() ? InputError(file, e.field(), e.message()) : e;
+}
+
+// Runs `f`; an InputError it throws that names no file is rethrown naming `file`. Code below
+// the scene loader (camera, light space) knows the field at fault but not the scene's file.
+template <class F>
+auto namingFile(const std::string& file, F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const InputError& e) {
+    if (!e.file().empty()) throw;
+    throw withFile(e, file);
+  }
+}
 
 }  // namespace vs

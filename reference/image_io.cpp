@@ -35,6 +35,14 @@ void writeImage(const std::string& path, const Image& image) {
   if (!isSupportedImagePath(path))
     throw InputError(path, "output", "unsupported image extension (use .exr or .png)");
   AtomicFile file(path);
+  writeImage(file, image);
+  file.commit();
+}
+
+void writeImage(AtomicFile& file, const Image& image) {
+  const std::string& path = file.targetPath();
+  if (!isSupportedImagePath(path))
+    throw InputError(path, "output", "unsupported image extension (use .exr or .png)");
   auto out = OIIO::ImageOutput::create(file.tempPath());
   if (!out) throw InputError(path, "output", "cannot create an image writer: " + OIIO::geterror());
   const bool png = lowerExtension(path) == ".png";
@@ -65,7 +73,6 @@ void writeImage(const std::string& path, const Image& image) {
          out->write_image(OIIO::TypeDesc::FLOAT, image.pixels.data()) && out->close();
   }
   if (!ok) throw InputError(path, "output", "write failed: " + out->geterror());
-  file.commit();
 }
 
 Image readImage(const std::string& path) {

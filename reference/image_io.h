@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "atomic_file.h"
 #include "renderer.h"
 
 namespace vs {
@@ -11,6 +12,9 @@ namespace vs {
 // Throws InputError naming the path when the extension is neither .exr nor .png or the write
 // fails; the target is then left as it was.
 void writeImage(const std::string& path, const Image& image);
+// Writes `image` to `file`'s temporary path (its target's extension decides the format); the
+// caller commits it, alone or with an OutputBatch. Throws InputError naming the target.
+void writeImage(AtomicFile& file, const Image& image);
 // Reads an EXR or PNG back (tests, comparisons). Throws InputError.
 Image readImage(const std::string& path);
 // True for the extensions writeImage accepts.

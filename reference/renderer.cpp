@@ -10,7 +10,9 @@
 
 #include "builtin_scenes.h"
 #include "camera.h"
+#include "error.h"
 #include "exact_raycast.h"
+#include "memory_budget.h"
 #include "shadow_technique.h"
 
 namespace vs {
@@ -154,12 +156,17 @@ std::shared_ptr<const ShadowState> ShadowCache::get(const PreparedScene& p,
 void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image& img,
                      RenderStats& stats) {
   const RenderDesc& rd = p.scene.render;
+  // Before any buffer of the frame or the shadow data is allocated.
+  checkMemory(estimateRenderMemory(p.scene, p.volume.dims, options.mode == ShadowMode::Exact),
+              p.scene.sourceName);
   img.width = rd.width;
   img.height = rd.height;
   img.channels = frameChannels();
   img.pixels.resize(size_t(img.width) * img.height * img.channels.size());
-  const Camera camera = makeCamera(p.scene.camera, p.volume.extentWorld(), rd.width, rd.height,
-                                   options.azimuthOffsetDeg);
+  const Camera camera = namingFile(p.scene.sourceName, [&] {
+    return makeCamera(p.scene.camera, p.volume.extentWorld(), rd.width, rd.height,
+                      options.azimuthOffsetDeg);
+  });
   const RaycastSetup setup = makeRaycastSetup(p);
 
   // Shadow data: reused from the cache when nothing it depends on changed.

@@ -167,7 +167,8 @@ VolumeDesc parseVolume(Reader r) {
   }
   s.format = r.string("format", "auto", {"auto", "vdb", "raw", "dat", "nrrd"});
   s.grid = r.string("grid", "");
-  glm::dvec3 dims = r.vector<3>("dims", glm::dvec3(0), 0, kMaxVolumeAxis);
+  // Absent: 0, the raw file's name gives them.
+  glm::dvec3 dims = r.vector<3>("dims", glm::dvec3(0), 1, kMaxVolumeAxis);
   for (int a = 0; a < 3; ++a)
     if (dims[a] != std::floor(dims[a])) r.fail("dims", "expected integer dimensions");
   s.dims = ivec3(dims);
@@ -399,22 +400,113 @@ void setAtPath(json& doc, const std::string& key, const json& value) {
   }
 }
 
+// Builds the document as nlohmann's own DOM parser does, keeping the dotted path of the value
+// being parsed, so that a duplicate key or a number out of a double's range is an error naming
+// its field (nlohmann keeps the last of duplicate keys, and a number that overflows ends its
+// parse with an out_of_range exception that names no field).
+class StrictSax {
+ public:
+  using Dom = nlohmann::detail::json_sax_dom_parser<json>;
+  StrictSax(json& root, std::string file, std::string prefix)
+      : dom_(root), file_(std::move(file)), prefix_(std::move(prefix)) {}
+
+  bool null() { return value() && dom_.null(); }
+  bool boolean(bool v) { return value() && dom_.boolean(v); }
+  bool number_integer(json::number_integer_t v) { return value() && dom_.number_integer(v); }
+  bool number_unsigned(json::number_unsigned_t v) { return value() && dom_.number_unsigned(v); }
+  bool number_float(json::number_float_t v, const json::string_t& s) {
+    return value() && dom_.number_float(v, s);
+  }
+  bool string(json::string_t& v) { return value() && dom_.string(v); }
+  bool binary(json::binary_t& v) { return value() && dom_.binary(v); }
+  bool start_object(std::size_t n) {
+    value();
+    frames_.push_back({false, 0, {}, {}});
+    return dom_.start_object(n);
+  }
+  bool key(json::string_t& k) {
+    Frame& f = frames_.back();
+    f.key = k;
+    if (!f.keys.insert(k).second) throw InputError(file_, path(), "duplicate key");
+    return dom_.key(k);
+  }
+  bool end_object() {
+    frames_.pop_back();
+    return dom_.end_object();
+  }
+  bool start_array(std::size_t n) {
+    value();
+    frames_.push_back({true, 0, {}, {}});
+    return dom_.start_array(n);
+  }
+  bool end_array() {
+    frames_.pop_back();
+    return dom_.end_array();
+  }
+  bool parse_error(std::size_t, const std::string& token, const nlohmann::detail::exception& e) {
+    if (e.id == kNumberOverflowId)
+      throw InputError(file_, path(true),
+                       "the number " + token + " is out of the range of a double (about 1.8e308)");
+    throw InputError(file_, "", std::string("malformed JSON: ") + e.what());
+  }
+
+ private:
+  // nlohmann's out_of_range.406: "number overflow parsing".
+  static constexpr int kNumberOverflowId = 406;
+  struct Frame {
+    bool array;
+    size_t next;  // arrays: the index of the next element
+    std::string key;
+    std::set<std::string> keys;
+  };
+  // Called for each value before it is stored: advances the enclosing array's index.
+  bool value() {
+    if (!frames_.empty() && frames_.back().array) ++frames_.back().next;
+    return true;
+  }
+  // The dotted path of the value being parsed: "render.width", "meshes[1].scale". A pending
+  // value (one that failed to parse) is not yet counted in its array's index.
+  std::string path(bool pending = false) const {
+    std::string out = prefix_;
+    for (size_t i = 0; i < frames_.size(); ++i) {
+      const Frame& f = frames_[i];
+      if (f.array) {
+        const bool counted = !(pending && i + 1 == frames_.size());
+        out += "[" + std::to_string(counted && f.next > 0 ? f.next - 1 : f.next) + "]";
+      } else {
+        out += (out.empty() ? "" : ".") + f.key;
+      }
+    }
+    return out;
+  }
+  Dom dom_;
+  std::string file_, prefix_;
+  std::vector<Frame> frames_;
+};
+
+}  // namespace
+
+json parseJsonStrict(const std::string& text, const std::string& file, const std::string& prefix) {
+  json root;
+  StrictSax sax(root, file, prefix);
+  json::sax_parse(text, &sax);
+  return root;
+}
+
 json readJsonFile(const std::string& path) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw InputError(path, "", "is a directory, not a scene file");
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    if (!std::filesystem::exists(path)) throw InputError(path, "", "file not found");
+    if (!fs::exists(path, ec)) throw InputError(path, "", "file not found");
     throw InputError(path, "", "cannot be read");
   }
   std::stringstream ss;
   ss << in.rdbuf();
-  try {
-    return json::parse(ss.str());
-  } catch (const json::parse_error& e) {
-    throw InputError(path, "", std::string("malformed JSON: ") + e.what());
-  }
+  if (in.bad()) throw InputError(path, "", "cannot be read");
+  return parseJsonStrict(ss.str(), path);
 }
-
-}  // namespace
 
 const std::vector<std::string>& knownTechniques() {
   static const std::vector<std::string> names = {"none",
@@ -441,28 +533,33 @@ Override parseOverride(const std::string& text) {
   return {text.substr(0, eq), text.substr(eq + 1)};
 }
 
-static json overrideValue(const std::string& v) {
-  try {
-    return json::parse(v);
-  } catch (const json::parse_error&) {
-  }
-  if (v.find(',') != std::string::npos) {
+// `--set key=value`: the value as JSON, else a comma-separated list of numbers, else a string.
+// A duplicate key or a number that overflows a double is an error naming the flag, not a
+// string.
+static json overrideValue(const Override& o) {
+  const std::string field = "--set " + o.key;
+  const auto tryParse = [&](const std::string& text) -> std::optional<json> {
+    try {
+      return parseJsonStrict(text, "<command line>", field);
+    } catch (const InputError& e) {
+      if (e.message().rfind("malformed JSON", 0) == 0) return std::nullopt;
+      throw;
+    }
+  };
+  if (auto j = tryParse(o.value)) return *j;
+  if (o.value.find(',') != std::string::npos) {
     json arr = json::array();
-    std::stringstream ss(v);
+    std::stringstream ss(o.value);
     std::string item;
     bool allNumbers = true;
     while (std::getline(ss, item, ',')) {
-      try {
-        json n = json::parse(item);
-        if (!n.is_number()) allNumbers = false;
-        arr.push_back(n);
-      } catch (const json::parse_error&) {
-        allNumbers = false;
-      }
+      std::optional<json> n = tryParse(item);
+      if (!n || !n->is_number()) allNumbers = false;
+      if (n) arr.push_back(*n);
     }
     if (allNumbers) return arr;
   }
-  return v;
+  return o.value;
 }
 
 Scene loadScene(const std::string& nameOrPath, const std::vector<Override>& overrides) {
@@ -473,7 +570,7 @@ Scene loadScene(const std::string& nameOrPath, const std::vector<Override>& over
     doc = readJsonFile(nameOrPath);
   }
   if (!doc.is_object()) throw InputError(nameOrPath, "", "a scene must be a JSON object");
-  for (const Override& o : overrides) setAtPath(doc, o.key, overrideValue(o.value));
+  for (const Override& o : overrides) setAtPath(doc, o.key, overrideValue(o));
   return parseScene(doc, nameOrPath);
 }
 

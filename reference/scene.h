@@ -110,6 +110,13 @@ Override parseOverride(const std::string& text);  // "render.width=256"
 Scene loadScene(const std::string& nameOrPath, const std::vector<Override>& overrides = {});
 // Parses an already-read JSON document (`sourceName` names it in errors).
 Scene parseScene(const nlohmann::json& doc, const std::string& sourceName);
+// Parses JSON strictly: a duplicate key at any depth, or a number beyond a double's range, is
+// an InputError naming `file` and the dotted field (under `prefix`); malformed text says so.
+nlohmann::json parseJsonStrict(const std::string& text, const std::string& file,
+                               const std::string& prefix = "");
+// Reads a JSON file with parseJsonStrict. A missing, unreadable file or a directory is an
+// InputError naming it.
+nlohmann::json readJsonFile(const std::string& path);
 // The scene with every default filled in, as `volshadow info` prints it.
 nlohmann::json sceneToJson(const Scene& scene);
 

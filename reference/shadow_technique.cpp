@@ -78,10 +78,12 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
   auto st = std::make_shared<ShadowState>();
   const TechniqueDesc& td = p.scene.technique;
   const double voxel = p.volume.minSpacing();
-  st->technique = parseTechniqueName(td.name);
+  st->technique = namingFile(p.scene.sourceName, [&] { return parseTechniqueName(td.name); });
   st->mode = mode;
   st->meshes = p.meshes.get();
-  st->lightSpace = sceneLightSpace(p, s, usesMap(st->technique) && mode == ShadowMode::Discrete);
+  st->lightSpace = namingFile(p.scene.sourceName, [&] {
+    return sceneLightSpace(p, s, usesMap(st->technique) && mode == ShadowMode::Discrete);
+  });
   // A twentieth of a voxel clears the float error of a mesh hit point (about 1e-7 of the
   // scene's size) without missing a real occluder.
   st->meshNearWorld = Real(0.05 * voxel);

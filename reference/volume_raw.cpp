@@ -17,6 +17,7 @@
 
 #include "atomic_file.h"
 #include "error.h"
+#include "memory_budget.h"
 #include "volume.h"
 
 namespace vs {
@@ -209,6 +210,7 @@ RawGrid readRawData(const std::string& dataPath, const std::string& errFile,
     const std::string prefix = dataPath == errFile ? "" : "data file '" + dataPath + "' ";
     throw InputError(errFile, sizeField, prefix + sizeMismatch(have, dims, type));
   }
+  checkVolumeMemory(dims, errFile, sizeField);
   return decodeGrid(readBlock(dataPath, offset, have, errFile, fileField), dims, type, bigEndian);
 }
 
@@ -304,7 +306,9 @@ RawGrid readRawAuto(const VolumeSource& src) {
   if (src.dims != ivec3(0))
     dims = src.dims;
   else if (!nameOk)
-    throw InputError(path, "volume.dims", "the dims in the file name are out of range");
+    throw InputError(path, "volume.dims",
+                     fmt::format("a dimension in the file name is above the limit of {} per axis",
+                                 kMaxVolumeAxis));
   if (!src.type.empty()) {
     type = parseVoxelType(src.type);
     if (!type)
@@ -349,7 +353,10 @@ RawGrid readDat(const std::string& path) {
     if (colon == std::string_view::npos)
       throw InputError(path, fmt::format("line {}", lineNo),
                        "expected 'Key: value', got " + quote(line));
-    keys[lower(trim(line.substr(0, colon)))] = std::string(trim(line.substr(colon + 1)));
+    const std::string key = lower(trim(line.substr(0, colon)));
+    if (!keys.emplace(key, std::string(trim(line.substr(colon + 1)))).second)
+      throw InputError(path, std::string(trim(line.substr(0, colon))),
+                       fmt::format("duplicate key (line {})", lineNo));
   }
   const auto require = [&](const char* key, const char* shown) -> const std::string& {
     const auto it = keys.find(key);
@@ -595,7 +602,9 @@ RawGrid readNrrd(const std::string& path) {
     if (sep == std::string_view::npos)
       throw InputError(path, fmt::format("line {}", i + 1),
                        "expected 'field: value', got " + quote(line));
-    fields[lower(trim(line.substr(0, sep)))] = std::string(trim(line.substr(sep + 2)));
+    const std::string name = lower(trim(line.substr(0, sep)));
+    if (!fields.emplace(name, std::string(trim(line.substr(sep + 2)))).second)
+      throw InputError(path, name, fmt::format("duplicate field (line {})", i + 1));
   }
   const auto field = [&](const std::string& name) -> const std::string* {
     const auto it = fields.find(name);
@@ -624,6 +633,7 @@ RawGrid readNrrd(const std::string& path) {
   if (!sizes) throw InputError(path, "sizes", "expected 3 integers, got " + quote(sizesText));
   const ivec3 dims((*sizes)[0], (*sizes)[1], (*sizes)[2]);
   checkDims(dims, path, "sizes");
+  checkVolumeMemory(dims, path, "sizes");
 
   const std::string encoding = lower(require("encoding"));
   if (encoding != "raw" && encoding != "gzip" && encoding != "gz")
@@ -665,6 +675,8 @@ RawGrid readNrrd(const std::string& path) {
   std::string dataPath = path;
   uint64_t offset = 0;
   const std::string* dataFile = field("data file");
+  if (dataFile && field("datafile"))
+    throw InputError(path, "data file", "duplicate field (also given as 'datafile')");
   if (!dataFile) dataFile = field("datafile");
   if (dataFile) {
     if (dataFile->starts_with("LIST") || splitWords(*dataFile).size() != 1)

@@ -13,6 +13,7 @@
 
 #include "atomic_file.h"
 #include "error.h"
+#include "memory_budget.h"
 #include "volume.h"
 
 namespace vs {
@@ -91,6 +92,7 @@ RawGrid readVdbImpl(const std::string& path, const std::string& gridName) {
 
   RawGrid out;
   const openvdb::Coord d = box.dim();
+  checkVolumeMemory(ivec3(d.x(), d.y(), d.z()), path, dimsMeta ? kDimsMeta : "volume.grid");
   out.dims = ivec3(d.x(), d.y(), d.z());
   out.type = VoxelType::Float32;
   out.values.resize(size_t(d.x()) * size_t(d.y()) * size_t(d.z()));

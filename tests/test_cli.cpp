@@ -121,7 +121,7 @@ TEST_F(Cli, AbsurdDimensionsAreRejected) {
   writeFile(dir + "/s.json",
             R"({"volume": {"file": "v.raw", "dims": [0, 4, 4], "type": "uint8"}})");
   writeFile(dir + "/v.raw", "");
-  expectRejected(dir + "/s.json", "v.raw", "dims");
+  expectRejected(dir + "/s.json", "s.json", "volume.dims");
 }
 
 TEST_F(Cli, UnwritableOutputIsRejectedBeforeRendering) {

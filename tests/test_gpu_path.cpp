@@ -190,12 +190,12 @@ TEST_F(GpuCli, ParityReadsTheToleranceBesideTheSceneAndRejectsUnknownKeys) {
   std::ofstream(scene) << R"({"volume": {"builtin": "synthetic"},
     "render": {"width": 24, "height": 24}, "parity": {"max_abs": -1}})";
   CliRun r = runCli("parity " + scene + " --technique none --out " + dir);
-  EXPECT_EQ(r.exitCode, 4) << r.output;
+  EXPECT_EQ(r.exitCode, 1) << r.output;
   EXPECT_NE(r.output.find("parity.max_abs"), std::string::npos) << r.output;
   std::ofstream(scene) << R"({"volume": {"builtin": "synthetic"},
     "render": {"width": 24, "height": 24}, "parity": {"max_abs": 0.01, "bogus": 1}})";
   r = runCli("parity " + scene + " --technique none --out " + dir);
-  EXPECT_EQ(r.exitCode, 4) << r.output;
+  EXPECT_EQ(r.exitCode, 1) << r.output;
   EXPECT_NE(r.output.find("parity.bogus"), std::string::npos) << r.output;
   std::ofstream(scene) << R"({"volume": {"builtin": "synthetic"},
     "render": {"width": 24, "height": 24}, "parity": {"max_abs": 0.01}})";
@@ -210,20 +210,20 @@ TEST_F(GpuCli, ParityToleranceOverridesDecideTheExitCode) {
       "--set render.height=48 --out " +
       dir;
   CliRun r = runCli(args + " --set parity.max_abs=0");
-  EXPECT_EQ(r.exitCode, 1) << r.output;
+  EXPECT_EQ(r.exitCode, 5) << r.output;
   EXPECT_NE(r.output.find("IMAGES DIFFER"), std::string::npos) << r.output;
   r = runCli(args + " --set parity.max_abs=-1");
-  EXPECT_EQ(r.exitCode, 4) << r.output;
+  EXPECT_EQ(r.exitCode, 1) << r.output;
   EXPECT_NE(r.output.find("parity.max_abs"), std::string::npos) << r.output;
 }
 
 TEST_F(GpuCli, ParityRejectsAnUnknownTechniqueAsBadInput) {
   CliRun r = runCli("parity builtin:synthetic --technique sparkles --out " + dir);
-  EXPECT_EQ(r.exitCode, 4) << r.output;
+  EXPECT_EQ(r.exitCode, 1) << r.output;
   EXPECT_NE(r.output.find("sparkles"), std::string::npos) << r.output;
 }
 
-TEST_F(GpuCli, NoGlContextIsGpuPathFailedWithItsExitCodes) {
+TEST_F(GpuCli, NoGlContextIsGpuPathFailedWithExitCodeFour) {
   // Mesa then offers GL 3.3 at most, so no 4.5 core context can be made.
   const std::string noGl45 = "MESA_GL_VERSION_OVERRIDE=3.3 ";
   CliRun r = runCli(
@@ -235,7 +235,7 @@ TEST_F(GpuCli, NoGlContextIsGpuPathFailedWithItsExitCodes) {
   EXPECT_NE(r.output.find("GPU path failed"), std::string::npos) << r.output;
   EXPECT_FALSE(std::filesystem::exists(dir + "/x.exr"));
   r = runCli("parity builtin:synthetic --technique none --out " + dir, noGl45);
-  EXPECT_EQ(r.exitCode, 2) << r.output;
+  EXPECT_EQ(r.exitCode, 4) << r.output;
   EXPECT_NE(r.output.find("GPU path failed"), std::string::npos) << r.output;
 }
 

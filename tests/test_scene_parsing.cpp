@@ -175,6 +175,59 @@ TEST(SceneParsing, MalformedAndMissingFilesNameTheFile) {
   }
 }
 
+// Expects parseJsonStrict(text) to throw InputError naming `field` and containing `detail`.
+void expectStrictError(const std::string& text, const std::string& field,
+                       const std::string& detail) {
+  try {
+    parseJsonStrict(text, "s.json");
+    ADD_FAILURE() << "no error for " << text;
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), "s.json") << e.what();
+    EXPECT_EQ(e.field(), field) << e.what();
+    EXPECT_NE(std::string(e.what()).find(detail), std::string::npos) << e.what();
+  }
+}
+
+TEST(SceneParsing, StrictJsonRejectsDuplicateKeysAtAnyDepth) {
+  expectStrictError(R"({"volume": 1, "volume": 2})", "volume", "duplicate key");
+  expectStrictError(R"({"render": {"width": 8, "height": 8, "width": 9}})", "render.width",
+                    "duplicate key");
+  expectStrictError(R"({"meshes": [{"a": 1}, {"b": {"c": 1, "c": 2}}]})", "meshes[1].b.c",
+                    "duplicate key");
+  // The same key in sibling objects is not a duplicate.
+  EXPECT_NO_THROW(
+      parseJsonStrict(R"({"a": {"x": 1}, "b": {"x": 1}, "c": [{"x": 1}, {"x": 2}]})", "s.json"));
+}
+
+TEST(SceneParsing, StrictJsonNamesTheFieldOfAnOverflowingNumber) {
+  expectStrictError(R"({"render": {"width": 1e999}})", "render.width", "1e999");
+  expectStrictError(R"({"light": {"direction": [0.5, -1e400, 1]}})", "light.direction[1]",
+                    "out of the range of a double");
+  expectStrictError(R"({"a": [[1, 2], [3, 1e999]]})", "a[1][1]", "1e999");
+  expectStrictError("1e999", "", "1e999");
+  // The largest double and the smallest denormal still parse; underflow is 0, not an error.
+  EXPECT_EQ(parseJsonStrict("[1.7976931348623157e308]", "s.json")[0].get<double>(),
+            1.7976931348623157e308);
+  EXPECT_EQ(parseJsonStrict("[1e-999]", "s.json")[0].get<double>(), 0.0);
+}
+
+TEST(SceneParsing, StrictJsonKeepsMalformedTextAMalformedJsonError) {
+  expectStrictError(R"({"a": 1,, })", "", "malformed JSON");
+  const json j = parseJsonStrict(R"({"a": [1, {"b": null}], "c": "d"})", "s.json");
+  EXPECT_EQ(j, json::parse(R"({"a": [1, {"b": null}], "c": "d"})"));
+}
+
+TEST(SceneParsing, ADirectoryIsNotAScene) {
+  std::string dir = outputDir("scene_directory");
+  try {
+    loadScene(dir);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.file(), dir);
+    EXPECT_NE(std::string(e.what()).find("is a directory"), std::string::npos) << e.what();
+  }
+}
+
 TEST(SceneParsing, FilePathsAreRelativeToTheSceneFile) {
   std::string dir = outputDir("scene_relative");
   std::ofstream(dir + "/s.json") << R"({"volume": {"file": "data/v_2x2x2_uint8.raw"}})";

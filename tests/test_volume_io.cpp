@@ -513,6 +513,36 @@ TEST(VolumeErrors, VdbUnknownGridAndGarbage) {
   expectSameGrid(empty, vs::readVdb(zeros, ""));
 }
 
+TEST(VolumeErrors, DatDuplicateKeyIsRejected) {
+  const fs::path dir = testDir("dat_duplicate");
+  writeText(dir / "v.raw", std::string(8, '\x01'));
+  const std::string ok = "ObjectFileName: v.raw\nResolution: 2 2 2\nFormat: UCHAR\n";
+  writeText(dir / "ok.dat", ok);
+  EXPECT_NO_THROW(vs::readDat((dir / "ok.dat").string()));
+  // Keys are case-insensitive, so "resolution" repeats "Resolution".
+  writeText(dir / "dup.dat", ok + "resolution: 1 1 8\n");
+  EXPECT_INPUT_ERROR(vs::readDat((dir / "dup.dat").string()), "dup.dat", "resolution",
+                     "duplicate key (line 4)");
+}
+
+TEST(VolumeErrors, NrrdDuplicateFieldIsRejected) {
+  const fs::path dir = testDir("nrrd_duplicate");
+  writeText(dir / "v.raw", std::string(8, '\x01'));
+  const std::string head = "NRRD0005\ntype: uchar\ndimension: 3\nsizes: 2 2 2\n";
+  const std::string tail = "encoding: raw\ndata file: v.raw\n";
+  writeText(dir / "ok.nhdr", head + tail);
+  EXPECT_NO_THROW(vs::readNrrd((dir / "ok.nhdr").string()));
+  writeText(dir / "dup.nhdr", head + "sizes: 1 1 8\n" + tail);
+  EXPECT_INPUT_ERROR(vs::readNrrd((dir / "dup.nhdr").string()), "dup.nhdr", "sizes",
+                     "duplicate field (line 5)");
+  writeText(dir / "syn.nhdr", head + "datafile: v.raw\n" + tail);
+  EXPECT_INPUT_ERROR(vs::readNrrd((dir / "syn.nhdr").string()), "syn.nhdr", "data file",
+                     "duplicate field");
+  // Key-value pairs (":=") are free-form and may repeat.
+  writeText(dir / "kv.nhdr", head + "note:=a\nnote:=b\n" + tail);
+  EXPECT_NO_THROW(vs::readNrrd((dir / "kv.nhdr").string()));
+}
+
 TEST(VolumeErrors, UnknownExtensionNeedsFormat) {
   const fs::path dir = testDir("ext");
   const std::string path = (dir / "v.bin").string();

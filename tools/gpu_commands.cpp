@@ -8,7 +8,9 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
+#include "atomic_file.h"
 #include "error.h"
+#include "exit_codes.h"
 #include "gpu_error.h"
 #include "image_io.h"
 #include "parity.h"
@@ -40,7 +42,13 @@ std::vector<vs::Override> overridesFor(const std::vector<std::string>& sets,
 
 std::vector<std::string> techniquesOf(const std::string& flag) {
   if (flag == "all") return vs::knownTechniques();
-  vs::parseTechniqueName(flag);  // throws InputError for an unknown name
+  const auto& known = vs::knownTechniques();
+  if (std::find(known.begin(), known.end(), flag) == known.end()) {
+    std::string list;
+    for (const auto& n : known) list += ", " + n;
+    throw vs::InputError("<command line>", "--technique",
+                         "unknown technique '" + flag + "' (all" + list + ")");
+  }
   return {flag};
 }
 
@@ -64,8 +72,13 @@ int cmdParity(const std::string& scene, const std::vector<std::string>& sets,
     for (const auto& s : sets) {
       vs::Override o = vs::parseOverride(s);
       if (o.key.rfind("parity.", 0) != 0) continue;
-      nlohmann::json v = nlohmann::json::parse(o.value, nullptr, false);
-      if (v.is_discarded()) throw vs::InputError("<command line>", o.key, "expected a number");
+      nlohmann::json v;
+      try {
+        v = vs::parseJsonStrict(o.value, "<command line>", "--set " + o.key);
+      } catch (const vs::InputError& e) {
+        if (e.message().rfind("malformed JSON", 0) != 0) throw;
+        throw vs::InputError("<command line>", o.key, "expected a number");
+      }
       parity[o.key.substr(7)] = v;
     }
     tol = vs::gpu::parseParityTolerance(parity, "<command line>", tol);
@@ -73,7 +86,7 @@ int cmdParity(const std::string& scene, const std::vector<std::string>& sets,
     for (const auto& s : sets) vs::parseOverride(s);
   } catch (const vs::InputError& e) {
     std::fprintf(stderr, "volshadow: error: %s\n", e.what());
-    return 4;
+    return vs::exit_code::kBadInput;
   }
   std::unique_ptr<vs::gpu::GpuRenderer> gpu;
   try {
@@ -82,10 +95,12 @@ int cmdParity(const std::string& scene, const std::vector<std::string>& sets,
     gpu = std::make_unique<vs::gpu::GpuRenderer>(go);
   } catch (const vs::gpu::GpuError& e) {
     std::fprintf(stderr, "volshadow: error: GPU path failed: %s\n", e.what());
-    return 2;
+    return vs::exit_code::kGpuFailed;
   }
-  int exitCode = 0;
+  int exitCode = vs::exit_code::kOk;
   json reports = json::array();
+  // Every technique's images are renamed into place only when all of them are written.
+  vs::OutputBatch batch;
   for (const std::string& t : techniques) {
     vs::PreparedScene prepared;
     vs::gpu::ParityRun run;
@@ -93,26 +108,26 @@ int cmdParity(const std::string& scene, const std::vector<std::string>& sets,
       prepared = vs::prepareScene(vs::loadScene(scene, overridesFor(sets, t)));
       run = vs::gpu::runParity(prepared, *gpu, tol, flags.localize);
     } catch (const vs::InputError& e) {
-      std::fprintf(stderr, "volshadow: error: %s\n", e.what());
-      return 4;
+      std::fprintf(stderr, "volshadow: error: %s\n", vs::withFile(e, scene).what());
+      return vs::exit_code::kBadInput;
     } catch (const vs::gpu::GpuError& e) {
       std::fprintf(stderr, "volshadow: error: GPU path failed (%s): %s\n", t.c_str(), e.what());
-      return 2;
+      return vs::exit_code::kGpuFailed;
     } catch (const std::exception& e) {
       std::fprintf(stderr, "volshadow: error: reference failed (%s): %s\n", t.c_str(), e.what());
-      return 3;
+      return vs::exit_code::kReferenceFailed;
     }
     // The images: both renders (EXR every channel, PNG colour) and the difference heat map.
     std::string dir = (std::filesystem::path(flags.outDir) / t).string();
     ensureDir(dir);
-    vs::writeImage(dir + "/cpu.exr", run.cpu);
-    vs::writeImage(dir + "/cpu.png", run.cpu);
-    vs::writeImage(dir + "/gpu.exr", run.gpu);
-    vs::writeImage(dir + "/gpu.png", run.gpu);
-    vs::writeImage(dir + "/diff.png",
+    vs::writeImage(batch.add(dir + "/cpu.exr", "--out"), run.cpu);
+    vs::writeImage(batch.add(dir + "/cpu.png", "--out"), run.cpu);
+    vs::writeImage(batch.add(dir + "/gpu.exr", "--out"), run.gpu);
+    vs::writeImage(batch.add(dir + "/gpu.png", "--out"), run.gpu);
+    vs::writeImage(batch.add(dir + "/diff.png", "--out"),
                    vs::gpu::differenceHeatMap(run.cpu, run.gpu, run.report, tol.maxAbs));
     const vs::gpu::ParityReport& r = run.report;
-    if (!r.pass()) exitCode = 1;
+    if (!r.pass()) exitCode = vs::exit_code::kImagesDiffer;
     json j = r.toJson();
     j["technique"] = t;
     j["scene"] = scene;
@@ -158,6 +173,7 @@ int cmdParity(const std::string& scene, const std::vector<std::string>& sets,
     for (const auto& f : r.failures) std::printf("  FAIL %s\n", f.c_str());
     std::fflush(stdout);
   }
+  batch.commit();
   if (flags.asJson) std::cout << reports.dump(2) << "\n";
   return exitCode;
 }
@@ -235,17 +251,21 @@ int cmdShaders(const GpuCommandFlags& flags) {
     }
     return "";
   };
-  size_t files = 0;
+  // The stages are renamed into place only when every one is written.
+  vs::OutputBatch batch;
   for (const auto& v : vs::gpu::allVariants())
     for (auto stage : vs::gpu::passStages(v.pass)) {
       std::string path =
           (std::filesystem::path(flags.outDir) / (vs::gpu::variantName(v) + extension(stage)))
               .string();
-      std::ofstream out(path, std::ios::binary);
+      vs::AtomicFile& file = batch.add(path, "--out");
+      std::ofstream out(file.tempPath(), std::ios::binary);
       out << vs::gpu::assembleStage(v, stage);
+      out.close();
       if (!out) throw vs::InputError(path, "--out", "cannot write");
-      ++files;
     }
+  batch.commit();
+  const size_t files = batch.size();
   std::printf("%zu shader stages written to %s\n", files, flags.outDir.c_str());
   if (flags.compile) {
     vs::gpu::GpuOptions go;

@@ -1,6 +1,5 @@
 // volshadow: the command-line tool. Library errors arrive as exceptions; this file turns them
-// into one message on stderr and an exit code (1: bad input, 2: usage, 3: internal error,
-// 4: GPU path failed; `parity` has its own codes, see gpu_commands.h).
+// into one message on stderr and an exit code, one scheme for every command (exit_codes.h).
 #include <unistd.h>
 
 #include <CLI/CLI.hpp>
@@ -15,10 +14,12 @@
 #include "atomic_file.h"
 #include "builtin_scenes.h"
 #include "error.h"
+#include "exit_codes.h"
 #include "gpu_commands.h"
 #include "gpu_error.h"
 #include "gpu_renderer.h"
 #include "image_io.h"
+#include "memory_budget.h"
 #include "renderer.h"
 #include "scene.h"
 
@@ -125,12 +126,16 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
               const std::vector<std::string>& sets, const RenderFlags& flags) {
   auto t0 = Clock::now();
   auto overrides = parseOverrides(sets);
-  // Refuse bad output paths before spending time on the render.
-  for (const auto& o : outputs) {
+  // Refuse bad output paths before spending time on the render. Every frame's outputs are
+  // written under temporary names and renamed only when all of them are written.
+  for (const auto& o : outputs)
     if (!vs::isSupportedImagePath(o))
       throw vs::InputError(o, "output", "unsupported image extension (use .exr or .png)");
-    vs::checkWritable(o, "output");
-  }
+  vs::OutputBatch batch;
+  std::vector<std::vector<vs::AtomicFile*>> frameFiles(size_t(flags.frames));
+  for (int f = 0; f < flags.frames; ++f)
+    for (const auto& o : outputs)
+      frameFiles[size_t(f)].push_back(&batch.add(framePath(o, f, flags.frames)));
   vs::PreparedScene prepared = vs::prepareScene(vs::loadScene(scene, overrides));
   // The GPU path renders the discrete mode, building its shadow data every frame.
   std::unique_ptr<vs::gpu::GpuRenderer> gpu;
@@ -171,7 +176,7 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
       vs::renderFrameInto(prepared, opt, image, st);
     }
     auto tw = Clock::now();
-    for (const auto& o : outputs) vs::writeImage(framePath(o, f, flags.frames), image);
+    for (vs::AtomicFile* file : frameFiles[size_t(f)]) vs::writeImage(*file, image);
     writeMs += msSince(tw);
     renderMs += st.renderMs;
     shadowMs += st.shadowBuildMs;
@@ -182,6 +187,9 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
                       {"samples_evaluated", st.samplesEvaluated},
                       {"samples_skipped", st.samplesSkipped}});
   }
+  auto tc = Clock::now();
+  batch.commit();
+  writeMs += msSince(tc);
   if (flags.asJson) {
     json j = {{"command", "render"},
               {"scene", scene},
@@ -238,16 +246,25 @@ int cmdDemo(const std::string& outDir, const std::vector<std::string>& sets, int
   std::filesystem::create_directories(outDir, ec);
   if (ec) throw vs::InputError(outDir, "--out", "cannot create directory: " + ec.message());
   auto overrides = parseOverrides(sets);
+  // Every scene's outputs are renamed into place only when all of them are written.
+  vs::OutputBatch batch;
+  std::vector<std::pair<vs::AtomicFile*, vs::AtomicFile*>> files;  // png, exr per scene
+  for (const auto& info : vs::builtinScenes()) {
+    const std::filesystem::path base = std::filesystem::path(outDir) / info.name;
+    files.emplace_back(&batch.add(base.string() + ".png", "--out"),
+                       &batch.add(base.string() + ".exr", "--out"));
+  }
   json all = json::array();
   std::printf("%-12s %9s %9s %10s %12s %10s %10s  %s\n", "scene", "load ms", "build ms",
               "render ms", "fetched", "Mfetched/s", "Mpos/s", "output");
-  for (const auto& info : vs::builtinScenes()) {
+  for (size_t i = 0; i < vs::builtinScenes().size(); ++i) {
+    const auto& info = vs::builtinScenes()[i];
     std::string name = "builtin:" + info.name;
     RenderResult r = renderScene(name, overrides, threads, info.name);
-    std::string png = (std::filesystem::path(outDir) / (info.name + ".png")).string();
-    std::string exr = (std::filesystem::path(outDir) / (info.name + ".exr")).string();
-    vs::writeImage(png, r.image);
-    vs::writeImage(exr, r.image);
+    const std::string& png = files[i].first->targetPath();
+    const std::string& exr = files[i].second->targetPath();
+    vs::writeImage(*files[i].first, r.image);
+    vs::writeImage(*files[i].second, r.image);
     std::printf("%-12s %9.1f %9.1f %10.1f %12llu %10.1f %10.1f  %s\n", info.name.c_str(),
                 r.prepared.loadMs, r.prepared.buildMs, r.stats.renderMs,
                 (unsigned long long)r.stats.samplesEvaluated, r.stats.samplesPerSecond() * 1e-6,
@@ -262,6 +279,7 @@ int cmdDemo(const std::string& outDir, const std::vector<std::string>& sets, int
                      {"render", r.stats.renderMs}}},
                    {"stats", statsJson(r.prepared, r.stats)}});
   }
+  batch.commit();
   if (asJson) std::cout << all.dump(2) << "\n";
   return 0;
 }
@@ -488,12 +506,21 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 10000));
   benchTech->add_flag("--json", asJson, "print the table as JSON");
 
+  // Every command that loads a scene takes the memory budget of its up-front check.
+  std::string memoryLimit;
+  for (auto* sub : {render, info, demo, bench, benchTech, parity, benchGpu})
+    sub->add_option("--memory-limit", memoryLimit,
+                    "memory budget of the up-front check, e.g. 2G, 512M (default: half the "
+                    "physical memory)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e) == 0 ? 0 : 2;
+    return app.exit(e) == 0 ? vs::exit_code::kOk : vs::exit_code::kUsage;
   }
   try {
+    if (!memoryLimit.empty())
+      vs::setMemoryLimitBytes(vs::parseMemorySize(memoryLimit, "<command line>", "--memory-limit"));
     if (render->parsed()) return cmdRender(scene, outputs, sets, flags);
     if (info->parsed()) return cmdInfo(scene, sets);
     if (app.got_subcommand("scenes")) return cmdScenes();
@@ -506,13 +533,17 @@ int main(int argc, char** argv) {
     if (shaders->parsed()) return cmdShaders(gpuFlags);
   } catch (const vs::gpu::GpuError& e) {
     std::fprintf(stderr, "volshadow: error: GPU path failed: %s\n", e.what());
-    return 4;
+    return vs::exit_code::kGpuFailed;
   } catch (const vs::InputError& e) {
-    std::fprintf(stderr, "volshadow: error: %s\n", e.what());
-    return 1;
+    // An error below the scene loader that names no file is the scene's.
+    const bool ownScene = render->parsed() || info->parsed() || parity->parsed();
+    const bool onBenchScene = bench->parsed() || benchTech->parsed() || benchGpu->parsed();
+    const std::string file = ownScene ? scene : onBenchScene ? benchScene : "<input>";
+    std::fprintf(stderr, "volshadow: error: %s\n", vs::withFile(e, file).what());
+    return vs::exit_code::kBadInput;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "volshadow: internal error: %s\n", e.what());
-    return 3;
+    return vs::exit_code::kInternal;
   }
-  return 2;
+  return vs::exit_code::kUsage;
 }
