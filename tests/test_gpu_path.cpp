@@ -239,6 +239,26 @@ TEST_F(GpuCli, NoGlContextIsGpuPathFailedWithExitCodeFour) {
   EXPECT_NE(r.output.find("GPU path failed"), std::string::npos) << r.output;
 }
 
+TEST_F(GpuCli, SizesOverTheGlContextsLimitsAreBadInputNamingTheKey) {
+  // llvmpipe: GL_MAX_TEXTURE_SIZE 16384, GL_MAX_3D_TEXTURE_SIZE 2048. Without the check these
+  // were GL errors after the upload (exit 4, no key named).
+  const std::string small = " --set render.width=8 --set render.height=8 -o " + dir + "/g.exr";
+  CliRun r = runCli(
+      "render builtin:synthetic --backend gpu --set transfer_function.table_size=65536" + small);
+  EXPECT_EQ(r.exitCode, 1) << r.output;
+  EXPECT_NE(r.output.find("builtin:synthetic: transfer_function.table_size"), std::string::npos)
+      << r.output;
+  std::ofstream(dir + "/v_4096x2x2_uint8.raw", std::ios::binary)
+      << std::string(4096 * 2 * 2, char(100));
+  std::ofstream(dir + "/s.json") << R"({"volume": {"file": "v_4096x2x2_uint8.raw"}})";
+  r = runCli("render " + dir + "/s.json --backend gpu" + small);
+  EXPECT_EQ(r.exitCode, 1) << r.output;
+  EXPECT_NE(r.output.find("s.json: volume: a volume axis of 4096"), std::string::npos) << r.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/g.exr"));
+  // The CPU renders both.
+  EXPECT_EQ(runCli("render " + dir + "/s.json" + small).exitCode, 0);
+}
+
 // Appends `option` to the environment variable `name` for the lifetime of the object.
 class ScopedEnvAppend {
  public:

@@ -484,7 +484,8 @@ TEST(VolumeErrors, ZeroAndAbsurdDims) {
   // Absurd dims in a file name are rejected before any allocation.
   const std::string named = (dir / "x_99999999999x1x1_uint8.raw").string();
   writeText(named, "x");
-  EXPECT_INPUT_ERROR(vs::loadRawGrid(sourceFor(named)), named, "volume.dims", "out of range");
+  EXPECT_INPUT_ERROR(vs::loadRawGrid(sourceFor(named)), named, "volume.dims",
+                     "above the limit of 16384 per axis");
   const std::string big = (dir / "x_99999x1x1_uint8.raw").string();
   writeText(big, "x");
   EXPECT_INPUT_ERROR(vs::loadRawGrid(sourceFor(big)), big, "volume.dims", "above the limit");
