@@ -1,7 +1,7 @@
 // The GPU subcommands of volshadow: parity, bench-gpu, shaders.
 //
-// `parity` exit codes: 0 within tolerance, 1 images differ, 2 GPU path failed, 3 reference
-// failed, 4 bad input (scene, flags).
+// Exit codes are the tool's one scheme (exit_codes.h): `parity` returns 0 within tolerance,
+// 1 bad input (scene, flags), 4 GPU path failed, 5 images differ, 6 reference failed.
 #pragma once
 
 #include <string>
