@@ -82,15 +82,16 @@ class Reader {
     return s;
   }
   template <int N>
-  glm::vec<N, double> vector(const std::string& key, glm::vec<N, double> def, double lo,
-                             double hi) {
+  glm::vec<N, double> vector(const std::string& key, glm::vec<N, double> def, double lo, double hi,
+                             bool loOpen = false) {
     if (!has(key)) return def;
-    return checkVector<N>(key, obj_.at(key), lo, hi);
+    return checkVector<N>(key, obj_.at(key), lo, hi, loOpen);
   }
   template <int N>
-  std::optional<glm::vec<N, double>> optVector(const std::string& key, double lo, double hi) {
+  std::optional<glm::vec<N, double>> optVector(const std::string& key, double lo, double hi,
+                                               bool loOpen = false) {
     if (!has(key)) return std::nullopt;
-    return checkVector<N>(key, obj_.at(key), lo, hi);
+    return checkVector<N>(key, obj_.at(key), lo, hi, loOpen);
   }
 
   void finish() const {
@@ -118,7 +119,8 @@ class Reader {
     return d;
   }
   template <int N>
-  glm::vec<N, double> checkVector(const std::string& key, const json& v, double lo, double hi) {
+  glm::vec<N, double> checkVector(const std::string& key, const json& v, double lo, double hi,
+                                  bool loOpen) {
     if (!v.is_array() || v.size() != size_t(N))
       fail(key, "expected an array of " + std::to_string(N) + " numbers, got " + describe(v));
     glm::vec<N, double> out;
@@ -127,9 +129,10 @@ class Reader {
         fail(key,
              "element " + std::to_string(i) + ": expected a number, got " + describe(v[size_t(i)]));
       out[i] = v[size_t(i)].get<double>();
-      if (out[i] < lo || out[i] > hi) {
+      if (out[i] < lo || out[i] > hi || (loOpen && out[i] == lo)) {
         std::ostringstream os;
-        os << "element " << i << " = " << out[i] << " is out of range [" << lo << ", " << hi << "]";
+        os << "element " << i << " = " << out[i] << " is out of range " << (loOpen ? "(" : "[")
+           << lo << ", " << hi << "]";
         fail(key, os.str());
       }
     }
@@ -174,10 +177,7 @@ VolumeDesc parseVolume(Reader r) {
   s.dims = ivec3(dims);
   s.type = r.string("type", "", {"uint8", "uint16", "float32"});
   s.endian = r.string("endian", "little", {"little", "big"});
-  d.spacing = r.optVector<3>("spacing", 0, kHuge);
-  if (d.spacing)
-    for (int a = 0; a < 3; ++a)
-      if (!((*d.spacing)[a] > 0)) r.fail("spacing", "spacing must be positive");
+  d.spacing = r.optVector<3>("spacing", 0, kHuge, true);
   d.window = r.optVector<2>("window", -kHuge, kHuge);
   if (d.window && !((*d.window).x < (*d.window).y))
     r.fail("window", "window must be [low, high] with low < high");
@@ -307,9 +307,7 @@ MeshDesc parseMesh(Reader r) {
     double s = r.number("scale", 1, 0, kHuge, true);
     m.scale = glm::dvec3(s);
   } else {
-    m.scale = r.vector<3>("scale", m.scale, 0, kHuge);
-    for (int a = 0; a < 3; ++a)
-      if (!(m.scale[a] > 0)) r.fail("scale", "scale must be positive");
+    m.scale = r.vector<3>("scale", m.scale, 0, kHuge, true);
   }
   r.finish();
   return m;

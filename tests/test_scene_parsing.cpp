@@ -217,6 +217,22 @@ TEST(SceneParsing, StrictJsonKeepsMalformedTextAMalformedJsonError) {
   EXPECT_EQ(j, json::parse(R"({"a": [1, {"b": null}], "c": "d"})"));
 }
 
+TEST(SceneParsing, RangeMessagesAgreeWithTheCheck) {
+  // Zero and a negative value get the same range, which excludes zero.
+  for (const auto& [bad, shown] : {std::pair{0.0, "0"}, std::pair{-1.0, "-1"}}) {
+    json doc = minimal();
+    doc["volume"]["spacing"] = {1, bad, 1};
+    expectFieldError(doc, "volume.spacing",
+                     std::string("element 1 = ") + shown + " is out of range (0, 1e+30]");
+    doc = minimal();
+    doc["meshes"] = {{{"builtin", "box"}, {"scale", {bad, 1, 1}}}};
+    expectFieldError(doc, "meshes[0].scale", "is out of range (0, 1e+30]");
+  }
+  json doc = minimal();
+  doc["volume"] = {{"file", "v.raw"}, {"dims", {0, 4, 4}}};
+  expectFieldError(doc, "volume.dims", "element 0 = 0 is out of range [1, 16384]");
+}
+
 TEST(SceneParsing, ADirectoryIsNotAScene) {
   std::string dir = outputDir("scene_directory");
   try {
