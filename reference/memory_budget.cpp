@@ -6,6 +6,7 @@
 #include <atomic>
 #include <cctype>
 #include <cmath>
+#include <fstream>
 
 #include "error.h"
 
@@ -45,9 +46,23 @@ std::string limitSource() {
 
 }  // namespace
 
+// A container's memory limit (cgroup v2, else v1); 0 when there is none or it cannot be read
+// ("max", or v1's near-2^63 "unlimited").
+uint64_t cgroupLimitBytes() {
+  for (const char* path :
+       {"/sys/fs/cgroup/memory.max", "/sys/fs/cgroup/memory/memory.limit_in_bytes"}) {
+    std::ifstream in(path);
+    uint64_t v = 0;
+    if (in >> v) return v;
+  }
+  return 0;
+}
+
 uint64_t physicalMemoryBytes() {
   const long pages = ::sysconf(_SC_PHYS_PAGES), page = ::sysconf(_SC_PAGE_SIZE);
-  return pages > 0 && page > 0 ? uint64_t(pages) * uint64_t(page) : 0;
+  const uint64_t phys = pages > 0 && page > 0 ? uint64_t(pages) * uint64_t(page) : 0;
+  const uint64_t cgroup = cgroupLimitBytes();
+  return cgroup > 0 && (phys == 0 || cgroup < phys) ? cgroup : phys;
 }
 
 uint64_t defaultMemoryBudget() {

@@ -13,7 +13,8 @@
 
 namespace vs {
 
-// Physical memory from the OS (sysconf); 0 when it cannot be read.
+// Physical memory from the OS (sysconf), or the container's cgroup memory limit when lower;
+// 0 when neither can be read.
 uint64_t physicalMemoryBytes();
 // Half the physical memory (the rest is left to the OS, other processes and the allocator's
 // slack), or kFallbackMemoryBudget when the OS does not say.

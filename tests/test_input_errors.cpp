@@ -295,9 +295,18 @@ TEST(MemoryBudget, EstimatesAreTheBuffersClosedFormSizes) {
 }
 
 TEST(MemoryBudget, DefaultIsHalfThePhysicalMemory) {
+  // /proc/meminfo's MemTotal is the kernel's own count, an oracle independent of sysconf; a
+  // container's cgroup limit may only lower the figure.
+  std::ifstream meminfo("/proc/meminfo");
+  std::string label;
+  uint64_t totalKiB = 0;
+  meminfo >> label >> totalKiB;
+  ASSERT_EQ(label, "MemTotal:");
   const uint64_t phys = physicalMemoryBytes();
   ASSERT_GT(phys, 0u);
+  EXPECT_LE(phys, totalKiB * 1024);
   EXPECT_EQ(defaultMemoryBudget(), phys / 2);
+  EXPECT_EQ(memoryLimitBytes(), defaultMemoryBudget());  // nothing set in this process
 }
 
 // ---- 5. exit codes: one scheme ----------------------------------------------------------
