@@ -398,6 +398,8 @@ void setAtPath(json& doc, const std::string& key, const json& value) {
   }
 }
 
+constexpr const char* kMalformedJson = "malformed JSON";
+
 // Builds the document as nlohmann's own DOM parser does, keeping the dotted path of the value
 // being parsed, so that a duplicate key or a number out of a double's range is an error naming
 // its field (nlohmann keeps the last of duplicate keys, and a number that overflows ends its
@@ -445,7 +447,7 @@ class StrictSax {
     if (e.id == kNumberOverflowId)
       throw InputError(file_, path(true),
                        "the number " + token + " is out of the range of a double (about 1.8e308)");
-    throw InputError(file_, "", std::string("malformed JSON: ") + e.what());
+    throw InputError(file_, "", std::string(kMalformedJson) + ": " + e.what());
   }
 
  private:
@@ -483,6 +485,8 @@ class StrictSax {
 };
 
 }  // namespace
+
+bool isMalformedJson(const InputError& e) { return e.message().rfind(kMalformedJson, 0) == 0; }
 
 json parseJsonStrict(const std::string& text, const std::string& file, const std::string& prefix) {
   json root;
@@ -540,7 +544,7 @@ static json overrideValue(const Override& o) {
     try {
       return parseJsonStrict(text, "<command line>", field);
     } catch (const InputError& e) {
-      if (e.message().rfind("malformed JSON", 0) == 0) return std::nullopt;
+      if (isMalformedJson(e)) return std::nullopt;
       throw;
     }
   };

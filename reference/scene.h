@@ -14,6 +14,8 @@
 
 namespace vs {
 
+class InputError;
+
 struct VolumeDesc {
   VolumeSource source;
   std::optional<glm::dvec3> spacing;  // default: from the file, else 1 (world units per voxel)
@@ -114,6 +116,9 @@ Scene parseScene(const nlohmann::json& doc, const std::string& sourceName);
 // an InputError naming `file` and the dotted field (under `prefix`); malformed text says so.
 nlohmann::json parseJsonStrict(const std::string& text, const std::string& file,
                                const std::string& prefix = "");
+// True for parseJsonStrict's error on text that is not JSON at all (a caller may then read the
+// text as something else, as `--set` reads a string).
+bool isMalformedJson(const InputError& e);
 // Reads a JSON file with parseJsonStrict. A missing, unreadable file or a directory is an
 // InputError naming it.
 nlohmann::json readJsonFile(const std::string& path);

@@ -76,7 +76,7 @@ int cmdParity(const std::string& scene, const std::vector<std::string>& sets,
       try {
         v = vs::parseJsonStrict(o.value, "<command line>", "--set " + o.key);
       } catch (const vs::InputError& e) {
-        if (e.message().rfind("malformed JSON", 0) != 0) throw;
+        if (!vs::isMalformedJson(e)) throw;
         throw vs::InputError("<command line>", o.key, "expected a number");
       }
       parity[o.key.substr(7)] = v;
