@@ -484,7 +484,8 @@ TEST(VolumeErrors, ZeroAndAbsurdDims) {
   // Absurd dims in a file name are rejected before any allocation.
   const std::string named = (dir / "x_99999999999x1x1_uint8.raw").string();
   writeText(named, "x");
-  EXPECT_INPUT_ERROR(vs::loadRawGrid(sourceFor(named)), named, "volume.dims", "out of range");
+  EXPECT_INPUT_ERROR(vs::loadRawGrid(sourceFor(named)), named, "volume.dims",
+                     "above the limit of 16384 per axis");
   const std::string big = (dir / "x_99999x1x1_uint8.raw").string();
   writeText(big, "x");
   EXPECT_INPUT_ERROR(vs::loadRawGrid(sourceFor(big)), big, "volume.dims", "above the limit");
@@ -511,6 +512,36 @@ TEST(VolumeErrors, VdbUnknownGridAndGarbage) {
   const std::string zeros = (dir / "zeros.vdb").string();
   vs::writeVdb(zeros, empty, "density");  // all zero: the stored box still gives the dims
   expectSameGrid(empty, vs::readVdb(zeros, ""));
+}
+
+TEST(VolumeErrors, DatDuplicateKeyIsRejected) {
+  const fs::path dir = testDir("dat_duplicate");
+  writeText(dir / "v.raw", std::string(8, '\x01'));
+  const std::string ok = "ObjectFileName: v.raw\nResolution: 2 2 2\nFormat: UCHAR\n";
+  writeText(dir / "ok.dat", ok);
+  EXPECT_NO_THROW(vs::readDat((dir / "ok.dat").string()));
+  // Keys are case-insensitive, so "resolution" repeats "Resolution".
+  writeText(dir / "dup.dat", ok + "resolution: 1 1 8\n");
+  EXPECT_INPUT_ERROR(vs::readDat((dir / "dup.dat").string()), "dup.dat", "resolution",
+                     "duplicate key (line 4)");
+}
+
+TEST(VolumeErrors, NrrdDuplicateFieldIsRejected) {
+  const fs::path dir = testDir("nrrd_duplicate");
+  writeText(dir / "v.raw", std::string(8, '\x01'));
+  const std::string head = "NRRD0005\ntype: uchar\ndimension: 3\nsizes: 2 2 2\n";
+  const std::string tail = "encoding: raw\ndata file: v.raw\n";
+  writeText(dir / "ok.nhdr", head + tail);
+  EXPECT_NO_THROW(vs::readNrrd((dir / "ok.nhdr").string()));
+  writeText(dir / "dup.nhdr", head + "sizes: 1 1 8\n" + tail);
+  EXPECT_INPUT_ERROR(vs::readNrrd((dir / "dup.nhdr").string()), "dup.nhdr", "sizes",
+                     "duplicate field (line 5)");
+  writeText(dir / "syn.nhdr", head + "datafile: v.raw\n" + tail);
+  EXPECT_INPUT_ERROR(vs::readNrrd((dir / "syn.nhdr").string()), "syn.nhdr", "data file",
+                     "duplicate field");
+  // Key-value pairs (":=") are free-form and may repeat.
+  writeText(dir / "kv.nhdr", head + "note:=a\nnote:=b\n" + tail);
+  EXPECT_NO_THROW(vs::readNrrd((dir / "kv.nhdr").string()));
 }
 
 TEST(VolumeErrors, UnknownExtensionNeedsFormat) {
