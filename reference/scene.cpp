@@ -296,8 +296,13 @@ MeshDesc parseMesh(Reader r) {
     std::string ext = std::filesystem::path(m.file).extension().string();
     for (auto& ch : ext) ch = char(std::tolower(ch));
     if (ext != ".obj" && ext != ".ply") r.fail("file", "mesh files must be .obj or .ply");
-    if (!std::filesystem::is_regular_file(m.file))
-      throw InputError(m.file, r.field("file"), "file not found");
+    // The error_code form: a path the system cannot stat (too long, a loop) is bad input too.
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(m.file, ec))
+      throw InputError(m.file, r.field("file"),
+                       ec && ec != std::errc::no_such_file_or_directory
+                           ? "cannot be read: " + ec.message()
+                           : std::string("file not found"));
   }
   m.color = r.vector<3>("color", m.color, 0, 1);
   m.translate = r.vector<3>("translate", m.translate, -kHuge, kHuge);
@@ -441,6 +446,18 @@ Override parseOverride(const std::string& text) {
   return {text.substr(0, eq), text.substr(eq + 1)};
 }
 
+// Scene files are UTF-8 JSON; an override that is not UTF-8 would become a string the scene
+// cannot print back (nlohmann's dump() refuses it).
+static void checkUtf8(const Override& o) {
+  for (const std::string* text : {&o.key, &o.value}) {
+    try {
+      (void)json(*text).dump();
+    } catch (const json::type_error&) {
+      throw InputError("<command line>", "--set " + o.key, "not valid UTF-8");
+    }
+  }
+}
+
 static json overrideValue(const std::string& v) {
   try {
     return json::parse(v);
@@ -473,7 +490,10 @@ Scene loadScene(const std::string& nameOrPath, const std::vector<Override>& over
     doc = readJsonFile(nameOrPath);
   }
   if (!doc.is_object()) throw InputError(nameOrPath, "", "a scene must be a JSON object");
-  for (const Override& o : overrides) setAtPath(doc, o.key, overrideValue(o.value));
+  for (const Override& o : overrides) {
+    checkUtf8(o);
+    setAtPath(doc, o.key, overrideValue(o.value));
+  }
   return parseScene(doc, nameOrPath);
 }
 

@@ -111,7 +111,9 @@ glm::dvec2 defaultWindow(const RawGrid& grid) {
     hi = std::max(hi, double(v));
   }
   if (!(lo <= hi)) return {0.0, 1.0};  // no finite data at all
-  if (lo == hi) return {lo, lo + 1.0};
+  // Constant data: a window of width 1 above it, or of width |lo| where lo + 1 rounds to lo
+  // (|lo| >= 2^53), so that lo < hi always holds and the data maps to intensity 0.
+  if (lo == hi) return {lo, lo + 1.0 > lo ? lo + 1.0 : lo + std::abs(lo)};
   return {lo, hi};
 }
 

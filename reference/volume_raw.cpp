@@ -469,9 +469,21 @@ std::optional<glm::dvec3> parseSpaceDirections(std::string_view s) {
   return lengths;
 }
 
+// Deflate codes a match of 258 bytes in no fewer than 2 bits, so a stream expands at most
+// 1032:1 (zlib's documented bound): a body shorter than expected / 1032 cannot hold the sizes.
+constexpr uint64_t kMaxDeflateRatio = 1032;
+// The output grows as data arrives, from this size up by doubling, so a header's sizes alone
+// never allocate memory that the data does not fill.
+constexpr uint64_t kInflateFirstBytes = uint64_t(1) << 24;
+
 // Inflates a gzip or zlib stream that must decompress to exactly `expected` bytes.
 std::vector<uint8_t> inflateExact(const std::vector<uint8_t>& in, uint64_t expected,
                                   const std::string& path, const ivec3& dims, VoxelType type) {
+  if (expected / kMaxDeflateRatio > in.size())
+    throw InputError(path, "sizes",
+                     fmt::format("{} bytes of gzip data cannot hold sizes {} ({} bytes): deflate "
+                                 "expands at most {}:1",
+                                 in.size(), dimsText(dims, type), expected, kMaxDeflateRatio));
   z_stream zs{};
   if (inflateInit2(&zs, 15 + 32) != Z_OK)  // 15 + 32: auto-detect a gzip or zlib header
     throw InputError(path, "encoding", "cannot initialise zlib");
@@ -481,7 +493,7 @@ std::vector<uint8_t> inflateExact(const std::vector<uint8_t>& in, uint64_t expec
   } end{&zs};
 
   constexpr uint64_t kChunk = uint64_t(1) << 30;  // zlib counts in 32-bit unsigned
-  std::vector<uint8_t> out(expected);
+  std::vector<uint8_t> out;
   std::vector<uint8_t> scratch;
   uint64_t inPos = 0, produced = 0, extra = 0;
   // Counting an oversized stream to the end could take long on a zip bomb; stop at a bound.
@@ -499,8 +511,10 @@ std::vector<uint8_t> inflateExact(const std::vector<uint8_t>& in, uint64_t expec
       zs.next_out = scratch.data();
       zs.avail_out = uInt(scratch.size());
     } else {
+      if (produced == out.size())
+        out.resize(std::min(expected, std::max(2 * out.size(), size_t(kInflateFirstBytes))));
       zs.next_out = out.data() + produced;
-      zs.avail_out = uInt(std::min<uint64_t>(expected - produced, kChunk));
+      zs.avail_out = uInt(std::min<uint64_t>(out.size() - produced, kChunk));
     }
     const uInt before = zs.avail_out;
     const int ret = inflate(&zs, Z_NO_FLUSH);

@@ -1,0 +1,155 @@
+// What the parsers' fuzzing work found (tests/fuzz/, tools/fuzz), each pinned with a minimal input:
+// bad input ends in an InputError naming the file and the field, never in another exception, a
+// hang or an allocation the input does not pay for.
+#include <gtest/gtest.h>
+#include <sys/resource.h>
+#include <zlib.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "error.h"
+#include "scene.h"
+#include "volume.h"
+
+namespace vs {
+namespace {
+namespace fs = std::filesystem;
+
+// A fresh, empty directory per test.
+fs::path findingDir(const std::string& name) {
+  const fs::path dir = fs::path(VOLSHADOW_TEST_OUTPUT_DIR) / "fuzz_findings" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+void writeBytes(const fs::path& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary);
+  out << bytes;
+}
+
+std::string gzipBytes(const std::string& in) {
+  constexpr int kGzipWindowBits = 15 + 16;
+  constexpr int kDefaultMemLevel = 8;
+  z_stream zs{};
+  EXPECT_EQ(deflateInit2(&zs, Z_BEST_COMPRESSION, Z_DEFLATED, kGzipWindowBits, kDefaultMemLevel,
+                         Z_DEFAULT_STRATEGY),
+            Z_OK);
+  std::string out(deflateBound(&zs, uLong(in.size())), '\0');
+  zs.next_in = reinterpret_cast<Bytef*>(const_cast<char*>(in.data()));
+  zs.avail_in = uInt(in.size());
+  zs.next_out = reinterpret_cast<Bytef*>(out.data());
+  zs.avail_out = uInt(out.size());
+  EXPECT_EQ(deflate(&zs, Z_FINISH), Z_STREAM_END);
+  out.resize(zs.total_out);
+  deflateEnd(&zs);
+  return out;
+}
+
+// The process's peak resident memory so far, bytes (Linux reports ru_maxrss in KiB).
+uint64_t peakResidentBytes() {
+  rusage usage{};
+  getrusage(RUSAGE_SELF, &usage);
+  return uint64_t(usage.ru_maxrss) * 1024;
+}
+
+// `fn` must throw an InputError with this field whose message contains `detail`.
+template <typename F>
+void expectInputError(F&& fn, const std::string& field, const std::string& detail) {
+  try {
+    fn();
+    ADD_FAILURE() << "no InputError thrown";
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), field) << e.what();
+    EXPECT_NE(std::string(e.what()).find(detail), std::string::npos) << e.what();
+  }
+}
+
+// ---- NRRD --------------------------------------------------------------------------------------
+
+// Found reviewing what fuzz_nrrd reaches: `sizes` alone made the gzip reader allocate (and zero)
+// the whole claimed volume before inflating a byte, 1 GiB for this 90-byte file.
+TEST(VolumeErrors, NrrdGzipSizesBeyondWhatTheBodyCanHoldAllocateNothing) {
+  const fs::path dir = findingDir("nrrd_gzip_bomb");
+  const fs::path path = dir / "bomb.nrrd";
+  writeBytes(path,
+             "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 1024 1024 1024\nencoding: gzip\n\n" +
+                 gzipBytes("tiny"));
+  // What the claim would cost if allocated; a quarter of it is far above this test's own needs.
+  constexpr uint64_t kClaimedBytes = uint64_t(1) << 30;
+  const uint64_t before = peakResidentBytes();
+  expectInputError([&] { readNrrd(path.string()); }, "sizes", "cannot hold sizes 1024x1024x1024");
+  EXPECT_LT(peakResidentBytes() - before, kClaimedBytes / 4);
+}
+
+// The output buffer now grows as data arrives: a body past its first 16 MiB still decodes to the
+// exact voxels.
+TEST(VolumeRoundTrip, NrrdGzipBodyPastTheFirstOutputBufferDecodesExactly) {
+  const fs::path dir = findingDir("nrrd_gzip_growth");
+  RawGrid grid;
+  grid.dims = {256, 256, 272};  // 17.8 MB of uint8: the buffer grows once past 16 MiB
+  grid.type = VoxelType::UInt8;
+  grid.values.resize(size_t(grid.dims.x) * grid.dims.y * grid.dims.z);
+  for (size_t i = 0; i < grid.values.size(); ++i) grid.values[i] = float((i * 7 + i / 4099) % 256);
+  const std::string path = (dir / "big.nrrd").string();
+  writeNrrd(path, grid, true);
+  const RawGrid back = readNrrd(path);
+  EXPECT_EQ(back.dims, grid.dims);
+  EXPECT_TRUE(back.values == grid.values);
+}
+
+// ---- default window ---------------------------------------------------------------------------
+
+// Found reviewing what fuzz_raw_name checks: a constant float volume of 1e20 loaded, then its
+// default window [1e20, 1e20 + 1] rounded to an empty one that applyWindow refused, naming no file.
+TEST(VolumeWindow, ConstantDataOfAnyMagnitudeGetsAWindowThatMapsItToZero) {
+  for (float value : {1e20f, -1e20f, 3.4e38f, -3.4e38f, 9007199254740992.0f, 4.0f, 0.0f}) {
+    RawGrid g;
+    g.dims = {2, 1, 1};
+    g.type = VoxelType::Float32;
+    g.values = {value, value};
+    const glm::dvec2 w = defaultWindow(g);
+    EXPECT_LT(w.x, w.y) << value;
+    const Volume v = applyWindow(g, w);
+    EXPECT_EQ(v.intensity, (std::vector<float>{0.0f, 0.0f})) << value;
+  }
+}
+
+// ---- scene and --set ---------------------------------------------------------------------------
+
+// Found reviewing what fuzz_scene reaches: a mesh path longer than the system allows made the
+// existence check throw std::filesystem::filesystem_error (exit 3, an internal error) instead of
+// naming the field.
+TEST(SceneParsing, AMeshPathTheSystemCannotStatNamesTheField) {
+  const std::string longName(300, 'a');
+  nlohmann::json doc = {{"volume", {{"builtin", "synthetic"}}},
+                        {"meshes", {{{"file", longName + ".obj"}}}}};
+  expectInputError([&] { parseScene(doc, "scene.json"); }, "meshes[0].file", "File name too long");
+}
+
+// Found reviewing what fuzz_scene reaches: a --set value that is not UTF-8 was kept as a string the
+// scene could not print (`volshadow info` threw nlohmann's type_error 316, exit 3).
+TEST(SceneParsing, OverridesThatAreNotUtf8AreErrorsNamingTheKey) {
+  const fs::path dir = findingDir("override_utf8");
+  const fs::path scene = dir / "scene.json";
+  writeBytes(scene, R"({"volume": {"file": "v_2x2x2_uint8.raw"}})");
+  expectInputError(
+      [&] {
+        loadScene(scene.string(), {{"volume.grid", "a\xff"}});
+      },
+      "--set volume.grid", "not valid UTF-8");
+  expectInputError(
+      [&] {
+        loadScene(scene.string(), {{"volume.\xc3", "x"}});
+      },
+      "--set volume.\xc3", "not valid UTF-8");
+  // Multi-byte UTF-8 is fine, and prints back.
+  const Scene s = loadScene(scene.string(), {{"volume.grid", "d\xc3\xa9nsit\xc3\xa9"}});
+  EXPECT_EQ(s.volume.source.grid, "d\xc3\xa9nsit\xc3\xa9");
+  EXPECT_NE(sceneToJson(s).dump().find("d\xc3\xa9nsit\xc3\xa9"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vs
