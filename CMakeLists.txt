@@ -11,6 +11,7 @@ endif()
 option(VOLSHADOW_DOUBLE "Run the reference math in double precision" OFF)
 option(VOLSHADOW_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(VOLSHADOW_TESTS "Build the test suites" ON)
+option(VOLSHADOW_FUZZ "Build only the parsers' libFuzzer targets (clang; see tools/fuzz)" OFF)
 
 # ccache where it is installed: worktrees of one checkout share their objects (paths are hashed
 # relative to the source directory).
@@ -32,6 +33,15 @@ target_compile_options(volshadow_options INTERFACE -Wall -Wextra -Wno-deprecated
 set(VOLSHADOW_ARCH "x86-64-v2" CACHE STRING "-march value for x86-64 builds (empty: compiler default)")
 if(VOLSHADOW_ARCH AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
   target_compile_options(volshadow_options INTERFACE -march=${VOLSHADOW_ARCH})
+endif()
+if(VOLSHADOW_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "VOLSHADOW_FUZZ needs clang (tools/fuzz sets CXX=clang++-14)")
+  endif()
+  # Coverage hooks for libFuzzer in every object; the fuzz targets link the fuzzer's main.
+  target_compile_options(volshadow_options INTERFACE -g -fsanitize=fuzzer-no-link,address,undefined
+    -fno-sanitize-recover=undefined -fno-omit-frame-pointer)
+  target_link_options(volshadow_options INTERFACE -fsanitize=address,undefined)
 endif()
 if(VOLSHADOW_DOUBLE)
   target_compile_definitions(volshadow_options INTERFACE VOLSHADOW_DOUBLE=1)
@@ -56,6 +66,10 @@ find_package(ZLIB REQUIRED)
 find_package(embree 3 CONFIG REQUIRED)
 find_package(assimp CONFIG REQUIRED)
 
+if(VOLSHADOW_FUZZ)
+  add_subdirectory(tests/fuzz)
+  return()  # the fuzz build holds the parsers and their targets, nothing else
+endif()
 add_subdirectory(reference)
 add_subdirectory(gpu)
 add_subdirectory(tools)
