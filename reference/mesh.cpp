@@ -149,9 +149,14 @@ void checkPlyStructure(const std::string& file, const std::string& field) {
         double count = ascii ? readAscii() : readBinary(p.countSize, false);
         if (count < 0 || count > 1024 || count != std::floor(count))
           fail("list length " + std::to_string(count) + " in element '" + e.name + "'");
+        // Assimp's triangulation asserts (and aborts) on a face whose index list is empty.
+        const bool indices =
+            e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
+        if (indices && count == 0) fail("face " + std::to_string(r) + " has no vertex indices");
         for (int k = 0; k < int(count); ++k) {
           double v = ascii ? readAscii() : readBinary(p.size, p.isFloat);
-          if (e.name == "face" && (v < 0 || v >= double(vertices)))
+          // Written so that a NaN index (a float list, or "nan" in ASCII) fails too.
+          if (e.name == "face" && !(v >= 0 && v < double(vertices)))
             fail("face " + std::to_string(r) + " indexes past the " + std::to_string(vertices) +
                  " vertices");
         }

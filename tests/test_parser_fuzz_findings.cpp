@@ -5,11 +5,14 @@
 #include <sys/resource.h>
 #include <zlib.h>
 
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <string>
 
 #include "error.h"
+#include "mesh.h"
 #include "scene.h"
 #include "volume.h"
 
@@ -115,6 +118,63 @@ TEST(VolumeWindow, ConstantDataOfAnyMagnitudeGetsAWindowThatMapsItToZero) {
     const Volume v = applyWindow(g, w);
     EXPECT_EQ(v.intensity, (std::vector<float>{0.0f, 0.0f})) << value;
   }
+}
+
+// ---- PLY pre-check ----------------------------------------------------------------------------
+
+const std::string kTriangleHeader =
+    "ply\nformat {} 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+    "property float z\nelement face 2\nproperty list uchar {} vertex_indices\nend_header\n";
+
+std::string plyHeader(const std::string& format, const std::string& indexType) {
+  std::string h = kTriangleHeader;
+  h.replace(h.find("{}"), 2, format);
+  h.replace(h.find("{}"), 2, indexType);
+  return h;
+}
+
+template <typename T>
+std::string bytesOf(const T& v) {
+  return std::string(reinterpret_cast<const char*>(&v), sizeof v);  // little-endian host
+}
+
+// The three vertices of a triangle, binary float32.
+std::string binaryTriangleVertices() {
+  std::string out;
+  for (float c : {0.f, 0.f, 0.f, 1.f, 0.f, 0.f, 0.f, 1.f, 0.f}) out += bytesOf(c);
+  return out;
+}
+
+void expectPlyRefused(const fs::path& path, const std::string& text, const std::string& detail) {
+  writeBytes(path, text);
+  MeshDesc m;
+  m.file = path.string();
+  expectInputError([&] { loadMeshes({m}, "scene.json"); }, "meshes[0].file", detail);
+}
+
+// Found by fuzz_ply in its first 120 executions (one byte inserted into a binary triangle): a
+// face with an empty index list reached assimp, whose triangulation asserts and aborts the
+// process ("numOut != pMesh->mNumFaces").
+TEST(MeshFiles, PlyFaceWithoutVertexIndicesIsRefusedBeforeAssimp) {
+  const fs::path dir = findingDir("ply_empty_face");
+  const std::string ascii = plyHeader("ascii", "int") + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n0\n";
+  expectPlyRefused(dir / "ascii.ply", ascii, "face 1 has no vertex indices");
+  const std::string binary = plyHeader("binary_little_endian", "uint") + binaryTriangleVertices() +
+                             char(3) + bytesOf(uint32_t(0)) + bytesOf(uint32_t(1)) +
+                             bytesOf(uint32_t(2)) + char(0);
+  expectPlyRefused(dir / "binary.ply", binary, "face 1 has no vertex indices");
+}
+
+// Beside it: a NaN index (a float index list, or "nan" in ASCII) compared false against both
+// bounds of the index check and reached assimp, which converts it to an integer.
+TEST(MeshFiles, PlyNanFaceIndexIsRefusedBeforeAssimp) {
+  const fs::path dir = findingDir("ply_nan_index");
+  const std::string ascii = plyHeader("ascii", "int") + "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 1 nan\n";
+  expectPlyRefused(dir / "ascii.ply", ascii, "face 1 indexes past the 3 vertices");
+  std::string binary = plyHeader("binary_little_endian", "float") + binaryTriangleVertices();
+  binary += char(3) + bytesOf(0.f) + bytesOf(1.f) + bytesOf(2.f);
+  binary += char(3) + bytesOf(0.f) + bytesOf(1.f) + bytesOf(std::nanf(""));
+  expectPlyRefused(dir / "binary.ply", binary, "face 1 indexes past the 3 vertices");
 }
 
 // ---- scene and --set ---------------------------------------------------------------------------
