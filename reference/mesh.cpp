@@ -3,6 +3,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <algorithm>
 #include <assimp/Importer.hpp>
 #include <charconv>
 #include <cmath>
@@ -31,6 +32,12 @@ void addQuad(TriangleMesh& m, uint32_t a, uint32_t b, uint32_t c, uint32_t d) {
 [[noreturn]] void failPly(const std::string& file, const std::string& field,
                           const std::string& msg) {
   throw InputError(file, field, "malformed PLY: " + msg);
+}
+
+// A byte no PLY header line holds: a control character other than the tab.
+bool isHeaderControl(char c) {
+  const auto u = static_cast<unsigned char>(c);
+  return (u < 0x20 && c != '\t') || u == 0x7f;
 }
 
 void checkPlyStructure(const std::string& file, const std::string& field) {
@@ -64,6 +71,10 @@ void checkPlyStructure(const std::string& file, const std::string& field) {
     if (!std::getline(in, line) || headerBytes > 65536) fail("no end_header in the first 64 KB");
     headerBytes += line.size() + 1;
     if (!line.empty() && line.back() == '\r') line.pop_back();
+    // Header lines are text: the stream below splits words at '\v' and '\f' as well, assimp
+    // does not, and it hunts past an "end_header\v" line for ever.
+    if (std::any_of(line.begin(), line.end(), isHeaderControl))
+      fail("a control character in header line " + std::to_string(n + 1));
     std::istringstream ls(line);
     std::string key;
     ls >> key;

@@ -177,6 +177,28 @@ TEST(MeshFiles, PlyNanFaceIndexIsRefusedBeforeAssimp) {
   expectPlyRefused(dir / "binary.ply", binary, "face 1 indexes past the 3 vertices");
 }
 
+// Found by fuzz_ply after 33k executions (minimized by hand): "end_header\v" ended the header
+// for the pre-check, whose stream splits words at '\v', but not for assimp, which then read
+// for ever (the test hung before the fix).
+TEST(MeshFiles, PlyHeaderControlCharactersAreRefusedBeforeAssimp) {
+  const fs::path dir = findingDir("ply_header_control");
+  const std::string header = plyHeader("ascii", "int");
+  const std::string body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n3 0 1 2\n";
+  std::string vt = header;
+  vt.replace(vt.find("end_header\n"), 11, "end_header\v\n");
+  expectPlyRefused(dir / "vt.ply", vt + body, "a control character in header line 9");
+  std::string nul = header;
+  nul.replace(nul.find("element face"), 0, std::string("comment \0\n", 10));
+  expectPlyRefused(dir / "nul.ply", nul + body, "a control character in header line 7");
+  // Tabs and CRLF line ends stay accepted.
+  std::string tabs = header;
+  tabs.replace(tabs.find("property float y"), 16, "property\tfloat\ty\r");
+  writeBytes(dir / "tabs.ply", tabs + body);
+  MeshDesc m;
+  m.file = (dir / "tabs.ply").string();
+  EXPECT_EQ(loadMeshes({m}, "scene.json").at(0).triangles.size(), 2u);
+}
+
 // ---- scene and --set ---------------------------------------------------------------------------
 
 // Found reviewing what fuzz_scene reaches: a mesh path longer than the system allows made the
