@@ -142,16 +142,35 @@ void checkPlyStructure(const std::string& file, const std::string& field) {
     std::memcpy(&u, b, size_t(size));  // little-endian host
     return double(u);
   };
+  // ASCII rows as assimp reads them: one row a line (blank lines between rows skipped), words
+  // split at spaces and tabs. Assimp aborts on a row spread over lines or split at another
+  // control character, so each row must be one line holding exactly its properties' values.
+  std::vector<std::string> words;
+  size_t wordsUsed = 0;
+  auto nextAsciiRow = [&]() {
+    words.clear();
+    wordsUsed = 0;
+    std::string text;
+    while (words.empty()) {
+      if (!std::getline(in, text)) fail("the file ends inside its data");
+      if (!text.empty() && text.back() == '\r') text.pop_back();
+      if (std::any_of(text.begin(), text.end(), isHeaderControl))
+        fail("a control character in the data");
+      std::istringstream ws(text);  // the line has no '\v' or '\f' left to split at
+      for (std::string w; ws >> w;) words.push_back(w);
+    }
+  };
   auto readAscii = [&]() -> double {
-    std::string tok;
-    if (!(in >> tok)) fail("the file ends inside its data");
+    if (wordsUsed == words.size()) fail("a row ends before its last property");
+    const std::string& tok = words[wordsUsed++];
     double v;
     auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), v);
     if (ec != std::errc() || ptr != tok.data() + tok.size()) fail("'" + tok + "' is not a number");
     return v;
   };
   for (const auto& e : elements)
-    for (uint64_t r = 0; r < e.count; ++r)
+    for (uint64_t r = 0; r < e.count; ++r) {
+      if (ascii && !e.props.empty()) nextAsciiRow();
       for (const auto& p : e.props) {
         if (p.countSize == 0) {
           ascii ? readAscii() : readBinary(p.size, p.isFloat);
@@ -172,6 +191,11 @@ void checkPlyStructure(const std::string& file, const std::string& field) {
                  " vertices");
         }
       }
+      if (ascii && wordsUsed != words.size())
+        fail("row " + std::to_string(r) + " of element '" + e.name + "' has " +
+             std::to_string(words.size()) + " values, its properties take " +
+             std::to_string(wordsUsed));
+    }
 }
 
 TriangleMesh readMeshFile(const std::string& file, const std::string& field) {

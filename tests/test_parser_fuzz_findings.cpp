@@ -199,6 +199,25 @@ TEST(MeshFiles, PlyHeaderControlCharactersAreRefusedBeforeAssimp) {
   EXPECT_EQ(loadMeshes({m}, "scene.json").at(0).triangles.size(), 2u);
 }
 
+// Found probing what the pre-check and assimp read differently, after fuzz_ply's "end_header\v":
+// the pre-check read ASCII values as one stream of words, assimp reads a row a line and aborts
+// ("numOut != pMesh->mNumFaces") on rows spread over one line or split at a form feed.
+TEST(MeshFiles, PlyAsciiRowsMustBeOneLineEachAsAssimpReadsThem) {
+  const fs::path dir = findingDir("ply_ascii_rows");
+  const std::string header = plyHeader("ascii", "int");
+  expectPlyRefused(dir / "one_line.ply", header + "0 0 0 1 0 0 0 1 0 3 0 1 2 3 0 1 2\n",
+                   "row 0 of element 'vertex' has 17 values, its properties take 3");
+  expectPlyRefused(dir / "form_feed.ply", header + "0 0 0\n1 0 0\n0 1\f0\n3 0 1 2\n3 0 1 2\n",
+                   "a control character in the data");
+  expectPlyRefused(dir / "split_row.ply", header + "0 0 0\n1 0 0\n0 1 0\n3 0 1\n2\n3 0 1 2\n",
+                   "a row ends before its last property");
+  // Blank lines between rows, tabs between values and CRLF line ends are fine.
+  writeBytes(dir / "blank.ply", header + "0 0 0\n\n1\t0 0\r\n0 1 0\n3 0 1 2\n\n3 0 1 2\n");
+  MeshDesc m;
+  m.file = (dir / "blank.ply").string();
+  EXPECT_EQ(loadMeshes({m}, "scene.json").at(0).triangles.size(), 2u);
+}
+
 // ---- scene and --set ---------------------------------------------------------------------------
 
 // Found reviewing what fuzz_scene reaches: a mesh path longer than the system allows made the
