@@ -34,6 +34,15 @@ void addQuad(TriangleMesh& m, uint32_t a, uint32_t b, uint32_t c, uint32_t d) {
   throw InputError(file, field, "malformed PLY: " + msg);
 }
 
+// Rows one element may declare, and the digits of that count.
+constexpr uint64_t kMaxPlyRows = 100000000;
+constexpr size_t kMaxPlyCountDigits = 9;
+
+bool isAsciiDigit(char c) { return c >= '0' && c <= '9'; }
+
+// An element or property name: a word that does not start with a digit.
+bool isPlyName(const std::string& name) { return !name.empty() && !isAsciiDigit(name[0]); }
+
 // A byte no PLY header line holds: a control character other than the tab.
 bool isHeaderControl(char c) {
   const auto u = static_cast<unsigned char>(c);
@@ -89,12 +98,17 @@ void checkPlyStructure(const std::string& file, const std::string& field) {
       if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
         fail("unknown format '" + format + "'");
     } else if (key == "element") {
+      // "element <name> <count>" and nothing else, the count in plain digits: assimp reads a
+      // digit-led name as the count (1.4e9 rows from "element 555...5vertex 3" made it allocate
+      // 92 GB) and stops a count at any non-digit ("1e3" is 1 row there).
       Element e;
-      double count = -1;
-      ls >> e.name >> count;
-      if (!ls || count < 0 || count > 1e8 || count != std::floor(count))
+      std::string countText, extra;
+      ls >> e.name >> countText;
+      const bool digits = !countText.empty() && countText.size() <= kMaxPlyCountDigits &&
+                          std::all_of(countText.begin(), countText.end(), isAsciiDigit);
+      if (!isPlyName(e.name) || !digits || (ls >> extra) || std::stoull(countText) > kMaxPlyRows)
         fail("bad element line '" + line + "'");
-      e.count = uint64_t(count);
+      e.count = std::stoull(countText);
       elements.push_back(e);
     } else if (key == "property") {
       if (elements.empty()) fail("a property before any element");
@@ -109,8 +123,9 @@ void checkPlyStructure(const std::string& file, const std::string& field) {
       }
       p.size = typeSize(t);
       p.isFloat = t.find("float") == 0 || t == "double";
+      std::string extra;
       ls >> p.name;
-      if (!ls) fail("bad property line '" + line + "'");
+      if (!ls || !isPlyName(p.name) || (ls >> extra)) fail("bad property line '" + line + "'");
       elements.back().props.push_back(p);
     } else {
       fail("unknown header line '" + line + "'");

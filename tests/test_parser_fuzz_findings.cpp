@@ -218,6 +218,33 @@ TEST(MeshFiles, PlyAsciiRowsMustBeOneLineEachAsAssimpReadsThem) {
   EXPECT_EQ(loadMeshes({m}, "scene.json").at(0).triangles.size(), 2u);
 }
 
+// Found by fuzz_ply after the fixes above, in its first minute: assimp read the digit-led
+// element name of "element 5555...5vertex 3" as the element's count and allocated 92 GB (the
+// pre-check had read a name and the count 3). Element and property lines are now exactly their
+// words, names do not start with a digit and counts are plain digits ("1e3" is 1 for assimp).
+TEST(MeshFiles, PlyElementAndPropertyLinesAreReadAsAssimpReadsThem) {
+  const fs::path dir = findingDir("ply_header_words");
+  const std::string header = plyHeader("binary_big_endian", "uint");
+  const auto with = [&](const std::string& from, const std::string& to) {
+    std::string h = header;
+    h.replace(h.find(from), from.size(), to);
+    return h + std::string(64, '\0');
+  };
+  const std::string digitName = "element 5555555555555555555555555555vertex 3";
+  expectPlyRefused(dir / "digit_name.ply", with("element vertex 3", digitName),
+                   "bad element line '" + digitName + "'");
+  expectPlyRefused(dir / "exponent.ply", with("element vertex 3", "element vertex 3e0"),
+                   "bad element line 'element vertex 3e0'");
+  expectPlyRefused(dir / "extra.ply", with("element face 2", "element face 2 face 1"),
+                   "bad element line 'element face 2 face 1'");
+  expectPlyRefused(dir / "too_many.ply", with("element face 2", "element face 100000001"),
+                   "bad element line 'element face 100000001'");
+  expectPlyRefused(dir / "property.ply", with("property float y", "property float y z"),
+                   "bad property line 'property float y z'");
+  expectPlyRefused(dir / "property_digit.ply", with("property float y", "property float 9y"),
+                   "bad property line 'property float 9y'");
+}
+
 // ---- scene and --set ---------------------------------------------------------------------------
 
 // Found reviewing what fuzz_scene reaches: a mesh path longer than the system allows made the
