@@ -220,8 +220,9 @@ TEST(MeshFiles, PlyAsciiRowsMustBeOneLineEachAsAssimpReadsThem) {
 
 // Found by fuzz_ply after the fixes above, in its first minute: assimp read the digit-led
 // element name of "element 5555...5vertex 3" as the element's count and allocated 92 GB (the
-// pre-check had read a name and the count 3). Element and property lines are now exactly their
-// words, names do not start with a digit and counts are plain digits ("1e3" is 1 for assimp).
+// pre-check had read a name and the count 3); after 139k more executions, a count running into
+// the next word hung it. Element and property lines are now exactly their words, names do not
+// start with a digit and counts are plain digits ("1e3" is 1 for assimp).
 TEST(MeshFiles, PlyElementAndPropertyLinesAreReadAsAssimpReadsThem) {
   const fs::path dir = findingDir("ply_header_words");
   const std::string header = plyHeader("binary_big_endian", "uint");
@@ -235,6 +236,8 @@ TEST(MeshFiles, PlyElementAndPropertyLinesAreReadAsAssimpReadsThem) {
                    "bad element line '" + digitName + "'");
   expectPlyRefused(dir / "exponent.ply", with("element vertex 3", "element vertex 3e0"),
                    "bad element line 'element vertex 3e0'");
+  expectPlyRefused(dir / "count_word.ply", with("element vertex 3", "element vertex 3\xf6property"),
+                   "bad element line");
   expectPlyRefused(dir / "extra.ply", with("element face 2", "element face 2 face 1"),
                    "bad element line 'element face 2 face 1'");
   expectPlyRefused(dir / "too_many.ply", with("element face 2", "element face 100000001"),
