@@ -94,6 +94,8 @@ void checkPlyStructure(const std::string& file, const std::string& field) {
     if (key == "end_header") break;
     if (key == "comment" || key == "obj_info" || key.empty()) continue;
     if (key == "format") {
+      // Assimp reads the data by another format line than the last and leaks the mesh.
+      if (!format.empty()) fail("a second format line");
       ls >> format;
       if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
         fail("unknown format '" + format + "'");

@@ -248,6 +248,15 @@ TEST(MeshFiles, PlyElementAndPropertyLinesAreReadAsAssimpReadsThem) {
                    "bad property line 'property float 9y'");
 }
 
+// Found by fuzz_ply after the fixes above (16k executions): with two format lines the pre-check
+// walked the data by the last one, assimp by another, and assimp leaked the mesh it built.
+TEST(MeshFiles, PlySecondFormatLineIsRefusedBeforeAssimp) {
+  const fs::path dir = findingDir("ply_two_formats");
+  std::string text = plyHeader("binary_big_endian", "uint");
+  text.insert(text.find("format"), "format ascii 1.0\n");
+  expectPlyRefused(dir / "two.ply", text + std::string(64, '\0'), "a second format line");
+}
+
 // ---- scene and --set ---------------------------------------------------------------------------
 
 // Found reviewing what fuzz_scene reaches: a mesh path longer than the system allows made the
