@@ -25,19 +25,20 @@ constexpr std::string_view kPartSeparator = "\n=====\n";
 // A folder of this process, on tmpfs where there is one (the targets write every input), removed
 // at exit.
 inline const std::filesystem::path& scratchDir() {
-  static const std::filesystem::path dir = [] {
+  // Never destroyed: the exit handler that removes the folder runs after static destructors.
+  static const std::filesystem::path* const dir = [] {
     namespace fs = std::filesystem;
     const fs::path base =
         fs::is_directory("/dev/shm") ? fs::path("/dev/shm") : fs::temp_directory_path();
-    fs::path d = base / ("volshadow-fuzz-" + std::to_string(getpid()));
-    fs::create_directories(d);
+    auto* d = new fs::path(base / ("volshadow-fuzz-" + std::to_string(getpid())));
+    fs::create_directories(*d);
     std::atexit([] {
       std::error_code ec;
       fs::remove_all(scratchDir(), ec);
     });
     return d;
   }();
-  return dir;
+  return *dir;
 }
 
 // The input split at each kPartSeparator; a missing part is empty.
