@@ -3,6 +3,7 @@
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 
+#include <algorithm>
 #include <assimp/Importer.hpp>
 #include <charconv>
 #include <cmath>
@@ -31,6 +32,21 @@ void addQuad(TriangleMesh& m, uint32_t a, uint32_t b, uint32_t c, uint32_t d) {
 [[noreturn]] void failPly(const std::string& file, const std::string& field,
                           const std::string& msg) {
   throw InputError(file, field, "malformed PLY: " + msg);
+}
+
+// Rows one element may declare, and the digits of that count.
+constexpr uint64_t kMaxPlyRows = 100000000;
+constexpr size_t kMaxPlyCountDigits = 9;
+
+bool isAsciiDigit(char c) { return c >= '0' && c <= '9'; }
+
+// An element or property name: a word that does not start with a digit.
+bool isPlyName(const std::string& name) { return !name.empty() && !isAsciiDigit(name[0]); }
+
+// A byte no PLY header line holds: a control character other than the tab.
+bool isHeaderControl(char c) {
+  const auto u = static_cast<unsigned char>(c);
+  return (u < 0x20 && c != '\t') || u == 0x7f;
 }
 
 void checkPlyStructure(const std::string& file, const std::string& field) {
@@ -64,6 +80,10 @@ void checkPlyStructure(const std::string& file, const std::string& field) {
     if (!std::getline(in, line) || headerBytes > 65536) fail("no end_header in the first 64 KB");
     headerBytes += line.size() + 1;
     if (!line.empty() && line.back() == '\r') line.pop_back();
+    // Header lines are text: the stream below splits words at '\v' and '\f' as well, assimp
+    // does not, and it hunts past an "end_header\v" line for ever.
+    if (std::any_of(line.begin(), line.end(), isHeaderControl))
+      fail("a control character in header line " + std::to_string(n + 1));
     std::istringstream ls(line);
     std::string key;
     ls >> key;
@@ -74,16 +94,23 @@ void checkPlyStructure(const std::string& file, const std::string& field) {
     if (key == "end_header") break;
     if (key == "comment" || key == "obj_info" || key.empty()) continue;
     if (key == "format") {
+      // Assimp reads the data by another format line than the last and leaks the mesh.
+      if (!format.empty()) fail("a second format line");
       ls >> format;
       if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
         fail("unknown format '" + format + "'");
     } else if (key == "element") {
+      // "element <name> <count>" and nothing else, the count in plain digits: assimp reads a
+      // digit-led name as the count (1.4e9 rows from "element 555...5vertex 3" made it allocate
+      // 92 GB) and stops a count at any non-digit ("1e3" is 1 row there).
       Element e;
-      double count = -1;
-      ls >> e.name >> count;
-      if (!ls || count < 0 || count > 1e8 || count != std::floor(count))
+      std::string countText, extra;
+      ls >> e.name >> countText;
+      const bool digits = !countText.empty() && countText.size() <= kMaxPlyCountDigits &&
+                          std::all_of(countText.begin(), countText.end(), isAsciiDigit);
+      if (!isPlyName(e.name) || !digits || (ls >> extra) || std::stoull(countText) > kMaxPlyRows)
         fail("bad element line '" + line + "'");
-      e.count = uint64_t(count);
+      e.count = std::stoull(countText);
       elements.push_back(e);
     } else if (key == "property") {
       if (elements.empty()) fail("a property before any element");
@@ -98,8 +125,9 @@ void checkPlyStructure(const std::string& file, const std::string& field) {
       }
       p.size = typeSize(t);
       p.isFloat = t.find("float") == 0 || t == "double";
+      std::string extra;
       ls >> p.name;
-      if (!ls) fail("bad property line '" + line + "'");
+      if (!ls || !isPlyName(p.name) || (ls >> extra)) fail("bad property line '" + line + "'");
       elements.back().props.push_back(p);
     } else {
       fail("unknown header line '" + line + "'");
@@ -131,16 +159,35 @@ void checkPlyStructure(const std::string& file, const std::string& field) {
     std::memcpy(&u, b, size_t(size));  // little-endian host
     return double(u);
   };
+  // ASCII rows as assimp reads them: one row a line (blank lines between rows skipped), words
+  // split at spaces and tabs. Assimp aborts on a row spread over lines or split at another
+  // control character, so each row must be one line holding exactly its properties' values.
+  std::vector<std::string> words;
+  size_t wordsUsed = 0;
+  auto nextAsciiRow = [&]() {
+    words.clear();
+    wordsUsed = 0;
+    std::string text;
+    while (words.empty()) {
+      if (!std::getline(in, text)) fail("the file ends inside its data");
+      if (!text.empty() && text.back() == '\r') text.pop_back();
+      if (std::any_of(text.begin(), text.end(), isHeaderControl))
+        fail("a control character in the data");
+      std::istringstream ws(text);  // the line has no '\v' or '\f' left to split at
+      for (std::string w; ws >> w;) words.push_back(w);
+    }
+  };
   auto readAscii = [&]() -> double {
-    std::string tok;
-    if (!(in >> tok)) fail("the file ends inside its data");
+    if (wordsUsed == words.size()) fail("a row ends before its last property");
+    const std::string& tok = words[wordsUsed++];
     double v;
     auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), v);
     if (ec != std::errc() || ptr != tok.data() + tok.size()) fail("'" + tok + "' is not a number");
     return v;
   };
   for (const auto& e : elements)
-    for (uint64_t r = 0; r < e.count; ++r)
+    for (uint64_t r = 0; r < e.count; ++r) {
+      if (ascii && !e.props.empty()) nextAsciiRow();
       for (const auto& p : e.props) {
         if (p.countSize == 0) {
           ascii ? readAscii() : readBinary(p.size, p.isFloat);
@@ -149,13 +196,23 @@ void checkPlyStructure(const std::string& file, const std::string& field) {
         double count = ascii ? readAscii() : readBinary(p.countSize, false);
         if (count < 0 || count > 1024 || count != std::floor(count))
           fail("list length " + std::to_string(count) + " in element '" + e.name + "'");
+        // Assimp's triangulation asserts (and aborts) on a face whose index list is empty.
+        const bool indices =
+            e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
+        if (indices && count == 0) fail("face " + std::to_string(r) + " has no vertex indices");
         for (int k = 0; k < int(count); ++k) {
           double v = ascii ? readAscii() : readBinary(p.size, p.isFloat);
-          if (e.name == "face" && (v < 0 || v >= double(vertices)))
+          // Written so that a NaN index (a float list, or "nan" in ASCII) fails too.
+          if (e.name == "face" && !(v >= 0 && v < double(vertices)))
             fail("face " + std::to_string(r) + " indexes past the " + std::to_string(vertices) +
                  " vertices");
         }
       }
+      if (ascii && wordsUsed != words.size())
+        fail("row " + std::to_string(r) + " of element '" + e.name + "' has " +
+             std::to_string(words.size()) + " values, its properties take " +
+             std::to_string(wordsUsed));
+    }
 }
 
 TriangleMesh readMeshFile(const std::string& file, const std::string& field) {
