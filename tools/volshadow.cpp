@@ -21,6 +21,7 @@
 #include "image_io.h"
 #include "renderer.h"
 #include "scene.h"
+#include "stress.h"
 
 namespace {
 
@@ -378,6 +379,24 @@ int cmdBenchTechniques(const std::string& scene, const std::vector<std::string>&
 
 }  // namespace
 
+// `volshadow stress`: 0 when every invariant holds, 1 when one fails (the table says which).
+int cmdStress(const vs::stress::Options& options, bool asJson) {
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  vs::stress::Report report = vs::stress::runStress(options, [&](const vs::stress::Row& r) {
+    if (tty)
+      std::fprintf(stderr, "\r\033[K%s %s %s: %s", r.caseName.c_str(), r.technique.c_str(),
+                   r.mode.c_str(), r.pass() ? "pass" : "FAIL");
+  });
+  if (tty) std::fprintf(stderr, "\r\033[K");
+  if (asJson) {
+    std::printf("%s\n", vs::stress::reportJson(report).dump(2).c_str());
+  } else {
+    std::printf("%s\n%s", vs::stress::formatTable(report).c_str(),
+                vs::stress::formatSummary(report).c_str());
+  }
+  return report.failures() == 0 ? 0 : 1;
+}
+
 int main(int argc, char** argv) {
   CLI::App app{"volshadow: CPU reference renderer for shadows in direct volume rendering"};
   app.require_subcommand(1);
@@ -488,6 +507,18 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 10000));
   benchTech->add_flag("--json", asJson, "print the table as JSON");
 
+  vs::stress::Options stressOptions;
+  auto* stress = app.add_subcommand(
+      "stress", "the stiff and extreme suite: every technique and mode against invariants");
+  stress->add_flag("--quick", stressOptions.quick, "the quick subset (seconds)");
+  stress->add_option("--only", stressOptions.only, "only cases and studies whose name has this");
+  stress->add_option("--threads", stressOptions.threads, "worker threads (0: all)")
+      ->check(CLI::Range(0, 4096));
+  stress->add_option("--budget-ms", stressOptions.runBudgetMs, "time limit of one render")
+      ->check(CLI::Range(1.0, 3.6e6))
+      ->capture_default_str();
+  stress->add_flag("--json", asJson, "print the rows and their checks as JSON");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -504,6 +535,7 @@ int main(int argc, char** argv) {
     if (parity->parsed()) return cmdParity(scene, sets, gpuFlags);
     if (benchGpu->parsed()) return cmdBenchGpu(benchScene, sets, threads, gpuFlags);
     if (shaders->parsed()) return cmdShaders(gpuFlags);
+    if (stress->parsed()) return cmdStress(stressOptions, asJson);
   } catch (const vs::gpu::GpuError& e) {
     std::fprintf(stderr, "volshadow: error: GPU path failed: %s\n", e.what());
     return 4;

@@ -1,0 +1,364 @@
+// The cases of `volshadow stress`, grouped as issue 9 lists them: opacity, geometry and
+// parameters at the edges, and the closed forms they are held to.
+#include "stress_cases.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "camera.h"
+#include "common.h"
+
+namespace vs::stress {
+namespace {
+
+using nlohmann::json;
+
+constexpr int kSlabSide = 8;           // voxels: small enough for exact mode in a second
+constexpr int kImageSide = 8;          // pixels of the head-on cases
+constexpr int kShadowSide = 16;        // voxels of the ball-over-floor shadow scene
+constexpr int kShadowImageSide = 12;   // its pixels
+constexpr int kMapResolution = 64;     // maps of every case: cheap, still many texels a voxel
+constexpr int kTileSide = 4;           // small tiles: the run budget is checked after each
+constexpr double kCameraMargin = 10;   // world units between the head-on camera and the box
+constexpr int kStepTableSize = 65536;  // the step TF's table: a ramp 1/65536 wide in intensity
+
+RawGrid makeGrid(ivec3 dims, glm::dvec3 spacing, const std::function<float(int, int, int)>& f) {
+  RawGrid g;
+  g.dims = dims;
+  g.spacing = spacing;
+  g.type = VoxelType::Float32;
+  g.values.resize(size_t(dims.x) * dims.y * dims.z);
+  for (int z = 0; z < dims.z; ++z)
+    for (int y = 0; y < dims.y; ++y)
+      for (int x = 0; x < dims.x; ++x)
+        g.values[size_t(x) + size_t(dims.x) * (size_t(y) + size_t(dims.y) * z)] = f(x, y, z);
+  return g;
+}
+
+json vec(glm::dvec3 v) { return json::array({v.x, v.y, v.z}); }
+
+json constantTf(double alpha) {
+  return {{"keys", json::array({{0.0, 1, 1, 1, alpha}, {1.0, 1, 1, 1, alpha}})}};
+}
+
+// Head-on: an orthographic camera looking down -z, narrower than the box, so every ray crosses
+// the full depth; shading on with the default oblique light; no early termination.
+json headOnScene(glm::dvec3 extent, double alpha) {
+  return {{"volume", {{"builtin", "synthetic"}, {"window", {0.0, 1.0}}}},
+          {"transfer_function", constantTf(alpha)},
+          {"camera",
+           {{"type", "orthographic"},
+            {"position", vec({0, 0, 0.5 * extent.z + kCameraMargin})},
+            {"width", 0.5 * std::min(extent.x, extent.y)}}},
+          {"render",
+           {{"width", kImageSide},
+            {"height", kImageSide},
+            {"termination_opacity", 1.0},
+            {"background", {0.0, 0.0, 0.0, 0.0}},
+            {"tile_size", kTileSide}}},
+          {"technique", {{"resolution", kMapResolution}}}};
+}
+
+// The homogeneous slab's opacity along z: 1 - (1 - a)^(L / dt_ref) for the continuous model;
+// the discrete march's n samples of dt give exactly 1 - (1 - a)^(n dt / dt_ref).
+ClosedForm slabOpacity() {
+  return [](const PreparedScene& p, const Image& img, ShadowMode mode, double perturb) {
+    const double a = double(p.table.entries.front().a);  // the table's float alpha
+    const double ref = p.scene.render.referenceStepVoxels * p.volume.minSpacing();
+    const double L = p.volume.extentWorld().z;
+    const double dt = double(Real(p.scene.render.stepVoxels * p.volume.minSpacing()));
+    const int n = sampleCount(Real(0), Real(L), Real(dt));
+    const double pathLen = mode == ShadowMode::Discrete ? n * dt : L;
+    const double sigma = a >= 1 ? INFINITY : -std::log1p(-a) / ref;
+    double expected = a >= 1 ? 1.0 : -std::expm1(-sigma * pathLen);
+    expected *= 1 + perturb;
+    // Discrete: float compositing loses about one ulp of the opacity a step (relative), and
+    // the per-sample alpha is as good as its formula (1e-4 relative allows a correct one);
+    // exact: the integrator's estimate, 100x the light-path tolerance per world unit.
+    const double tol = mode == ShadowMode::Discrete
+                           ? expected * std::max(1e-4, 4.0 * n * 0x1p-24)
+                           : 100 * p.scene.technique.exactTolerance * L + expected * 0x1p-22;
+    const int iOp = img.channelIndex("opacity");
+    double worst = 0;
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x) {
+        double e = std::abs(double(img.at(x, y, iOp)) - expected);
+        worst = std::isnan(e) ? INFINITY : std::max(worst, e);
+      }
+    return std::vector<Check>{
+        {"slab closed form", worst <= tol, worst, tol, "max |opacity - (1 - (1-a)^(L/dt_ref))|"}};
+  };
+}
+
+// A field linear in z, (k + 0.5) / N at voxel k, and a transfer function that steps from 0 to
+// `a` at intensity k0 / N: the jump lies on the face between voxels k0 - 1 and k0. The table's
+// linear filtering turns it into a ramp w = L / M wide in z (M entries), over which alpha goes
+// linearly from 0 to a, so the optical depth from the top face is
+//   sigma (L - z_jump - w/2) + (w / dt_ref) I(a),  I(a) = ((1-a) ln(1-a) + a) / a,
+// the mean of -ln(1 - lambda a) over lambda in [0,1].
+ClosedForm stepTfOpacity(int k0) {
+  return [k0](const PreparedScene& p, const Image& img, ShadowMode mode, double perturb) {
+    const double a = double(p.table.entries.back().a);
+    const double ref = p.scene.render.referenceStepVoxels * p.volume.minSpacing();
+    const double L = p.volume.extentWorld().z;
+    const double zJump = L * k0 / p.volume.dims.z;
+    const double w = L / p.table.size();
+    const double sigma = -std::log1p(-a) / ref;
+    const double meanRamp = ((1 - a) * std::log1p(-a) + a) / a;
+    const double tau = sigma * (L - zJump - 0.5 * w) + w / ref * meanRamp;
+    const double expected = -std::expm1(-tau) * (1 + perturb);
+    // Discrete: one sample may fall on either side of the jump, sigma * dt of optical depth.
+    const double dt = p.scene.render.stepVoxels * p.volume.minSpacing();
+    const double tol = mode == ShadowMode::Discrete
+                           ? std::exp(-(tau - sigma * dt)) * sigma * dt + 1e-6
+                           : 100 * p.scene.technique.exactTolerance * L + 1e-7;
+    const int iOp = img.channelIndex("opacity");
+    double worst = 0;
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x) {
+        double e = std::abs(double(img.at(x, y, iOp)) - expected);
+        worst = std::isnan(e) ? INFINITY : std::max(worst, e);
+      }
+    return std::vector<Check>{{"step TF closed form", worst <= tol, worst, tol,
+                               "max |opacity - closed form of the filtered step|"}};
+  };
+}
+
+Case slabCase(const std::string& name, double alpha, bool quick, const std::string& mild = "") {
+  Case c;
+  c.name = name;
+  c.group = "opacity";
+  c.grid = constantGrid(ivec3(kSlabSide), 1.0f);
+  c.scene = headOnScene(glm::dvec3(kSlabSide), alpha);
+  c.quick = quick;
+  c.mild = mild;
+  c.closedForm = slabOpacity();
+  return c;
+}
+
+Case geometryCase(const std::string& name, ivec3 dims, glm::dvec3 spacing, bool quick) {
+  Case c;
+  c.name = name;
+  c.group = "geometry";
+  c.grid = constantGrid(dims, 1.0f);
+  c.grid.spacing = spacing;
+  glm::dvec3 extent = glm::dvec3(dims) * spacing;
+  c.scene = headOnScene(extent, 0.5);
+  c.scene["volume"]["spacing"] = vec(spacing);
+  c.quick = quick;
+  c.mild = "slab-alpha-0.5";
+  c.closedForm = slabOpacity();
+  return c;
+}
+
+// A ball resting above a floor, lit from above: every technique casts a visible shadow.
+json shadowScene() {
+  return {{"volume", {{"builtin", "synthetic"}, {"window", {0.0, 1.0}}}},
+          {"transfer_function",
+           {{"keys",
+             json::array(
+                 {{0.0, 1, 1, 1, 0.0}, {0.2, 0.9, 0.8, 0.7, 0.0}, {1.0, 0.9, 0.8, 0.7, 0.8}})}}},
+          {"light", {{"direction", {0.3, 1.0, 0.2}}}},
+          {"render",
+           {{"width", kShadowImageSide},
+            {"height", kShadowImageSide},
+            {"background", {0.1, 0.1, 0.1, 1.0}},
+            {"tile_size", kTileSide}}},
+          {"technique", {{"resolution", kMapResolution}}}};
+}
+
+RawGrid ballOverFloorGrid() {
+  const double n = kShadowSide, r = 0.25 * n;
+  return makeGrid(ivec3(kShadowSide), glm::dvec3(1), [=](int x, int y, int z) {
+    glm::dvec3 p = glm::dvec3(x, y, z) + 0.5;
+    double ball =
+        std::clamp(r + 0.5 - glm::length(p - glm::dvec3(0.5 * n, 0.7 * n, 0.5 * n)), 0.0, 1.0);
+    double floor = y < 2 ? 1.0 : 0.0;
+    return float(std::max(ball, floor));
+  });
+}
+
+Case shadowCase(const std::string& name, const json& params, bool quick, double costScale = 1) {
+  Case c;
+  c.name = name;
+  c.group = "parameters";
+  c.grid = ballOverFloorGrid();
+  c.scene = shadowScene();
+  for (auto it = params.begin(); it != params.end(); ++it) c.scene["technique"][it.key()] = *it;
+  c.quick = quick;
+  c.mild = name == "shadow-defaults" ? "" : "shadow-defaults";
+  c.costScale = costScale;
+  return c;
+}
+
+Case pointLightCase(const std::string& name, glm::dvec3 position, bool quick) {
+  Case c = slabCase(name, 0.5, quick, "slab-alpha-0.5");
+  c.group = "geometry";
+  c.scene["light"] = {{"type", "point"}, {"position", vec(position)}};
+  c.mapsReject = "bounding sphere";
+  return c;
+}
+
+// A point light placed bitwise on sample 2 of pixel (4, 3)'s ray, from the camera and box the
+// renderer builds (float arithmetic and all).
+glm::dvec3 samplePosition(const Case& c) {
+  Scene sc = caseScene(c, "none");
+  Camera cam = makeCamera(sc.camera, glm::dvec3(c.grid.dims) * c.grid.spacing, sc.render.width,
+                          sc.render.height);
+  vec3 o, d;
+  cam.generateRay(kImageSide / 2, kImageSide / 2 - 1, o, d);
+  vec3 half = vec3(glm::dvec3(c.grid.dims) * c.grid.spacing * 0.5);
+  Real tNear, tFar;
+  intersectBox(o, d, -half, half, tNear, tFar);
+  const Real dt =
+      Real(sc.render.stepVoxels * std::min({c.grid.spacing.x, c.grid.spacing.y, c.grid.spacing.z}));
+  return glm::dvec3(o + (std::max(tNear, Real(0)) + Real(2) * dt) * d);
+}
+
+}  // namespace
+
+RawGrid constantGrid(ivec3 dims, float value) {
+  return makeGrid(dims, glm::dvec3(1), [=](int, int, int) { return value; });
+}
+
+RawGrid smoothBallGrid(int n) {
+  const double sigma = 0.2 * n;
+  return makeGrid(ivec3(n), glm::dvec3(1), [=](int x, int y, int z) {
+    glm::dvec3 q = glm::dvec3(x, y, z) + 0.5 - 0.5 * n;
+    return float(std::exp(-glm::dot(q, q) / (2 * sigma * sigma)));
+  });
+}
+
+Scene caseScene(const Case& c, const std::string& technique) {
+  json doc = c.scene;
+  json params = doc.value("technique", json::object());
+  json t = {{"name", technique}};
+  for (auto it = params.begin(); it != params.end(); ++it)
+    if (techniqueTakes(technique, it.key())) t[it.key()] = *it;
+  doc["technique"] = t;
+  return parseScene(doc, "stress:" + c.name);
+}
+
+std::vector<Case> buildCases() {
+  std::vector<Case> cases;
+  const std::string mild = "slab-alpha-0.5";
+  // Opacity at the edges: alpha per reference step, optical depth per step, steps.
+  cases.push_back(slabCase(mild, 0.5, true));
+  cases.push_back(slabCase("slab-alpha-1", 1.0, true, mild));
+  cases.push_back(slabCase("slab-alpha-1-1e-6", 1.0 - 1e-6, false, mild));
+  {
+    Case c = slabCase("slab-alpha-1e-7-step-0.01", 1e-7, true, mild);
+    c.scene["render"]["step"] = 0.01;
+    c.costScale = 0.5 / 0.01;  // 50x the samples of the mild step
+    cases.push_back(c);
+  }
+  cases.push_back(slabCase("slab-alpha-1e-12", 1e-12, false, mild));
+  {
+    // Optical depth 1e-9 per step: alpha 1e-6 per reference step of 100 voxels, step 0.1.
+    Case c = slabCase("slab-depth-1e-9-per-step", 1e-6, false, mild);
+    c.scene["render"]["step"] = 0.1;
+    c.scene["render"]["reference_step"] = 100.0;
+    c.costScale = 5;
+    cases.push_back(c);
+  }
+  {
+    // Optical depth 1e3 per step: alpha 1 - 1/e per reference step of 1e-3 voxel, step 1.
+    Case c = slabCase("slab-depth-1e3-per-step", -std::expm1(-1.0), true, mild);
+    c.scene["render"]["step"] = 1.0;
+    c.scene["render"]["reference_step"] = 1e-3;
+    cases.push_back(c);
+  }
+  {
+    Case c = slabCase("slab-step-1e-3", 0.5, false, mild);
+    c.scene["render"]["step"] = 1e-3;
+    c.costScale = 0.5 / 1e-3;
+    cases.push_back(c);
+  }
+  {
+    Case c = slabCase("slab-step-8", 0.5, true, mild);
+    c.scene["render"]["step"] = 8.0;
+    cases.push_back(c);
+  }
+  {
+    Case c = slabCase("step-tf-at-voxel-face", 0.5, true, mild);
+    const int k0 = kSlabSide / 2;
+    c.grid = makeGrid(ivec3(kSlabSide), glm::dvec3(1),
+                      [](int, int, int z) { return float((z + 0.5) / kSlabSide); });
+    const double t0 = double(k0) / kSlabSide;
+    c.scene["transfer_function"] = {
+        {"keys",
+         json::array(
+             {{0.0, 1, 1, 1, 0.0}, {t0, 1, 1, 1, 0.0}, {t0, 1, 1, 1, 0.5}, {1.0, 1, 1, 1, 0.5}})},
+        {"table_size", kStepTableSize}};
+    c.closedForm = stepTfOpacity(k0);
+    cases.push_back(c);
+  }
+  // Geometry at the edges.
+  cases.push_back(geometryCase("volume-1^3", ivec3(1), glm::dvec3(1), true));
+  cases.push_back(geometryCase("volume-1x1x16", ivec3(1, 1, 16), glm::dvec3(1), false));
+  cases.push_back(geometryCase("volume-2^3", ivec3(2), glm::dvec3(1), true));
+  cases.push_back(
+      geometryCase("spacing-1:1e3:1e-3", ivec3(kSlabSide), glm::dvec3(1, 1e3, 1e-3), false));
+  {
+    Case c = slabCase("light-along-axis", 0.5, true, mild);
+    c.group = "geometry";
+    c.scene["light"] = {{"direction", {0.0, 1.0, 0.0}}};
+    cases.push_back(c);
+  }
+  {
+    // Material in the top half; the light runs exactly along the face y = 0 between them.
+    Case c = slabCase("light-grazing-slab-face", 0.5, false, mild);
+    c.group = "geometry";
+    c.grid = makeGrid(ivec3(kSlabSide), glm::dvec3(1),
+                      [](int, int y, int) { return y >= kSlabSide / 2 ? 1.0f : 0.0f; });
+    c.scene["transfer_function"] = {
+        {"keys", json::array({{0.0, 1, 1, 1, 0.0}, {0.5, 1, 1, 1, 0.5}, {1.0, 1, 1, 1, 0.5}})}};
+    c.scene["light"] = {{"direction", {1.0, 0.0, 0.0}}};
+    c.closedForm = nullptr;
+    cases.push_back(c);
+  }
+  {
+    Case c = pointLightCase("point-light-on-sample", glm::dvec3(0), true);
+    c.scene["light"]["position"] = vec(samplePosition(c));
+    cases.push_back(c);
+  }
+  const double h = 0.5 * kSlabSide;
+  cases.push_back(pointLightCase("point-light-on-voxel-corner", glm::dvec3(1, 1, 1), false));
+  cases.push_back(pointLightCase("point-light-on-box-face", glm::dvec3(0.3, h, 0.2), false));
+  cases.push_back(pointLightCase("point-light-inside", glm::dvec3(0.3, 0.2, 0.1), true));
+  const glm::dvec3 farDir = glm::normalize(glm::dvec3(0.5, 0.8, 0.6));
+  for (double d : {1e6, 1e9, 1e20, 1e30}) {
+    char name[48];
+    std::snprintf(name, sizeof name, "point-light-at-%.0e", d);
+    cases.push_back(pointLightCase(name, d * farDir, d == 1e20));
+  }
+  {
+    Case c = slabCase("camera-inside", 0.5, true, mild);
+    c.group = "geometry";
+    c.scene["camera"] = {{"position", {0.3, 0.2, 0.1}}, {"look_at", {0.3, 0.2, -1.0}}, {"fov", 60}};
+    c.closedForm = nullptr;
+    cases.push_back(c);
+  }
+  {
+    Case c = slabCase("camera-on-face", 0.5, false, mild);
+    c.group = "geometry";
+    c.scene["camera"] = {{"position", {0.0, 0.0, h}}, {"look_at", {0.0, 0.0, 0.0}}, {"fov", 60}};
+    c.closedForm = nullptr;
+    cases.push_back(c);
+  }
+  // Parameters at the edges (a technique that does not take a key ignores it).
+  cases.push_back(shadowCase("shadow-defaults", json::object(), true));
+  cases.push_back(shadowCase("dsm-epsilon-0", {{"epsilon", 0.0}}, true));
+  cases.push_back(shadowCase("dsm-epsilon-1", {{"epsilon", 1.0}}, false));
+  cases.push_back(shadowCase("dsm-layers-1", {{"layers", 1}}, true));
+  cases.push_back(shadowCase("dsm-max-segment-1", {{"max_segment_samples", 1}}, false));
+  cases.push_back(shadowCase("pcf-1", {{"pcf", 1}}, false));
+  cases.push_back(shadowCase("pcf-15", {{"pcf", 15}}, true));
+  cases.push_back(shadowCase("shadow-volume-1^3", {{"shadow_volume_resolution", {1, 1, 1}}}, true));
+  cases.push_back(
+      shadowCase("shadow-volume-2^3", {{"shadow_volume_resolution", {2, 2, 2}}}, false));
+  cases.push_back(shadowCase("map-resolution-1", {{"resolution", 1}}, true));
+  return cases;
+}
+
+}  // namespace vs::stress
