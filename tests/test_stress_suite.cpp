@@ -2,7 +2,10 @@
 // is reported as a failure rather than passing silently.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include "stress.h"
+#include "test_util.h"
 
 namespace vs {
 namespace {
@@ -24,8 +27,8 @@ std::string describe(const stress::Row& r) {
 TEST(StressSuite, QuickSubsetHoldsEveryInvariant) {
   Options o;
   o.quick = true;
-  o.timeIsCost = false;    // speed is never asserted here; steps still are
-  o.runBudgetMs = 600000;  // a hang guard only
+  o.timeIsCost = false;   // speed is never asserted here; steps still are
+  o.runBudgetMs = 60000;  // a hang guard only
   Report report = stress::runStress(o);
   ASSERT_GT(report.rows.size(), 100u);
   for (const auto& r : report.rows)
@@ -65,6 +68,21 @@ TEST(StressSuite, PerturbedShadowClosedFormFails) {
     ++checked;
   }
   EXPECT_EQ(checked, stress::suiteModes().size());
+}
+
+TEST(StressCli, JsonListsEveryTechniqueAndModeOfACaseAndExitsZeroWhenAllPass) {
+  auto run = test::runCli("stress --only volume-1^3 --json");
+  ASSERT_EQ(run.exitCode, 0) << run.output;
+  auto doc = nlohmann::json::parse(run.output);
+  EXPECT_EQ(doc["failures"], 0);
+  size_t rows = 0;
+  for (const auto& r : doc["rows"])
+    if (r["case"] == "volume-1^3") {
+      ++rows;
+      EXPECT_TRUE(r["pass"].get<bool>());
+      EXPECT_FALSE(r["checks"].empty());
+    }
+  EXPECT_EQ(rows, knownTechniques().size() * stress::suiteModes().size());
 }
 
 // A clean 2x2 frame: one pixel hit, three missed, all within the model's bounds.

@@ -152,7 +152,7 @@ json studyBase(double alphaAtOne) {
           {"transfer_function",
            {{"keys", json::array({{0.0, 1, 1, 1, 0.0}, {1.0, 1, 1, 1, alphaAtOne}})}}},
           {"light", {{"direction", {0.2, 1.0, 0.1}}}},
-          {"render", {{"width", 8}, {"height", 8}, {"termination_opacity", 1.0}, {"tile_size", 4}}},
+          {"render", {{"width", 8}, {"height", 8}, {"termination_opacity", 1.0}, {"tile_size", 2}}},
           {"technique", {{"resolution", 64}}}};
 }
 
@@ -412,10 +412,10 @@ std::vector<Row> runStudies(const Options& o, const std::function<void(const Row
   if (wanted("study:far-point-light"))
     for (const auto& t : knownTechniques())
       for (const auto& m : suiteModes()) {
-        // Exact mode has three distinct shadows (none, opaque, transmittance): run those.
-        if (m.mode == ShadowMode::Exact && t != "none" && t != "rays-opaque" && t != "rays")
+        // Exact shadows come in three kinds (none, opaque, transmittance): run those.
+        if (m.mode != ShadowMode::Discrete && t != "none" && t != "rays-opaque" && t != "rays")
           continue;
-        if (o.quick && m.mode == ShadowMode::Exact) continue;
+        if (o.quick && m.mode != ShadowMode::Discrete) continue;
         add(studyFarLight(t, m, o));
       }
   return rows;

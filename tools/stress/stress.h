@@ -48,7 +48,7 @@ struct Row {
 struct Options {
   bool quick = false;          // the subset the tests run (seconds)
   int threads = 0;             // 0: all hardware threads (no pixel depends on it)
-  double runBudgetMs = 30000;  // one render over this is stopped and fails its cost check
+  double runBudgetMs = 10000;  // one render over this is stopped and fails its cost check
   bool timeIsCost = true;      // time ratios count as cost failures (off in timed tests)
   std::string only;            // run only cases whose name contains this
   // Tests only: scales every closed-form expectation by (1 + perturb), so the suite must fail.

@@ -18,7 +18,7 @@ constexpr int kImageSide = 8;          // pixels of the head-on cases
 constexpr int kShadowSide = 16;        // voxels of the ball-over-floor shadow scene
 constexpr int kShadowImageSide = 12;   // its pixels
 constexpr int kMapResolution = 64;     // maps of every case: cheap, still many texels a voxel
-constexpr int kTileSide = 4;           // small tiles: the run budget is checked after each
+constexpr int kTileSide = 2;           // small tiles: the run budget is checked after each
 constexpr double kCameraMargin = 10;   // world units between the head-on camera and the box
 constexpr int kStepTableSize = 65536;  // the step TF's table: a ramp 1/65536 wide in intensity
 
@@ -68,16 +68,17 @@ ClosedForm slabOpacity() {
     const double L = p.volume.extentWorld().z;
     const double dt = double(Real(p.scene.render.stepVoxels * p.volume.minSpacing()));
     const int n = sampleCount(Real(0), Real(L), Real(dt));
-    const double pathLen = mode == ShadowMode::Discrete ? n * dt : L;
+    // Only exact mode integrates the primary ray; every other mode marches it.
+    const double pathLen = mode == ShadowMode::Exact ? L : n * dt;
     const double sigma = a >= 1 ? INFINITY : -std::log1p(-a) / ref;
     double expected = a >= 1 ? 1.0 : -std::expm1(-sigma * pathLen);
     expected *= 1 + perturb;
     // Discrete: float compositing loses about one ulp of the opacity a step (relative), and
     // the per-sample alpha is as good as its formula (1e-4 relative allows a correct one);
     // exact: the integrator's estimate, 100x the light-path tolerance per world unit.
-    const double tol = mode == ShadowMode::Discrete
-                           ? expected * std::max(1e-4, 4.0 * n * 0x1p-24)
-                           : 100 * p.scene.technique.exactTolerance * L + expected * 0x1p-22;
+    const double tol = mode == ShadowMode::Exact
+                           ? 100 * p.scene.technique.exactTolerance * L + expected * 0x1p-22
+                           : expected * std::max(1e-4, 4.0 * n * 0x1p-24);
     const int iOp = img.channelIndex("opacity");
     double worst = 0;
     for (int y = 0; y < img.height; ++y)
@@ -109,9 +110,9 @@ ClosedForm stepTfOpacity(int k0) {
     const double expected = -std::expm1(-tau) * (1 + perturb);
     // Discrete: one sample may fall on either side of the jump, sigma * dt of optical depth.
     const double dt = p.scene.render.stepVoxels * p.volume.minSpacing();
-    const double tol = mode == ShadowMode::Discrete
-                           ? std::exp(-(tau - sigma * dt)) * sigma * dt + 1e-6
-                           : 100 * p.scene.technique.exactTolerance * L + 1e-7;
+    const double tol = mode == ShadowMode::Exact
+                           ? 100 * p.scene.technique.exactTolerance * L + 1e-7
+                           : std::exp(-(tau - sigma * dt)) * sigma * dt + 1e-6;
     const int iOp = img.channelIndex("opacity");
     double worst = 0;
     for (int y = 0; y < img.height; ++y)
@@ -194,6 +195,10 @@ Case shadowCase(const std::string& name, const json& params, bool quick, double 
 Case pointLightCase(const std::string& name, glm::dvec3 position, bool quick) {
   Case c = slabCase(name, 0.5, quick, "slab-alpha-0.5");
   c.group = "geometry";
+  // A ramp along x under a constant-alpha transfer function: the slab's closed form still
+  // holds, and the gradient is non-zero, so shading really uses the direction to the light.
+  c.grid = makeGrid(ivec3(kSlabSide), glm::dvec3(1),
+                    [](int x, int, int) { return float((x + 0.5) / kSlabSide); });
   c.scene["light"] = {{"type", "point"}, {"position", vec(position)}};
   c.mapsReject = "bounding sphere";
   return c;
