@@ -14,13 +14,19 @@ using stress::Check;
 using stress::Options;
 using stress::Report;
 
+std::string fmt(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.3g", v);
+  return buf;
+}
+
 std::string describe(const stress::Row& r) {
   std::string out = r.caseName + " / " + r.technique + " / " + r.mode + ":";
   if (!r.error.empty()) out += " error: " + r.error;
   for (const Check& c : r.checks)
     if (!c.pass)
-      out += " " + c.invariant + " = " + std::to_string(c.value) + " (limit " +
-             std::to_string(c.limit) + "; " + c.detail + ")";
+      out += " " + c.invariant + " = " + fmt(c.value) + " (limit " + fmt(c.limit) + "; " +
+             c.detail + ")";
   return out;
 }
 
