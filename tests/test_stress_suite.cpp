@@ -60,6 +60,23 @@ TEST(StressSuite, PerturbedClosedFormFailsEveryRunItChecks) {
   EXPECT_EQ(broken.failures(), broken.rows.size());
 }
 
+TEST(StressSuite, PerturbedBallQuadratureFailsEveryExactRun) {
+  Options o;
+  o.only = "ball";
+  o.timeIsCost = false;
+  o.perturb = 1e-2;
+  Report broken = stress::runStress(o);
+  size_t exactRuns = 0;
+  for (const auto& r : broken.rows) {
+    if (r.caseName != "ball" || r.mode != "exact") continue;
+    ++exactRuns;
+    ASSERT_NE(r.headline(), nullptr);
+    EXPECT_EQ(r.headline()->invariant, "ball closed form") << describe(r);
+    EXPECT_FALSE(r.pass());
+  }
+  EXPECT_EQ(exactRuns, knownTechniques().size());
+}
+
 TEST(StressSuite, PerturbedShadowClosedFormFails) {
   Options o;
   o.only = "study:slab-shadow";

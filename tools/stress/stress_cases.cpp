@@ -125,6 +125,85 @@ ClosedForm stepTfOpacity(int k0) {
   };
 }
 
+// An independent quadrature of the model's optical depth along a ray: trilinear texels
+// (clamp-to-edge) and the table's linear filtering written out again in double, integrated by
+// the composite midpoint rule. The field is a cubic inside each texel cell and alpha(f) is
+// piecewise linear, so the rule converges as h^2; the error is estimated from h and h/2.
+struct ModelQuadrature {
+  const PreparedScene& p;
+  double field(glm::dvec3 pWorld) const {
+    const Volume& v = p.volume;
+    glm::dvec3 u = (pWorld - v.boxMinWorld()) / v.extentWorld() * glm::dvec3(v.dims) - 0.5;
+    glm::dvec3 b = glm::floor(u), f = u - b;
+    auto at = [&](int x, int y, int z) {
+      return double(v.at(std::clamp(x, 0, v.dims.x - 1), std::clamp(y, 0, v.dims.y - 1),
+                         std::clamp(z, 0, v.dims.z - 1)));
+    };
+    const int x = int(b.x), y = int(b.y), z = int(b.z);
+    double c = 0;
+    for (int k = 0; k < 2; ++k)
+      for (int j = 0; j < 2; ++j)
+        for (int i = 0; i < 2; ++i)
+          c += (i ? f.x : 1 - f.x) * (j ? f.y : 1 - f.y) * (k ? f.z : 1 - f.z) *
+               at(x + i, y + j, z + k);
+    return c;
+  }
+  double sigma(glm::dvec3 pWorld) const {
+    const auto& t = p.table.entries;
+    const int n = int(t.size());
+    double u = field(pWorld) * n - 0.5, b = std::floor(u), w = u - b;
+    const int j0 = std::clamp(int(b), 0, n - 1), j1 = std::clamp(int(b) + 1, 0, n - 1);
+    const double a = double(t[j0].a) + w * (double(t[j1].a) - double(t[j0].a));
+    const double ref = p.scene.render.referenceStepVoxels * p.volume.minSpacing();
+    return -std::log1p(-std::min(a, 1.0 - 1e-9)) / ref;
+  }
+  double opticalDepth(glm::dvec3 o, glm::dvec3 d, double t0, double t1, int pieces) const {
+    const double h = (t1 - t0) / pieces;
+    double tau = 0;
+    for (int i = 0; i < pieces; ++i) tau += sigma(o + (t0 + (i + 0.5) * h) * d);
+    return tau * h;
+  }
+};
+
+// Through a ball (the smooth blob, head-on): opacity 1 - exp(-tau) of the model along each
+// pixel's ray, by the quadrature above; exact mode must be within its estimate plus the
+// quadrature's own error. Discrete mode has no closed form here (its invariants still run).
+ClosedForm ballOpacity() {
+  constexpr int kPieces = 4096;  // midpoint pieces per ray: error ~1e-8 on these blobs
+  return [](const PreparedScene& p, const Image& img, ShadowMode mode, double perturb) {
+    if (mode != ShadowMode::Exact) return std::vector<Check>{};
+    const Scene& sc = p.scene;
+    Camera cam = makeCamera(sc.camera, p.volume.extentWorld(), sc.render.width, sc.render.height);
+    ModelQuadrature q{p};
+    const int iOp = img.channelIndex("opacity");
+    double worst = 0, tolAtWorst = 0;
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x) {
+        vec3 o, d;
+        cam.generateRay(x, y, o, d);
+        Real tNear, tFar;
+        if (!intersectBox(o, d, vec3(p.volume.boxMinWorld()), vec3(p.volume.boxMaxWorld()), tNear,
+                          tFar))
+          continue;
+        const double t0 = std::max(double(tNear), 0.0), t1 = double(tFar);
+        const double fine = q.opticalDepth(glm::dvec3(o), glm::dvec3(d), t0, t1, 2 * kPieces);
+        const double coarse = q.opticalDepth(glm::dvec3(o), glm::dvec3(d), t0, t1, kPieces);
+        const double expected = -std::expm1(-fine) * (1 + perturb);
+        // Exact mode's estimate, the quadrature's (Richardson: (coarse - fine) / 3, doubled),
+        // and one float rounding of the channel.
+        const double tol = 100 * sc.technique.exactTolerance * (t1 - t0) + std::abs(coarse - fine) +
+                           expected * 0x1p-23;
+        const double e = std::abs(double(img.at(x, y, iOp)) - expected);
+        if (std::isnan(e) || e / tol > worst / std::max(tolAtWorst, 1e-300)) {
+          worst = std::isnan(e) ? INFINITY : e;
+          tolAtWorst = tol;
+        }
+      }
+    return std::vector<Check>{{"ball closed form", worst <= tolAtWorst, worst, tolAtWorst,
+                               "max |opacity - quadrature of the model| (exact mode)"}};
+  };
+}
+
 Case slabCase(const std::string& name, double alpha, bool quick, const std::string& mild = "") {
   Case c;
   c.name = name;
@@ -296,6 +375,16 @@ std::vector<Case> buildCases() {
              {{0.0, 1, 1, 1, 0.0}, {t0, 1, 1, 1, 0.0}, {t0, 1, 1, 1, 0.5}, {1.0, 1, 1, 1, 0.5}})},
         {"table_size", kStepTableSize}};
     c.closedForm = stepTfOpacity(k0);
+    cases.push_back(c);
+  }
+  {
+    // A Gaussian blob, head-on; alpha linear in intensity up to 0.5 per reference step.
+    Case c = slabCase("ball", 0.5, true, mild);
+    c.group = "closed forms";
+    c.grid = smoothBallGrid(kSlabSide);
+    c.scene["transfer_function"] = {
+        {"keys", json::array({{0.0, 1, 1, 1, 0.0}, {1.0, 1, 1, 1, 0.5}})}};
+    c.closedForm = ballOpacity();
     cases.push_back(c);
   }
   // Geometry at the edges.
