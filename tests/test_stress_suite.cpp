@@ -108,6 +108,13 @@ TEST(StressCli, JsonListsEveryTechniqueAndModeOfACaseAndExitsZeroWhenAllPass) {
   EXPECT_EQ(rows, knownTechniques().size() * stress::suiteModes().size());
 }
 
+TEST(StressCli, OnlyMatchingNothingIsAnErrorNamingTheFlag) {
+  auto run = test::runCli("stress --only no-such-case");
+  EXPECT_EQ(run.exitCode, 1) << run.output;
+  EXPECT_NE(run.output.find("--only"), std::string::npos) << run.output;
+  EXPECT_NE(run.output.find("no-such-case"), std::string::npos) << run.output;
+}
+
 // A clean 2x2 frame: one pixel hit, three missed, all within the model's bounds.
 Image cleanFrame() {
   Image img;

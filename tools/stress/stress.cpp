@@ -391,6 +391,48 @@ Row studySlabShadow(double alpha, const ModeSpec& mode, const Options& o) {
   return row;
 }
 
+const ModeSpec* findMode(const std::string& name) {
+  for (const ModeSpec& m : suiteModes())
+    if (m.name == name) return &m;
+  return nullptr;
+}
+
+// Discrete -> exact-shadows images (the same primary march, feelers against exact shadows) as
+// the feeler step and offset halve; runs where the build has an exact-shadows mode.
+Row studyImageFeelerConvergence(const ModeSpec& exactShadows, const Options& o) {
+  Row row{
+      "study:image-feeler-convergence", "rays", "discrete -> " + exactShadows.name, {}, 0, 0, ""};
+  auto t0 = Clock::now();
+  const RawGrid g = smoothBallGrid(16);
+  const std::vector<double> steps = o.quick ? std::vector<double>{1, 0.5, 0.25}
+                                            : std::vector<double>{1, 0.5, 0.25, 0.125, 0.0625};
+  try {
+    RenderStats st;
+    Image ref = renderWithBudget(studyScene(studyBase(0.5), g, "rays"), exactShadows.mode, o, st);
+    std::vector<double> errors;
+    for (double h : steps) {
+      json doc = studyBase(0.5);
+      doc["technique"]["feeler_step"] = h;
+      doc["technique"]["offset"] = h;
+      Image d = renderWithBudget(studyScene(doc, g, "rays"), ShadowMode::Discrete, o, st);
+      row.steps += st.samplesEvaluated + st.samplesSkipped;
+      double e = 0;
+      for (int y = 0; y < d.height; ++y)
+        for (int x = 0; x < d.width; ++x)
+          for (int c = 0; c < 3; ++c)
+            e = std::max(e, double(std::abs(d.at(x, y, c) - ref.at(x, y, c))));
+      errors.push_back(e);
+    }
+    row.checks.push_back(orderCheck("image feeler convergence order", steps, errors));
+  } catch (const BudgetExceeded&) {
+    row.checks.push_back(Check{"run budget", false, msSince(t0), o.runBudgetMs, "ms, stopped"});
+  } catch (const std::exception& e) {
+    row.error = e.what();
+  }
+  row.ms = msSince(t0);
+  return row;
+}
+
 std::vector<Row> runStudies(const Options& o, const std::function<void(const Row&)>& emit) {
   std::vector<Row> rows;
   auto add = [&](Row r) {
@@ -406,6 +448,8 @@ std::vector<Row> runStudies(const Options& o, const std::function<void(const Row
         for (const auto& m : suiteModes()) add(studyMonotone(what, t, m));
   if (wanted("study:feeler-convergence")) add(studyFeelerConvergence(o));
   if (wanted("study:primary-convergence")) add(studyPrimaryConvergence(o));
+  if (const ModeSpec* es = findMode("exact-shadows"))
+    if (wanted("study:image-feeler-convergence")) add(studyImageFeelerConvergence(*es, o));
   if (wanted("study:slab-shadow"))
     for (double a : {0.5, 1 - 1e-6, 1e-7})
       for (const auto& m : suiteModes()) add(studySlabShadow(a, m, o));
@@ -477,6 +521,8 @@ Report runStress(const Options& o, const std::function<void(const Row&)>& onRow)
   if (onRow)
     for (const Row& r : report.rows) onRow(r);
   for (Row& r : runStudies(o, onRow)) report.rows.push_back(std::move(r));
+  if (report.rows.empty())
+    throw InputError("<command line>", "--only", "no case or study matches '" + o.only + "'");
   report.totalMs = msSince(t0);
   return report;
 }
