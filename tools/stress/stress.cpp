@@ -78,9 +78,8 @@ Row runCase(const Case& c, const std::string& technique, const ModeSpec& mode, c
       const int iOp = img.channelIndex("opacity");
       for (int y = 0; y < img.height; ++y)
         for (int x = 0; x < img.width; ++x) seen += img.at(x, y, iOp) > 0;
-      row.checks.push_back(Check{"visible", seen > 0, double(seen), 1,
-                                 "pixels with opacity > 0 (the volume must show)"});
-      row.checks.back().pass = seen > 0;
+      row.checks.push_back(makeCheck("nothing visible", seen == 0 ? 1 : 0, 0,
+                                     "1 when no pixel has opacity > 0 (the volume must show)"));
     }
     if (c.closedForm)
       for (Check& k : c.closedForm(p, img, mode.mode, o.perturb)) row.checks.push_back(k);
@@ -492,7 +491,7 @@ const Check* Row::headline() const {
   for (const Check& c : checks) {
     if (!c.pass) return &c;
     double ratio = c.limit > 0 ? c.value / c.limit : 0;
-    if (ratio > bestRatio) bestRatio = ratio, best = &c;
+    if (ratio >= bestRatio) bestRatio = ratio, best = &c;  // ties: the later, more specific check
   }
   return best;
 }
