@@ -59,35 +59,46 @@ json headOnScene(glm::dvec3 extent, double alpha) {
           {"technique", {{"resolution", kMapResolution}}}};
 }
 
-// The homogeneous slab's opacity along z: 1 - (1 - a)^(L / dt_ref) for the continuous model;
-// the discrete march's n samples of dt give exactly 1 - (1 - a)^(n dt / dt_ref).
+// The homogeneous slab's opacity along each pixel's ray: 1 - (1 - a)^(L / dt_ref) for the
+// continuous model, L the ray's length inside the box from the camera or the entry face; the
+// discrete march's n samples of dt give exactly 1 - (1 - a)^(n dt / dt_ref). The ray and its
+// sample count come from the renderer's camera and float box test, as the march takes them.
 ClosedForm slabOpacity() {
   return [](const PreparedScene& p, const Image& img, ShadowMode mode, double perturb) {
+    const Scene& sc = p.scene;
     const double a = double(p.table.entries.front().a);  // the table's float alpha
-    const double ref = p.scene.render.referenceStepVoxels * p.volume.minSpacing();
-    const double L = p.volume.extentWorld().z;
-    const double dt = double(Real(p.scene.render.stepVoxels * p.volume.minSpacing()));
-    const int n = sampleCount(Real(0), Real(L), Real(dt));
-    // Only exact mode integrates the primary ray; every other mode marches it.
-    const double pathLen = mode == ShadowMode::Exact ? L : n * dt;
+    const double ref = sc.render.referenceStepVoxels * p.volume.minSpacing();
+    const Real dt = Real(sc.render.stepVoxels * p.volume.minSpacing());
     const double sigma = a >= 1 ? INFINITY : -std::log1p(-a) / ref;
-    double expected = a >= 1 ? 1.0 : -std::expm1(-sigma * pathLen);
-    expected *= 1 + perturb;
-    // Discrete: float compositing loses about one ulp of the opacity a step (relative), and
-    // the per-sample alpha is as good as its formula (1e-4 relative allows a correct one);
-    // exact: the integrator's estimate, 100x the light-path tolerance per world unit.
-    const double tol = mode == ShadowMode::Exact
-                           ? 100 * p.scene.technique.exactTolerance * L + expected * 0x1p-22
-                           : expected * std::max(1e-4, 4.0 * n * 0x1p-24);
+    const Camera cam = makeCamera(sc.camera, p.volume.extentWorld(), img.width, img.height);
     const int iOp = img.channelIndex("opacity");
-    double worst = 0;
+    double worst = 0, tolAtWorst = 0, worstRatio = -1;  // the pixel closest to its limit
     for (int y = 0; y < img.height; ++y)
       for (int x = 0; x < img.width; ++x) {
-        double e = std::abs(double(img.at(x, y, iOp)) - expected);
-        worst = std::isnan(e) ? INFINITY : std::max(worst, e);
+        vec3 o, d;
+        cam.generateRay(x, y, o, d);
+        Real tNear, tFar;
+        if (!intersectBox(o, d, vec3(p.volume.boxMinWorld()), vec3(p.volume.boxMaxWorld()), tNear,
+                          tFar))
+          continue;
+        const Real tEntry = std::max(tNear, Real(0));
+        const int n = std::max(sampleCount(tEntry, tFar, dt), 0);
+        const double L = double(tFar) - double(tEntry);
+        // Only exact mode integrates the primary ray; every other mode marches it.
+        const double pathLen = mode == ShadowMode::Exact ? L : n * double(dt);
+        const double expected = (a >= 1 ? 1.0 : -std::expm1(-sigma * pathLen)) * (1 + perturb);
+        // Discrete: float compositing loses about one ulp of the opacity a step (relative),
+        // and the per-sample alpha is as good as its formula (1e-4 relative allows a correct
+        // one); exact: the integrator's estimate, 100x the light-path tolerance per world unit.
+        const double tol = mode == ShadowMode::Exact
+                               ? 100 * sc.technique.exactTolerance * L + expected * 0x1p-22
+                               : expected * std::max(1e-4, 4.0 * n * 0x1p-24);
+        const double e = std::abs(double(img.at(x, y, iOp)) - expected);
+        const double ratio = std::isnan(e) ? INFINITY : e / tol;
+        if (ratio > worstRatio) worstRatio = ratio, worst = e, tolAtWorst = tol;
       }
-    return std::vector<Check>{
-        {"slab closed form", worst <= tol, worst, tol, "max |opacity - (1 - (1-a)^(L/dt_ref))|"}};
+    return std::vector<Check>{{"slab closed form", worstRatio <= 1, worst, tolAtWorst,
+                               "max |opacity - (1 - (1-a)^(L/dt_ref))| over the pixels"}};
   };
 }
 
@@ -176,7 +187,7 @@ ClosedForm ballOpacity() {
     Camera cam = makeCamera(sc.camera, p.volume.extentWorld(), sc.render.width, sc.render.height);
     ModelQuadrature q{p};
     const int iOp = img.channelIndex("opacity");
-    double worst = 0, tolAtWorst = 0;
+    double worst = 0, tolAtWorst = 0, worstRatio = -1;  // the pixel closest to its limit
     for (int y = 0; y < img.height; ++y)
       for (int x = 0; x < img.width; ++x) {
         vec3 o, d;
@@ -194,12 +205,10 @@ ClosedForm ballOpacity() {
         const double tol = 100 * sc.technique.exactTolerance * (t1 - t0) + std::abs(coarse - fine) +
                            expected * 0x1p-23;
         const double e = std::abs(double(img.at(x, y, iOp)) - expected);
-        if (std::isnan(e) || e / tol > worst / std::max(tolAtWorst, 1e-300)) {
-          worst = std::isnan(e) ? INFINITY : e;
-          tolAtWorst = tol;
-        }
+        const double ratio = std::isnan(e) ? INFINITY : e / tol;
+        if (ratio > worstRatio) worstRatio = ratio, worst = e, tolAtWorst = tol;
       }
-    return std::vector<Check>{{"ball closed form", worst <= tolAtWorst, worst, tolAtWorst,
+    return std::vector<Check>{{"ball closed form", worstRatio <= 1, worst, tolAtWorst,
                                "max |opacity - quadrature of the model| (exact mode)"}};
   };
 }
@@ -430,14 +439,12 @@ std::vector<Case> buildCases() {
     Case c = slabCase("camera-inside", 0.5, true, mild);
     c.group = "geometry";
     c.scene["camera"] = {{"position", {0.3, 0.2, 0.1}}, {"look_at", {0.3, 0.2, -1.0}}, {"fov", 60}};
-    c.closedForm = nullptr;
     cases.push_back(c);
   }
   {
     Case c = slabCase("camera-on-face", 0.5, false, mild);
     c.group = "geometry";
     c.scene["camera"] = {{"position", {0.0, 0.0, h}}, {"look_at", {0.0, 0.0, 0.0}}, {"fov", 60}};
-    c.closedForm = nullptr;
     cases.push_back(c);
   }
   // Parameters at the edges (a technique that does not take a key ignores it).
