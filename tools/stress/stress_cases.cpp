@@ -59,10 +59,31 @@ json headOnScene(glm::dvec3 extent, double alpha) {
           {"technique", {{"resolution", kMapResolution}}}};
 }
 
+// Where the ray o + t d, t >= 0, runs inside the volume's box, by a slab test in double:
+// [t0, t1], empty (t1 <= t0) when it misses.
+void rayIntervalInBox(const Volume& v, glm::dvec3 o, glm::dvec3 d, double& t0, double& t1) {
+  t0 = 0, t1 = INFINITY;
+  for (int a = 0; a < 3; ++a) {
+    if (d[a] == 0) {
+      if (o[a] < v.boxMinWorld()[a] || o[a] > v.boxMaxWorld()[a]) t1 = 0;
+      continue;
+    }
+    double ta = (v.boxMinWorld()[a] - o[a]) / d[a], tb = (v.boxMaxWorld()[a] - o[a]) / d[a];
+    t0 = std::max(t0, std::min(ta, tb));
+    t1 = std::min(t1, std::max(ta, tb));
+  }
+}
+
+double rayLengthInBox(const Volume& v, glm::dvec3 o, glm::dvec3 d) {
+  double t0, t1;
+  rayIntervalInBox(v, o, d, t0, t1);
+  return std::max(t1 - t0, 0.0);
+}
+
 // The homogeneous slab's opacity along each pixel's ray: 1 - (1 - a)^(L / dt_ref) for the
 // continuous model, L the ray's length inside the box from the camera or the entry face; the
-// discrete march's n samples of dt give exactly 1 - (1 - a)^(n dt / dt_ref). The ray and its
-// sample count come from the renderer's camera and float box test, as the march takes them.
+// discrete march's n samples of dt give exactly 1 - (1 - a)^(n dt / dt_ref). The ray comes from
+// the renderer's camera; n from its float box test, as the march counts; L from a double one.
 ClosedForm slabOpacity() {
   return [](const PreparedScene& p, const Image& img, ShadowMode mode, double perturb) {
     const Scene& sc = p.scene;
@@ -83,7 +104,8 @@ ClosedForm slabOpacity() {
           continue;
         const Real tEntry = std::max(tNear, Real(0));
         const int n = std::max(sampleCount(tEntry, tFar, dt), 0);
-        const double L = double(tFar) - double(tEntry);
+        // The continuous ideal's length: the same ray against the box in double.
+        const double L = rayLengthInBox(p.volume, glm::dvec3(o), glm::dvec3(d));
         // Only exact mode integrates the primary ray; every other mode marches it.
         const double pathLen = mode == ShadowMode::Exact ? L : n * double(dt);
         const double expected = (a >= 1 ? 1.0 : -std::expm1(-sigma * pathLen)) * (1 + perturb);
@@ -192,11 +214,9 @@ ClosedForm ballOpacity() {
       for (int x = 0; x < img.width; ++x) {
         vec3 o, d;
         cam.generateRay(x, y, o, d);
-        Real tNear, tFar;
-        if (!intersectBox(o, d, vec3(p.volume.boxMinWorld()), vec3(p.volume.boxMaxWorld()), tNear,
-                          tFar))
-          continue;
-        const double t0 = std::max(double(tNear), 0.0), t1 = double(tFar);
+        double t0, t1;
+        rayIntervalInBox(p.volume, glm::dvec3(o), glm::dvec3(d), t0, t1);
+        if (!(t1 > t0)) continue;
         const double fine = q.opticalDepth(glm::dvec3(o), glm::dvec3(d), t0, t1, 2 * kPieces);
         const double coarse = q.opticalDepth(glm::dvec3(o), glm::dvec3(d), t0, t1, kPieces);
         const double expected = -std::expm1(-fine) * (1 + perturb);
