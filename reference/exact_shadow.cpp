@@ -2,71 +2,110 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 
-#include "exact_field.h"
+#include "exact_walk.h"
 
 namespace vs {
 namespace {
 
 using glm::dvec3;
 
-// The field along one cell piece as a cubic in x in [0,1]: c[0] + c[1] x + c[2] x^2 + c[3] x^3,
-// fitted through four samples (exact for a trilinear cell, up to rounding).
-struct Cubic {
-  double c[4];
-  double operator()(double x) const { return c[0] + x * (c[1] + x * (c[2] + x * c[3])); }
+// Shares of the requested error: the quadrature's and the early stop's.
+constexpr double kQuadratureShare = 0.5;
+constexpr double kTruncationShare = 0.5;
+// Bisection depth of one smooth run: 2^-40 of a cell is far below double's resolution of a
+// path, so a run that still misses its budget there is reported with its estimate.
+constexpr int kMaxDepth = 40;
+
+struct PathInTexels {
+  dvec3 uO, uD;  // u(t) = uO + t uD, texel centres at integers
 };
 
-Cubic fitCubic(double f0, double f1, double f2, double f3) {
-  // Samples at x = 0, 1/3, 2/3, 1 (Newton form expanded).
-  Cubic q;
-  q.c[0] = f0;
-  q.c[1] = (-11 * f0 + 18 * f1 - 9 * f2 + 2 * f3) / 2;
-  q.c[2] = 9 * (2 * f0 - 5 * f1 + 4 * f2 - f3) / 2;
-  q.c[3] = 9 * (-f0 + 3 * f1 - 3 * f2 + f3) / 2;
-  return q;
+PathInTexels toTexels(const RaycastSetup& s, dvec3 pWorld, dvec3 dirWorld) {
+  const dvec3 dims(s.volume.dims), boxMin(s.boxMinWorld), boxMax(s.boxMaxWorld);
+  return {(pWorld - boxMin) / (boxMax - boxMin) * dims - 0.5, dirWorld / (boxMax - boxMin) * dims};
 }
 
-// Calls piece(cubic, lengthWorld) for each run of the path inside one texel cell.
-template <class Fn>
-void forEachCell(const RaycastSetup& s, dvec3 pWorld, dvec3 dirWorld, double length, Fn&& piece) {
-  const dvec3 dims(s.volume.dims), boxMin(s.boxMinWorld), boxMax(s.boxMaxWorld);
-  const dvec3 u0 = (pWorld - boxMin) / (boxMax - boxMin) * dims - 0.5;
-  const dvec3 du = dirWorld / (boxMax - boxMin) * dims;
-  double sA = 0;
-  while (sA < length) {
-    // Next plane u = integer crossed after sA, on any axis (a midpoint test avoids sticking).
-    double sB = length;
-    dvec3 uA = u0 + sA * du;
-    for (int a = 0; a < 3; ++a) {
-      if (du[a] > 1e-300) sB = std::min(sB, (std::floor(uA[a]) + 1 - u0[a]) / du[a]);
-      if (du[a] < -1e-300) sB = std::min(sB, (std::ceil(uA[a]) - 1 - u0[a]) / du[a]);
+// The light path's direction and its part inside the box, in double (the twin of
+// LightSpace::lightPath for a point given in double).
+void lightPathExact(const RaycastSetup& s, const LightSpace& ls, dvec3 p, dvec3& dir, double& start,
+                    double& length) {
+  double limit = 1e300;
+  if (ls.directional) {
+    dir = glm::normalize(dvec3(ls.toLightWorld));
+  } else {
+    dvec3 d = dvec3(ls.positionWorld) - p;
+    limit = glm::length(d);
+    dir = d / limit;
+  }
+  double tNear = -1e300, tFar = 1e300;
+  for (int a = 0; a < 3; ++a) {
+    if (std::abs(dir[a]) < 1e-300) {
+      if (p[a] < double(s.boxMinWorld[a]) || p[a] > double(s.boxMaxWorld[a])) tFar = -1;
+      continue;
     }
-    if (!(sB > sA)) sB = std::min(length, sA + 1e-9);
-    auto f = [&](double x) { return fieldAtTexel(s.volume, u0 + (sA + x * (sB - sA)) * du); };
-    if (!piece(fitCubic(f(0.0), f(1.0 / 3), f(2.0 / 3), f(1.0)), sB - sA)) return;
-    sA = sB;
+    double t0 = (double(s.boxMinWorld[a]) - p[a]) / dir[a];
+    double t1 = (double(s.boxMaxWorld[a]) - p[a]) / dir[a];
+    tNear = std::max(tNear, std::min(t0, t1));
+    tFar = std::min(tFar, std::max(t0, t1));
+  }
+  start = length = 0;
+  if (tFar > tNear && tFar > 0) {
+    length = std::min(tFar, limit);
+    start = std::min(std::max(tNear, 0.0), length);
   }
 }
 
-double simpson(const std::function<double(double)>& g, double a, double b, double fa, double fm,
-               double fb, double whole, double tol, int depth) {
-  double m = 0.5 * (a + b), lm = 0.5 * (a + m), rm = 0.5 * (m + b);
-  double flm = g(lm), frm = g(rm);
-  double left = (m - a) / 6 * (fa + 4 * flm + fm), right = (b - m) / 6 * (fm + 4 * frm + fb);
-  double delta = left + right - whole;
-  if (depth <= 0 || std::abs(delta) <= 15 * tol) return left + right + delta / 15;
-  return simpson(g, a, m, fa, flm, fm, left, tol / 2, depth - 1) +
-         simpson(g, m, b, fm, frm, fb, right, tol / 2, depth - 1);
-}
+// Optical depth over one smooth run, accumulated into `tau` with its estimate in `tauError`;
+// `allowed` is the run's optical-depth budget, shared in proportion to v.
+struct DepthIntegrator {
+  const RaycastSetup& s;
+  const ExactSetup& e;
+  const CellRun& run;
+  const RunMap& map;
+  ExactCounters& counters;
+
+  double sigmaDt(double v) const {
+    ++counters.evaluations;
+    const double t = map.t(v);
+    return extinction(alphaAt(s.transfer, run.field(t)), e.referenceStepWorld) * map.dtdv(v);
+  }
+  // Returns K7 over [v0, v1], the estimate |K7 - G3| in `error`.
+  double rule(double v0, double v1, double& error) const {
+    using R = GaussKronrod7;
+    const double h = 0.5 * (v1 - v0), m = 0.5 * (v0 + v1);
+    double k = 0, g = 0;
+    for (int i = 0; i < R::kNodes; ++i) {
+      double f = sigmaDt(m + h * R::node[i]);
+      k += R::kronrod[i] * f;
+      g += R::gauss[i] * f;
+    }
+    error = h * std::abs(k - g);
+    return h * k;
+  }
+  void integrate(double v0, double v1, double allowed, double& tau, double& tauError,
+                 int depth) const {
+    double err, value = rule(v0, v1, err);
+    if (err <= allowed * (v1 - v0) || depth >= kMaxDepth) {
+      tau += value;
+      tauError += err;
+      return;
+    }
+    const double m = 0.5 * (v0 + v1);
+    integrate(v0, m, allowed, tau, tauError, depth + 1);
+    integrate(m, v1, allowed, tau, tauError, depth + 1);
+  }
+};
 
 }  // namespace
 
 double exactOpaqueVisibility(const RaycastSetup& s, const ExactSetup& e, dvec3 pWorld,
                              dvec3 dirWorld, double lengthWorld) {
   bool inside = false, first = true, shadowed = false;
-  forEachCell(s, pWorld, dirWorld, lengthWorld, [&](const Cubic& q, double) {
+  const PathInTexels path = toTexels(s, pWorld, dirWorld);
+  // No empty-space skipping: the test is on intensity, which alpha-0 blocks may still exceed.
+  walkCells(s, path.uO, path.uD, 0.0, lengthWorld, false, [&](const CellRun& run) {
+    const Cubic& q = run.q;
     // Monotone pieces of the cubic, split at its critical points in (0,1).
     double xs[4] = {0, 1, 1, 1};
     int nx = 1;
@@ -103,40 +142,67 @@ double exactOpaqueVisibility(const RaycastSetup& s, const ExactSetup& e, dvec3 p
   return shadowed ? 0.0 : 1.0;
 }
 
-double exactOpticalDepth(const RaycastSetup& s, const ExactSetup& e, dvec3 pWorld, dvec3 dirWorld,
-                         double lengthWorld) {
-  double tau = 0;
-  forEachCell(s, pWorld, dirWorld, lengthWorld, [&](const Cubic& q, double len) {
-    auto sigma = [&](double x) {
-      double a = std::clamp(transferAt(s.transfer, q(x)).a, 0.0, 1.0);
-      // a = 1 is infinite extinction; this cap keeps the sum finite with T below 1e-300.
-      return a >= 1.0 ? 1e300 : -std::log1p(-a) / e.referenceStepWorld;
-    };
-    double f0 = sigma(0), fm = sigma(0.5), f1 = sigma(1);
-    double whole = (f0 + 4 * fm + f1) / 6;
-    // Tolerance in local units: the piece's share of the path's optical-depth budget.
-    tau += len * simpson(sigma, 0, 1, f0, fm, f1, whole, e.toleranceWorld, 40);
-    return tau < 800;  // exp(-800) underflows: nothing more can change T
+Estimate exactTransmittance(const RaycastSetup& s, const ExactSetup& e, dvec3 pWorld,
+                            dvec3 dirWorld, double lengthWorld, double error,
+                            ExactCounters* countersOut) {
+  ExactCounters counters;
+  double tau = 0, tauError = 0;
+  bool opaque = false, stopped = false;
+  // Below this transmittance nothing behind can move T by more than the early stop's share.
+  const double stopBelow = kTruncationShare * error;
+  const double budgetPerWorld = lengthWorld > 0 ? kQuadratureShare * error / lengthWorld : 0.0;
+  const PathInTexels path = toTexels(s, pWorld, dirWorld);
+  walkCells(s, path.uO, path.uD, 0.0, lengthWorld, true, [&](const CellRun& run) {
+    return forEachSmoothRun(run, e.kinks.alpha, [&](double a, double b) {
+      ++counters.runs;
+      const double aA = alphaAt(s.transfer, run.field(a)), aB = alphaAt(s.transfer, run.field(b));
+      const double aMid = alphaAt(s.transfer, run.field(0.5 * (a + b)));
+      counters.evaluations += 3;
+      if (aMid >= 1) {
+        opaque = true;  // alpha is linear in the field here: 1 over the whole run
+        return false;
+      }
+      if (aA == aB && aA == aMid) {
+        tau += extinction(aA, e.referenceStepWorld) * (b - a);  // constant: exact
+      } else {
+        // The run's share of the budget, loosened by 1 / T: an optical-depth error d moves
+        // the final T by at most T_final d <= T_here d.
+        const RunMap map = runMap(a, b, aA, aB);
+        const DepthIntegrator integ{s, e, run, map, counters};
+        integ.integrate(0, 1, budgetPerWorld * (b - a) / std::exp(-tau), tau, tauError, 0);
+      }
+      if (std::exp(-tau) < stopBelow) {
+        stopped = true;
+        return false;
+      }
+      return true;
+    });
   });
-  return tau;
+  if (countersOut) {
+    countersOut->runs += counters.runs;
+    countersOut->evaluations += counters.evaluations;
+  }
+  if (opaque) return {0.0, 0.0};
+  const double T = std::exp(-tau);
+  // |exp(-tau) - exp(-tau_true)| <= T (exp(|tau - tau_true|) - 1); an early stop leaves the
+  // true T in [0, T].
+  return {T, T * std::expm1(tauError) + (stopped ? T : 0.0)};
 }
 
 double exactShadowOpaque(const RaycastSetup& s, const LightSpace& ls, const ExactSetup& e,
                          vec3 pWorld) {
-  vec3 dir;
-  Real start, len;
-  ls.lightPath(s, pWorld, dir, start, len);
-  dvec3 from = dvec3(pWorld) + double(start) * dvec3(dir);
-  return exactOpaqueVisibility(s, e, from, dvec3(dir), double(len) - double(start));
+  dvec3 dir;
+  double start, len;
+  lightPathExact(s, ls, dvec3(pWorld), dir, start, len);
+  return exactOpaqueVisibility(s, e, dvec3(pWorld) + start * dir, dir, len - start);
 }
 
-double exactShadowTransmittance(const RaycastSetup& s, const LightSpace& ls, const ExactSetup& e,
-                                vec3 pWorld) {
-  vec3 dir;
-  Real start, len;
-  ls.lightPath(s, pWorld, dir, start, len);
-  dvec3 from = dvec3(pWorld) + double(start) * dvec3(dir);
-  return std::exp(-exactOpticalDepth(s, e, from, dvec3(dir), double(len) - double(start)));
+Estimate exactShadowTransmittance(const RaycastSetup& s, const LightSpace& ls, const ExactSetup& e,
+                                  dvec3 pWorld, double error, ExactCounters* counters) {
+  dvec3 dir;
+  double start, len;
+  lightPathExact(s, ls, pWorld, dir, start, len);
+  return exactTransmittance(s, e, pWorld + start * dir, dir, len - start, error, counters);
 }
 
 }  // namespace vs

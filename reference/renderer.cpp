@@ -67,6 +67,16 @@ const std::vector<std::string>& frameChannels() {
   return names;
 }
 
+const std::vector<std::string>& exactChannels() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n = frameChannels();
+    n.push_back("exact_error");
+    n.push_back("shadow_error");
+    return n;
+  }();
+  return names;
+}
+
 int Image::channelIndex(const std::string& name) const {
   for (size_t i = 0; i < channels.size(); ++i)
     if (channels[i] == name) return int(i);
@@ -156,7 +166,8 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   const RenderDesc& rd = p.scene.render;
   img.width = rd.width;
   img.height = rd.height;
-  img.channels = frameChannels();
+  const bool exactShadows = usesExactShadows(options.mode);
+  img.channels = exactShadows ? exactChannels() : frameChannels();
   img.pixels.resize(size_t(img.width) * img.height * img.channels.size());
   const Camera camera = makeCamera(p.scene.camera, p.volume.extentWorld(), rd.width, rd.height,
                                    options.azimuthOffsetDeg);
@@ -178,94 +189,148 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   const int tilesX = (rd.width + tile - 1) / tile, tilesY = (rd.height + tile - 1) / tile;
   const size_t tileCount = size_t(tilesX) * tilesY;
   tbb::combinable<RayCounters> counters;
+  struct ErrorSums {
+    double colourMax = 0, colourSum = 0, shadowMax = 0, shadowSum = 0;
+  };
+  tbb::combinable<ErrorSums> errors;
   std::atomic<size_t> tilesDone{0};
   const LightSpace& lightSpace = shadow->lightSpace;
   ExactRaycastSetup exactSetup;
   exactSetup.referenceStepWorld = p.scene.render.referenceStepVoxels * p.volume.minSpacing();
-  exactSetup.toleranceWorld = p.scene.technique.exactTolerance * 100;
+  exactSetup.error = p.scene.render.exactError;
+  exactSetup.kinks = &shadow->exact.kinks;
+  // The shadow factors' requested error: on S, and small enough that the colour's share of it
+  // (dc/dS times the opacity of the samples it shades) stays within the requested error.
+  const double colourPerShadow = colourBounds(setup).perShadow;
+  const double shadowError = exactSetup.error / std::max(1.0, colourPerShadow);
+  auto exactShadowAt = [&](glm::dvec3 q, double err) {
+    return exactShadow(*shadow, setup, q, err);
+  };
 
   auto t0 = std::chrono::steady_clock::now();
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
   stats.threads = arena.max_concurrency();
-  withShadowFunction(*shadow, setup, [&](auto shadowFn) {
-    arena.execute([&] {
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, tileCount, 1), [&](const auto& range) {
-        RayCounters& c = counters.local();
-        for (size_t ti = range.begin(); ti != range.end(); ++ti) {
-          int x0 = int(ti % size_t(tilesX)) * tile, y0 = int(ti / size_t(tilesX)) * tile;
-          int x1 = std::min(x0 + tile, rd.width), y1 = std::min(y0 + tile, rd.height);
-          // The tile's pixels in groups of kRayGroup rays marched side by side.
-          const int tw = x1 - x0, count = tw * (y1 - y0);
-          for (int first = 0; first < count; first += kRayGroup) {
-            vec3 o[kRayGroup], d[kRayGroup];
-            PixelResult r[kRayGroup];
-            const int group = std::min(kRayGroup, count - first);
-            for (int k = 0; k < kRayGroup; ++k) {
-              int q = first + std::min(k, group - 1);  // a short group repeats its last ray
-              camera.generateRay(x0 + q % tw, y0 + q / tw, o[k], d[k]);
-            }
-            // Step 1: meshes end rays and show through the volume in front of them.
-            MeshShade mesh[kRayGroup];
-            RayStop stops[kRayGroup];
-            if (p.meshes)
-              for (int k = 0; k < kRayGroup; ++k) {
-                mesh[k] = shadeMesh(*p.meshes, setup, o[k], d[k], shadowFn);
-                stops[k] = mesh[k].stop;
-              }
-            // Step 2: the volume in front of them.
-            RayCounters groupCounters;
-            if (options.mode == ShadowMode::Exact) {
-              // The continuous integral, ray by ray, with the technique's exact shadow.
-              auto S = [&](vec3 q) { return double(shadowFn(q, nullptr)); };
-              for (int k = 0; k < group; ++k) {
-                r[k] = castRayExact(setup, exactSetup, o[k], d[k], S, stops[k]);
-                if (r[k].depth >= 0) {
-                  r[k].firstWorld = o[k] + r[k].depth * d[k];
-                  r[k].shadowFirst = shadowFn(r[k].firstWorld, nullptr);
+  withShadowFunction(
+      *shadow, setup,
+      [&](auto shadowFn) {
+        arena.execute([&] {
+          tbb::parallel_for(tbb::blocked_range<size_t>(0, tileCount, 1), [&](const auto& range) {
+            RayCounters& c = counters.local();
+            for (size_t ti = range.begin(); ti != range.end(); ++ti) {
+              int x0 = int(ti % size_t(tilesX)) * tile, y0 = int(ti / size_t(tilesX)) * tile;
+              int x1 = std::min(x0 + tile, rd.width), y1 = std::min(y0 + tile, rd.height);
+              // The tile's pixels in groups of kRayGroup rays marched side by side.
+              const int tw = x1 - x0, count = tw * (y1 - y0);
+              for (int first = 0; first < count; first += kRayGroup) {
+                vec3 o[kRayGroup], d[kRayGroup];
+                PixelResult r[kRayGroup];
+                const int group = std::min(kRayGroup, count - first);
+                for (int k = 0; k < kRayGroup; ++k) {
+                  int q = first + std::min(k, group - 1);  // a short group repeats its last ray
+                  camera.generateRay(x0 + q % tw, y0 + q / tw, o[k], d[k]);
                 }
-                c.evaluated += uint64_t(r[k].samples);
+                // Step 1: meshes end rays and show through the volume in front of them.
+                MeshShade mesh[kRayGroup];
+                RayStop stops[kRayGroup];
+                double meshShadowError[kRayGroup] = {};
+                if (p.meshes)
+                  for (int k = 0; k < kRayGroup; ++k) {
+                    mesh[k] = shadeMesh(*p.meshes, setup, o[k], d[k], shadowFn);
+                    stops[k] = mesh[k].stop;
+                    if (exactShadows && stops[k].behind)
+                      meshShadowError[k] =
+                          exactShadowAt(glm::dvec3(mesh[k].pWorld), shadowError).error;
+                  }
+                // Step 2: the volume in front of them.
+                RayCounters groupCounters;
+                double colourError[kRayGroup] = {}, firstShadowError[kRayGroup] = {};
+                if (options.mode == ShadowMode::Exact) {
+                  // The continuous integral, ray by ray, with the technique's exact shadow.
+                  for (int k = 0; k < group; ++k) {
+                    ExactPixel e =
+                        castRayExact(setup, exactSetup, o[k], d[k], exactShadowAt, stops[k]);
+                    r[k] = e.result;
+                    colourError[k] = e.error;
+                    c.evaluated += uint64_t(r[k].samples);
+                  }
+                } else if (options.mode == ShadowMode::ExactShadows) {
+                  // The discrete march ray by ray, each keeping the largest error of its shadow
+                  // factors: the colour's error is at most that times dc/dS times the opacity.
+                  for (int k = 0; k < group; ++k) {
+                    double worst = 0;
+                    auto S = [&](vec3 q, int*) {
+                      Estimate e = exactShadowAt(glm::dvec3(q), shadowError);
+                      worst = std::max(worst, e.error);
+                      return Real(e.value);
+                    };
+                    r[k] = castRay(setup, o[k], d[k], c, S, stops[k]);
+                    colourError[k] = worst * colourPerShadow * double(r[k].opacity);
+                  }
+                } else if (group == kRayGroup) {
+                  castRays<kRayGroup>(setup, o, d, r, groupCounters, shadowFn, stops);
+                  c.evaluated += groupCounters.evaluated;
+                  c.skipped += groupCounters.skipped;
+                  c.shaded += groupCounters.shaded;
+                } else {
+                  // A short group: cast its rays alone.
+                  for (int k = 0; k < group; ++k)
+                    r[k] = castRay(setup, o[k], d[k], c, shadowFn, stops[k]);
+                }
+                for (int k = 0; k < group; ++k) {
+                  if (exactShadows && r[k].depth >= 0) {
+                    // The first sample's exact S with its own estimate (the shadow channel); the
+                    // discrete march has already placed the sample.
+                    if (options.mode == ShadowMode::Exact)
+                      r[k].firstWorld = o[k] + r[k].depth * d[k];
+                    Estimate e = exactShadowAt(glm::dvec3(r[k].firstWorld), shadowError);
+                    r[k].shadowFirst = Real(e.value);
+                    firstShadowError[k] = e.error;
+                  }
+                  // The mesh behind the volume: its shadow's error seen through what is left.
+                  colourError[k] +=
+                      (1 - double(r[k].opacity)) * colourPerShadow * meshShadowError[k];
+                  // A mesh seen through empty space is the pixel's first contributing sample.
+                  if (r[k].depth < 0 && stops[k].behind) {
+                    r[k].depth = stops[k].tStopWorld;
+                    r[k].shadowFirst = mesh[k].shadow;
+                    r[k].layersFirst = Real(mesh[k].layers);
+                    r[k].firstWorld = mesh[k].pWorld;
+                    firstShadowError[k] = meshShadowError[k];
+                  }
+                  if (stops[k].behind) ++c.meshHits;
+                  r[k].meshTriangle = Real(mesh[k].triangle);
+                  int q = first + k;
+                  float* px = &img.at(x0 + q % tw, y0 + q / tw, 0);
+                  px[0] = float(r[k].rgba.r);
+                  px[1] = float(r[k].rgba.g);
+                  px[2] = float(r[k].rgba.b);
+                  px[3] = float(r[k].rgba.a);
+                  px[4] = float(r[k].depth);
+                  px[5] = float(r[k].samples);
+                  px[6] = float(r[k].opacity);
+                  px[7] = float(r[k].shadowFirst);
+                  px[8] =
+                      r[k].depth >= 0 ? float(lightSpace.lightDistance(r[k].firstWorld)) : -1.0f;
+                  px[9] = float(r[k].layersFirst);
+                  px[10] = float(r[k].meshTriangle);
+                  if (exactShadows) {
+                    px[11] = float(colourError[k]);
+                    px[12] = float(firstShadowError[k]);
+                    ErrorSums& es = errors.local();
+                    es.colourMax = std::max(es.colourMax, colourError[k]);
+                    es.colourSum += colourError[k];
+                    es.shadowMax = std::max(es.shadowMax, firstShadowError[k]);
+                    es.shadowSum += firstShadowError[k];
+                  }
+                }
               }
-            } else if (group == kRayGroup) {
-              castRays<kRayGroup>(setup, o, d, r, groupCounters, shadowFn, stops);
-              c.evaluated += groupCounters.evaluated;
-              c.skipped += groupCounters.skipped;
-              c.shaded += groupCounters.shaded;
-            } else {
-              // A short group: cast its rays alone.
-              for (int k = 0; k < group; ++k)
-                r[k] = castRay(setup, o[k], d[k], c, shadowFn, stops[k]);
+              size_t done = ++tilesDone;
+              if (options.progress) options.progress(done, tileCount);
             }
-            for (int k = 0; k < group; ++k) {
-              // A mesh seen through empty space is the pixel's first contributing sample.
-              if (r[k].depth < 0 && stops[k].behind) {
-                r[k].depth = stops[k].tStopWorld;
-                r[k].shadowFirst = mesh[k].shadow;
-                r[k].layersFirst = Real(mesh[k].layers);
-                r[k].firstWorld = mesh[k].pWorld;
-              }
-              if (stops[k].behind) ++c.meshHits;
-              r[k].meshTriangle = Real(mesh[k].triangle);
-              int q = first + k;
-              float* px = &img.at(x0 + q % tw, y0 + q / tw, 0);
-              px[0] = float(r[k].rgba.r);
-              px[1] = float(r[k].rgba.g);
-              px[2] = float(r[k].rgba.b);
-              px[3] = float(r[k].rgba.a);
-              px[4] = float(r[k].depth);
-              px[5] = float(r[k].samples);
-              px[6] = float(r[k].opacity);
-              px[7] = float(r[k].shadowFirst);
-              px[8] = r[k].depth >= 0 ? float(lightSpace.lightDistance(r[k].firstWorld)) : -1.0f;
-              px[9] = float(r[k].layersFirst);
-              px[10] = float(r[k].meshTriangle);
-            }
-          }
-          size_t done = ++tilesDone;
-          if (options.progress) options.progress(done, tileCount);
-        }
-      });
-    });
-  });
+          });
+        });
+      },
+      shadowError);
   stats.renderMs = msSince(t0);
   stats.rays = uint64_t(rd.width) * uint64_t(rd.height);
   RayCounters total;
@@ -279,6 +344,19 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   stats.samplesEvaluated = total.evaluated;
   stats.samplesSkipped = total.skipped;
   stats.samplesShaded = total.shaded;
+  // Sums over pixels in any order: the mean may differ in its last bits between thread
+  // counts; the images never do.
+  ErrorSums e;
+  errors.combine_each([&](const ErrorSums& x) {
+    e.colourMax = std::max(e.colourMax, x.colourMax);
+    e.colourSum += x.colourSum;
+    e.shadowMax = std::max(e.shadowMax, x.shadowMax);
+    e.shadowSum += x.shadowSum;
+  });
+  stats.exactErrorMax = e.colourMax;
+  stats.exactErrorMean = stats.rays ? e.colourSum / double(stats.rays) : 0.0;
+  stats.shadowErrorMax = e.shadowMax;
+  stats.shadowErrorMean = stats.rays ? e.shadowSum / double(stats.rays) : 0.0;
 }
 
 }  // namespace vs

@@ -51,6 +51,9 @@ struct Image {
 
 // The channels of a rendered frame, in order (the CPU and the GPU path write the same).
 const std::vector<std::string>& frameChannels();
+// The exact modes' channels: frameChannels() and then `exact_error` (the estimated absolute
+// error of each colour channel and of A) and `shadow_error` (that of the shadow channel).
+const std::vector<std::string>& exactChannels();
 
 struct RenderStats {
   double renderMs = 0;
@@ -63,6 +66,8 @@ struct RenderStats {
   bool shadowBuilt = false;       // the technique's data was built (not reused) for this frame
   double shadowBuildMs = 0;       // time building it (0 when reused)
   std::string shadowBuiltWhat;    // "shadow map", "deep shadow map + shadow volume", ...
+  // Exact modes: the a-posteriori error estimates over the pixels (max and mean).
+  double exactErrorMax = 0, exactErrorMean = 0, shadowErrorMax = 0, shadowErrorMean = 0;
   // Fetched samples per second (what the CPU actually evaluated).
   double samplesPerSecond() const {
     return renderMs > 0 ? double(samplesEvaluated) / (renderMs * 1e-3) : 0.0;

@@ -279,6 +279,7 @@ RenderDesc parseRender(Reader r) {
   d.stepVoxels = r.number("step", d.stepVoxels, 1e-3, 100);
   d.referenceStepVoxels = r.number("reference_step", d.referenceStepVoxels, 1e-3, 100);
   d.terminationOpacity = r.number("termination_opacity", d.terminationOpacity, 0, 1, true);
+  d.exactError = r.number("exact_error", d.exactError, kMinExactError, kMaxExactError);
   d.background = r.vector<4>("background", d.background, 0, 1);
   d.emptySpaceSkipping = r.boolean("empty_space_skipping", d.emptySpaceSkipping);
   d.tileSize = r.integer("tile_size", d.tileSize, 1, 1024);
@@ -318,20 +319,17 @@ MeshDesc parseMesh(Reader r) {
 const std::map<std::string, std::vector<std::string>>& techniqueKeys() {
   static const std::map<std::string, std::vector<std::string>> keys = {
       {"none", {}},
-      {"rays-opaque", {"tau", "feeler_step", "offset", "resolution", "exact_tolerance"}},
-      {"rays", {"feeler_step", "offset", "resolution", "exact_tolerance"}},
+      {"rays-opaque", {"tau", "feeler_step", "offset", "resolution"}},
+      {"rays", {"feeler_step", "offset", "resolution"}},
       {"rays-opaque-cached",
-       {"tau", "feeler_step", "offset", "resolution", "shadow_volume_resolution",
-        "exact_tolerance"}},
-      {"rays-cached",
-       {"feeler_step", "offset", "resolution", "shadow_volume_resolution", "exact_tolerance"}},
-      {"shadow-map", {"tau", "feeler_step", "bias", "pcf", "resolution", "exact_tolerance"}},
+       {"tau", "feeler_step", "offset", "resolution", "shadow_volume_resolution"}},
+      {"rays-cached", {"feeler_step", "offset", "resolution", "shadow_volume_resolution"}},
+      {"shadow-map", {"tau", "feeler_step", "bias", "pcf", "resolution"}},
       {"deep-shadow-map",
-       {"tau", "feeler_step", "bias", "epsilon", "layers", "max_segment_samples", "resolution",
-        "exact_tolerance"}},
+       {"tau", "feeler_step", "bias", "epsilon", "layers", "max_segment_samples", "resolution"}},
       {"deep-shadow-map-cached",
        {"tau", "feeler_step", "bias", "epsilon", "layers", "max_segment_samples", "resolution",
-        "shadow_volume_resolution", "exact_tolerance"}},
+        "shadow_volume_resolution"}},
   };
   return keys;
 }
@@ -357,7 +355,6 @@ TechniqueDesc parseTechnique(Reader r) {
       if ((*v)[a] != std::floor((*v)[a])) r.fail("shadow_volume_resolution", "expected integers");
     t.shadowVolumeResolution = glm::ivec3(*v);
   }
-  t.exactTolerance = r.number("exact_tolerance", t.exactTolerance, 1e-15, 1e-2);
   r.finish();
   return t;
 }
@@ -557,6 +554,7 @@ json sceneToJson(const Scene& s) {
                  {"step", s.render.stepVoxels},
                  {"reference_step", s.render.referenceStepVoxels},
                  {"termination_opacity", s.render.terminationOpacity},
+                 {"exact_error", s.render.exactError},
                  {"background", toJson(s.render.background)},
                  {"empty_space_skipping", s.render.emptySpaceSkipping},
                  {"tile_size", s.render.tileSize}};
@@ -586,8 +584,7 @@ json sceneToJson(const Scene& s) {
                      td.shadowVolumeResolution
                          ? json::array({td.shadowVolumeResolution->x, td.shadowVolumeResolution->y,
                                         td.shadowVolumeResolution->z})
-                         : json("volume dims")},
-                    {"exact_tolerance", td.exactTolerance}};
+                         : json("volume dims")}};
   for (const auto& k : techniqueKeys().at(td.name)) t[k] = all[k];
   j["technique"] = t;
   return j;

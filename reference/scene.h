@@ -48,11 +48,17 @@ struct ShadingDesc {
   double ambient = 0.25, diffuse = 0.75, specular = 0.35, shininess = 32.0;
 };
 
+// Range of render.exact_error: below 1e-12 double rounding of the integrals (about 1e-15 per
+// operation over millions of them) approaches it; above 0.1 it is no reference.
+constexpr double kMinExactError = 1e-12, kMaxExactError = 0.1;
+
 struct RenderDesc {
   int width = 512, height = 512;
   double stepVoxels = 0.5;           // primary-ray step, in units of the smallest voxel spacing
   double referenceStepVoxels = 1.0;  // step the transfer function's alpha is defined for
   double terminationOpacity = 0.99;  // early ray termination; 1 turns it off
+  // Exact modes: requested absolute error on S and on each colour channel.
+  double exactError = 1e-5;
   glm::dvec4 background{0.0, 0.0, 0.0, 1.0};  // premultiplied-over background, RGBA
   bool emptySpaceSkipping = true;             // skip blocks whose transfer-function alpha is 0
   int tileSize = 16;                          // pixels per tile side for the thread scheduler
@@ -83,7 +89,6 @@ struct TechniqueDesc {
   int layers = 8;               // `layers`: deep shadow map layers
   int maxSegmentSamples = 255;  // `max_segment_samples`: longest deep shadow map segment
   std::optional<glm::ivec3> shadowVolumeResolution;  // `shadow_volume_resolution`: default dims
-  double exactTolerance = 1e-9;  // `exact_tolerance`: optical depth per world unit (exact mode)
 };
 
 struct Scene {

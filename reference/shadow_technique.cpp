@@ -19,6 +19,25 @@ Technique parseTechniqueName(const std::string& n) {
   throw InputError("", "technique.name", "unknown technique '" + n + "'");
 }
 
+ShadowMode parseShadowMode(const std::string& n) {
+  if (n == "discrete") return ShadowMode::Discrete;
+  if (n == "exact-shadows") return ShadowMode::ExactShadows;
+  if (n == "exact") return ShadowMode::Exact;
+  throw InputError("<command line>", "--mode", "unknown mode '" + n + "'");
+}
+
+const char* shadowModeName(ShadowMode mode) {
+  switch (mode) {
+    case ShadowMode::Discrete:
+      return "discrete";
+    case ShadowMode::ExactShadows:
+      return "exact-shadows";
+    case ShadowMode::Exact:
+      break;
+  }
+  return "exact";
+}
+
 bool isCached(Technique t) {
   return t == Technique::RaysOpaqueCached || t == Technique::RaysCached ||
          t == Technique::DeepShadowMapCached;
@@ -31,7 +50,7 @@ bool usesMap(Technique t) {
 
 std::string shadowCacheKey(const Scene& scene, ShadowMode mode) {
   nlohmann::json all = sceneToJson(scene);
-  nlohmann::json key = {{"mode", mode == ShadowMode::Exact ? "exact" : "discrete"},
+  nlohmann::json key = {{"mode", shadowModeName(mode)},
                         {"volume", all["volume"]},
                         {"transfer_function", all["transfer_function"]},
                         {"light", all["light"]},
@@ -91,13 +110,13 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
   st->feeler.tau = Real(td.tau);
   st->exact.tau = td.tau;
   st->exact.referenceStepWorld = p.scene.render.referenceStepVoxels * voxel;
-  st->exact.toleranceWorld = td.exactTolerance;
+  st->exact.kinks = findTransferKinks(s.transfer);
   st->deep.epsilon = Real(td.epsilon);
   st->deep.layers = td.layers;
   st->deep.maxSegmentSamples = td.maxSegmentSamples;
   st->pcf = td.pcf;
   st->biasWorld = Real(td.biasVoxels * voxel);
-  if (mode == ShadowMode::Exact || st->technique == Technique::None) return st;
+  if (usesExactShadows(mode) || st->technique == Technique::None) return st;
 
   const ivec3 mapRes(td.mapResolution, td.mapResolution, 1);
   if (st->meshes) {

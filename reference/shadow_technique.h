@@ -31,7 +31,14 @@ Technique parseTechniqueName(const std::string& name);
 bool isCached(Technique t);  // keeps a shadow volume
 bool usesMap(Technique t);   // keeps a shadow map or deep shadow map
 
-enum class ShadowMode { Discrete, Exact };
+// Discrete: what a shader runs. ExactShadows: the discrete primary march with each technique's
+// exact shadow factor at every sample (isolates the shadow approximation's error). Exact: the
+// continuous primary integral with the exact shadow factor.
+enum class ShadowMode { Discrete, ExactShadows, Exact };
+ShadowMode parseShadowMode(const std::string& name);  // "discrete", "exact-shadows", "exact"
+const char* shadowModeName(ShadowMode mode);
+// The shadow factor is the technique's exact one (no maps, no caches).
+inline bool usesExactShadows(ShadowMode mode) { return mode != ShadowMode::Discrete; }
 
 // Everything a technique precomputes for a frame.
 struct ShadowState {
@@ -87,27 +94,40 @@ VS_INLINE bool insideBox(const RaycastSetup& s, vec3 pWorld) {
 Real uncachedShadow(const ShadowState& st, const RaycastSetup& s, vec3 pWorld,
                     int* layers = nullptr);
 
+// Exact modes: the technique's exact shadow factor at a point with its error estimate, to
+// absolute error `error` (the continuous quantity each technique approximates: no maps, no
+// caches; meshes by an occlusion ray).
+inline Estimate exactShadow(const ShadowState& st, const RaycastSetup& s, glm::dvec3 pWorld,
+                            double error) {
+  switch (st.technique) {
+    case Technique::None:
+      return {1.0, 0.0};
+    case Technique::RaysOpaque:
+    case Technique::RaysOpaqueCached:
+    case Technique::ShadowMap:
+      // A 0/1 outcome found exactly: no error beyond the crossing's rounding.
+      return {exactShadowOpaque(s, st.lightSpace, st.exact, vec3(pWorld)) *
+                  double(meshShadowExact(st, vec3(pWorld))),
+              0.0};
+    default:
+      break;
+  }
+  const double mesh = double(meshShadowExact(st, vec3(pWorld)));
+  if (mesh == 0) return {0.0, 0.0};
+  return exactShadowTransmittance(s, st.lightSpace, st.exact, pWorld, error);
+}
+
 // Calls body(shadowFn) with the technique's callable, shadowFn(pWorld, int* layers) -> S, so
-// the march loop is compiled once per technique with the lookup inlined.
+// the march loop is compiled once per technique with the lookup inlined. In the exact modes
+// the callable is the exact shadow to absolute error `exactError`.
 template <class Body>
-void withShadowFunction(const ShadowState& st, const RaycastSetup& s, Body&& body) {
-  if (st.mode == ShadowMode::Exact) {
-    // The continuous quantity each technique approximates; caches and maps do not exist here.
-    switch (st.technique) {
-      case Technique::None:
-        return body([](vec3, int*) { return Real(1); });
-      case Technique::RaysOpaque:
-      case Technique::RaysOpaqueCached:
-      case Technique::ShadowMap:
-        return body([&](vec3 p, int*) {
-          return Real(exactShadowOpaque(s, st.lightSpace, st.exact, p)) * meshShadowExact(st, p);
-        });
-      default:
-        return body([&](vec3 p, int*) {
-          return Real(exactShadowTransmittance(s, st.lightSpace, st.exact, p)) *
-                 meshShadowExact(st, p);
-        });
-    }
+void withShadowFunction(const ShadowState& st, const RaycastSetup& s, Body&& body,
+                        double exactError = kDefaultExactError) {
+  if (usesExactShadows(st.mode)) {
+    if (st.technique == Technique::None) return body([](vec3, int*) { return Real(1); });
+    return body([&st, &s, exactError](vec3 p, int*) {
+      return Real(exactShadow(st, s, glm::dvec3(p), exactError).value);
+    });
   }
   const Real offset = st.feeler.offsetWorld;
   switch (st.technique) {

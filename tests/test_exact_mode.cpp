@@ -1,5 +1,11 @@
-// Exact mode: the continuous primary-ray integral against the closed form, and the discrete
-// march converging to it as the step shrinks.
+// Exact mode: the continuous primary-ray integral and the exact shadows against closed forms,
+// their error estimates bounding the true error, the cost on stiff media, and the discrete
+// march converging to the exact integral as the step shrinks.
+#include <memory>
+
+#include "exact_raycast.h"
+#include "exact_walk.h"
+#include "light_space.h"
 #include "test_util.h"
 
 namespace vs::test {
@@ -13,15 +19,207 @@ Image renderMode(const Scene& scene, const RawGrid& grid, ShadowMode mode) {
   return renderFrame(p, opt, st);
 }
 
+// The channels every mode writes (the exact modes add their error estimates after them).
+Image frameChannelsOf(const Image& img) {
+  Image out = img;
+  out.channels = frameChannels();
+  out.pixels.clear();
+  for (size_t i = 0; i < img.pixels.size(); i += img.channels.size())
+    out.pixels.insert(out.pixels.end(), img.pixels.begin() + long(i),
+                      img.pixels.begin() + long(i + out.channels.size()));
+  return out;
+}
+
+// The float image's rounding of a value in [0, 1] (2^-23 is above half an ulp of 1).
+constexpr double kFloatRounding = 1.2e-7;
+// The requested error of these tests (the default).
+constexpr double kRequested = kDefaultExactError;
+// The table holds float: the closed forms take the alpha it stores (1 - 1e-9 is 1 there).
+double stored(double a) { return double(float(a)); }
+
 TEST(ExactMode, HomogeneousSlabGivesTheContinuousAbsorptionLaw) {
-  // 16 voxels of alpha a per reference step: opacity 1 - (1 - a)^16, continuously.
+  // 16 voxels of alpha a per reference step: opacity 1 - (1 - a)^16, continuously; white
+  // emission, so C = opacity. The estimate bounds the error and meets the request.
   RawGrid g = makeGrid({16, 16, 16}, [](int, int, int) { return 0.5f; });
-  for (double a : {0.01, 0.1, 0.4}) {
+  for (double a : {0.01, 0.1, 0.4, 0.9, 0.999999, 1 - 1e-9, 1.0}) {
     Image img = renderMode(headOnScene(a), g, ShadowMode::Exact);
-    const double expected = 1 - std::pow(1 - a, 16);
-    EXPECT_NEAR(img.at(4, 4, img.channelIndex("opacity")), expected, 1e-6) << a;
-    EXPECT_NEAR(img.at(4, 4, 0), expected, 1e-6) << a;  // white emission: C = opacity
+    const double expected = 1 - std::pow(1 - stored(a), 16);
+    const double err = img.at(4, 4, img.channelIndex("exact_error"));
+    EXPECT_LE(err, kRequested) << a;
+    EXPECT_NEAR(img.at(4, 4, img.channelIndex("opacity")), expected, err + kFloatRounding) << a;
+    EXPECT_NEAR(img.at(4, 4, 0), expected, err + kFloatRounding) << a;
   }
+}
+
+// A 16^3 homogeneous slab seen head-on from +z, shaded, lit from behind (-z) with `rays`: a point
+// at depth s has S = exp(-sigma (16 - s)) and no gradient (n.L = 1, no highlight), so
+//   C = ambient (1 - e^{-16 sigma}) + diffuse 16 sigma e^{-16 sigma}.
+TEST(ExactMode, ShadowedSlabGivesItsClosedFormAndTheEstimateBoundsTheError) {
+  RawGrid g = makeGrid({16, 16, 16}, [](int, int, int) { return 0.5f; });
+  for (double a : {0.02, 0.1, 0.3}) {
+    Scene s = headOnScene(a);
+    s.shading.enabled = true;
+    s.technique.name = "rays";
+    s.light.direction = glm::dvec3(0, 0, -1);
+    const double sigma = -std::log1p(-stored(a)), T = std::exp(-16 * sigma);
+    const double expected = s.shading.ambient * (1 - T) + s.shading.diffuse * 16 * sigma * T;
+    Image exact = renderMode(s, g, ShadowMode::Exact);
+    const double err = exact.at(4, 4, exact.channelIndex("exact_error"));
+    EXPECT_LE(err, kRequested) << a;
+    EXPECT_NEAR(exact.at(4, 4, 0), expected, err + kFloatRounding) << a;
+    // The check can fail: the discrete march at half a voxel is off by far more.
+    s.render.stepVoxels = 0.5;
+    Image discrete = renderMode(s, g, ShadowMode::ExactShadows);
+    EXPECT_GT(std::abs(discrete.at(4, 4, 0) - expected), 10 * kRequested) << a;
+  }
+}
+
+// A ray along +x through a 32 x 4 x 4 volume (spacing 1, box x in [-16, 16]; texel i at
+// x = i - 15.5), from x0 to x1, with the exact transmittance to `error`.
+struct XPath {
+  PreparedScene p;
+  RaycastSetup s;
+  ExactSetup e;
+};
+std::unique_ptr<XPath> xPath(const std::function<float(int)>& field, std::vector<TransferKey> keys,
+                             int tableSize, ivec3 dims = {32, 4, 4}) {
+  Scene sc;
+  sc.transfer.keys = std::move(keys);
+  sc.transfer.tableSize = tableSize;
+  sc.volume.window = glm::dvec2(0, 1);
+  auto x = std::make_unique<XPath>();
+  x->p = prepareScene(sc, makeGrid(dims, [&](int i, int, int) { return field(i); }));
+  x->s = makeRaycastSetup(x->p);
+  x->e.kinks = findTransferKinks(x->s.transfer);
+  return x;
+}
+Estimate along(const XPath& x, glm::dvec3 from, glm::dvec3 dir, double length, double error,
+               ExactCounters* counters = nullptr) {
+  return exactTransmittance(x.s, x.e, from, dir, length, error, counters);
+}
+
+// G(y) = (1 - y) ln(1 - y) + y: the integral of -ln(1 - y') dy' from 0 to y.
+double G(double y) { return y < 1 ? (1 - y) * std::log1p(-y) + y : 1.0; }
+
+// A step in the field between texels 15 and 16 (0 | 1) under a 2-entry table with alpha 0 at
+// intensity 0.25 and a at 0.75: along x, alpha is 0 up to u = 15.25, rises linearly to a at
+// 15.75 and stays there; the 0.5 crossing lies on the voxel boundary u = 15.5. From x = -10 to
+// x = 1 (u = 16.5): tau = 0.5 G(a) / a + 0.75 (-ln(1 - a)).
+std::unique_ptr<XPath> stepPath(double a) {
+  return xPath(
+      [](int i) { return i < 16 ? 0.0f : 1.0f; },
+      {{0.0, {1, 1, 1, 0}}, {0.25, {1, 1, 1, 0}}, {0.75, {1, 1, 1, a}}, {1.0, {1, 1, 1, a}}}, 2);
+}
+double stepPathTransmittance(double a) {
+  a = stored(a);
+  if (a >= 1) return 0.0;
+  return std::exp(-(0.5 * G(a) / a + 0.75 * -std::log1p(-a)));
+}
+
+TEST(ExactTransmittance, StepAtAVoxelBoundaryGivesTheClosedFormWithinTheEstimate) {
+  for (double a : {0.3, 0.9, 0.999, 1.0}) {
+    auto x = stepPath(a);
+    for (double error : {1e-4, 1e-6, 1e-9}) {
+      Estimate T = along(*x, {-10, 0.2, 0.1}, {1, 0, 0}, 11, error);
+      EXPECT_LE(T.error, error) << a;
+      EXPECT_NEAR(T.value, stepPathTransmittance(a), T.error + 1e-15) << a << " " << error;
+    }
+  }
+}
+
+// Alpha = amax * intensity (a 256-entry table of a linear ramp is linear between its first
+// and last entry centres) on the field (i + 0.5) / 32: along a path whose x runs from xa to xb
+// with direction cosine c, tau = 32 / (amax c) [G(amax f(xb)) - G(amax f(xa))], f = (x + 16) / 32.
+TEST(ExactTransmittance, LinearRampGivesTheClosedFormWithinTheEstimate) {
+  for (double amax : {0.5, 0.9, 0.99}) {
+    auto x = xPath([](int i) { return float((i + 0.5) / 32); },
+                   {{0.0, {1, 1, 1, 0}}, {1.0, {1, 1, 1, amax}}}, 256, {32, 32, 4});
+    for (glm::dvec3 dir : {glm::dvec3(1, 0, 0), glm::dvec3(0.8, 0.6, 0)}) {
+      const double length = 28 / dir.x * 0.95, xa = -14, xb = xa + length * dir.x;
+      auto f = [](double xw) { return (xw + 16) / 32; };
+      const double am = stored(amax);
+      const double tau = 32 / (am * dir.x) * (G(am * f(xb)) - G(am * f(xa)));
+      Estimate T = along(*x, {xa, -12 * dir.y, 0.3}, dir, length, kRequested);
+      EXPECT_LE(T.error, kRequested) << amax;
+      EXPECT_NEAR(T.value, std::exp(-tau), T.error + 1e-15) << amax << " dir.y " << dir.y;
+    }
+  }
+}
+
+// The check above catches an integrator that claims the same estimate with a lower order: one
+// G3 rule per smooth run (no bisection) is off by more than the estimate on the steep ramp.
+TEST(ExactTransmittance, ALowerOrderRuleWithTheSameEstimateIsCaught) {
+  const double a = 0.999;
+  auto x = stepPath(a);
+  Estimate right = along(*x, {-10, 0.2, 0.1}, {1, 0, 0}, 11, 1e-6);
+  const XPath& xp = *x;
+  const glm::dvec3 dims(xp.s.volume.dims), boxMin(xp.s.boxMinWorld), boxMax(xp.s.boxMaxWorld);
+  const glm::dvec3 uO = (glm::dvec3(-10, 0.2, 0.1) - boxMin) / (boxMax - boxMin) * dims - 0.5;
+  const glm::dvec3 uD = glm::dvec3(1, 0, 0) / (boxMax - boxMin) * dims;
+  double tau = 0;
+  walkCells(xp.s, uO, uD, 0.0, 11.0, true, [&](const CellRun& run) {
+    return forEachSmoothRun(run, xp.e.kinks.alpha, [&](double ta, double tb) {
+      const double h = 0.5 * (tb - ta), m = 0.5 * (ta + tb);
+      for (int i = 0; i < GaussKronrod7::kNodes; ++i)
+        tau += h * GaussKronrod7::gauss[i] *
+               extinction(alphaAt(xp.s.transfer, run.field(m + h * GaussKronrod7::node[i])), 1.0);
+      return true;
+    });
+  });
+  const double truth = stepPathTransmittance(a);
+  EXPECT_NEAR(right.value, truth, right.error + 1e-15);
+  EXPECT_GT(std::abs(std::exp(-tau) - truth), right.error + 1e-15) << "the wrong rule passes";
+}
+
+// Cost on stiff media: as alpha -> 1 the work stays within a few times alpha = 0.5's, for a
+// light path (the step of the test above: ramp and plateau) and for a primary ray (the shaded,
+// shadowed slab), and the error stays within the estimate.
+constexpr double kFewTimes = 4;
+
+TEST(ExactStiffness, LightPathCostIsBoundedAsAlphaGoesToOne) {
+  uint64_t mild = 0;
+  for (double a : {0.5, 0.9, 0.99, 0.999999, 1 - 1e-9, 1.0}) {
+    auto x = stepPath(a);
+    ExactCounters c;
+    Estimate T = along(*x, {-10, 0.2, 0.1}, {1, 0, 0}, 11, kRequested, &c);
+    if (a == 0.5) mild = c.evaluations;
+    EXPECT_LE(double(c.evaluations), kFewTimes * double(mild)) << a;
+    EXPECT_NEAR(T.value, stepPathTransmittance(a), T.error + 1e-15) << a;
+    EXPECT_LE(T.error, kRequested) << a;
+  }
+  EXPECT_GT(mild, 0u);
+}
+
+TEST(ExactStiffness, PrimaryRayCostIsBoundedAsAlphaGoesToOne) {
+  RawGrid g = makeGrid({16, 16, 16}, [](int, int, int) { return 0.5f; });
+  uint64_t mild = 0;
+  for (double a : {0.5, 0.9, 0.99, 0.999999, 1 - 1e-9, 1.0}) {
+    Scene sc = headOnScene(a);
+    sc.shading.enabled = true;
+    sc.light.direction = glm::dvec3(0, 0, -1);
+    PreparedScene p = prepareScene(sc, g);
+    RaycastSetup s = makeRaycastSetup(p);
+    LightSpace ls = makeLightSpace(s.light, s.boxMinWorld, s.boxMaxWorld, false);
+    ExactSetup e;
+    e.kinks = findTransferKinks(s.transfer);
+    ExactRaycastSetup re;
+    re.kinks = &e.kinks;
+    ExactCounters c;
+    auto shadow = [&](glm::dvec3 q, double err) {
+      return exactShadowTransmittance(s, ls, e, q, err, &c);
+    };
+    ExactPixel px = castRayExact(s, re, vec3(0.3, 0.2, 1000), vec3(0, 0, -1), shadow, {}, &c);
+    if (a == 0.5) mild = c.evaluations;
+    EXPECT_LE(double(c.evaluations), kFewTimes * double(mild)) << a;
+    const double as = stored(a);
+    const double sigma = as < 1 ? -std::log1p(-as) : INFINITY;
+    const double T = as < 1 ? std::exp(-16 * sigma) : 0.0;
+    const double expected =
+        sc.shading.ambient * (1 - T) + sc.shading.diffuse * (as < 1 ? 16 * sigma * T : 0.0);
+    EXPECT_NEAR(px.result.rgba.r, expected, px.error + kFloatRounding) << a;
+    EXPECT_LE(px.error, kRequested) << a;
+  }
+  EXPECT_GT(mild, 0u);
 }
 
 double meanAbsDifference(const Image& a, const Image& b) {
@@ -42,7 +240,7 @@ TEST(ExactMode, DiscreteMarchConvergesToTheExactIntegral) {
   s.render.width = s.render.height = 24;
   s.render.terminationOpacity = 1.0;
   s.volume.window = glm::dvec2(0, 1);
-  Image exact = renderMode(s, g, ShadowMode::Exact);
+  Image exact = frameChannelsOf(renderMode(s, g, ShadowMode::Exact));
   std::vector<double> errors;
   for (double step : {1.0, 0.5, 0.25, 0.125}) {
     s.render.stepVoxels = step;
@@ -51,6 +249,43 @@ TEST(ExactMode, DiscreteMarchConvergesToTheExactIntegral) {
   for (size_t k = 1; k < errors.size(); ++k) EXPECT_LT(errors[k], 0.75 * errors[k - 1]) << k;
   EXPECT_LT(errors.back(), 2e-3);
   EXPECT_GT(errors.front(), 1e-4);  // the comparison sees the step
+}
+
+TEST(ExactShadowsMode, WithoutShadowsIsTheDiscreteMarchBitForBit) {
+  // The same primary march: only the shadow factor differs, and `none` has none.
+  RawGrid g = makeGrid({16, 16, 16}, [](int x, int y, int z) { return float(x + y + z) / 45; });
+  Scene s;
+  s.transfer.keys = {{0.0, {0.9, 0.6, 0.3, 0.0}}, {1.0, {0.3, 0.6, 0.9, 0.6}}};
+  s.render.width = s.render.height = 16;
+  s.volume.window = glm::dvec2(0, 1);
+  Image exactShadows = renderMode(s, g, ShadowMode::ExactShadows);
+  EXPECT_EQ(exactShadows.channels, exactChannels());
+  EXPECT_TRUE(imagesIdentical(frameChannelsOf(exactShadows), renderMode(s, g, ShadowMode::Discrete),
+                              "exact_shadows_none"));
+}
+
+// A homogeneous 16^3 slab lit from behind (-z) and seen head-on from +z: the first sample of
+// every ray lies on the front face, 16 world units of medium before the light, so its exact
+// shadow factor is exp(-sigma 16) = (1 - a)^16. Discrete feelers start `offset` out and miss
+// part of the slab, so they do not reach it.
+TEST(ExactShadowsMode, RaysShadowOnAHomogeneousSlabIsTheClosedForm) {
+  RawGrid g = makeGrid({16, 16, 16}, [](int, int, int) { return 0.5f; });
+  const double a = 0.1;
+  Scene s = headOnScene(a);
+  s.technique.name = "rays";
+  s.light.direction = glm::dvec3(0, 0, -1);
+  const double expected = std::pow(1 - a, 16);
+  Image exactShadows = renderMode(s, g, ShadowMode::ExactShadows);
+  Image discrete = renderMode(s, g, ShadowMode::Discrete);
+  const int sc = exactShadows.channelIndex("shadow");
+  for (int y = 0; y < exactShadows.height; ++y)
+    for (int x = 0; x < exactShadows.width; ++x) {
+      EXPECT_NEAR(exactShadows.at(x, y, sc), expected, 1e-6) << x << "," << y;
+      EXPECT_GT(std::abs(discrete.at(x, y, sc) - expected), 1e-2) << x << "," << y;
+      // The primary march is the discrete one: same samples, same opacity.
+      EXPECT_EQ(exactShadows.at(x, y, exactShadows.channelIndex("samples")),
+                discrete.at(x, y, discrete.channelIndex("samples")));
+    }
 }
 
 }  // namespace

@@ -141,7 +141,7 @@ void expectBoxShadowOnPlane(const std::string& technique, ShadowMode mode) {
   }
   EXPECT_GT(inside, 30) << technique;
   EXPECT_GT(outside, 300) << technique;
-  EXPECT_EQ(wrong, 0) << technique << (mode == ShadowMode::Exact ? " exact" : " discrete");
+  EXPECT_EQ(wrong, 0) << technique << " " << shadowModeName(mode);
 }
 
 TEST(MeshOccluders, BoxShadowsThePlaneUnderItInEveryTechnique) {
@@ -151,6 +151,8 @@ TEST(MeshOccluders, BoxShadowsThePlaneUnderItInEveryTechnique) {
   }
   expectBoxShadowOnPlane("rays", ShadowMode::Exact);
   expectBoxShadowOnPlane("rays-opaque", ShadowMode::Exact);
+  expectBoxShadowOnPlane("rays", ShadowMode::ExactShadows);
+  expectBoxShadowOnPlane("shadow-map", ShadowMode::ExactShadows);
 }
 
 // A plane under a homogeneous slab of height H (the whole 32^3 volume box) lit from straight

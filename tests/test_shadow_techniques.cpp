@@ -48,17 +48,19 @@ TEST(ShadowRays, ExactTransmittanceThroughAHomogeneousBallIsTheChordLaw) {
   LightSpace ls = lightSpaceOf(s, false);
   ExactSetup e;
   e.referenceStepWorld = 1.0;
+  e.kinks = findTransferKinks(s.transfer);
   const double sigma = -std::log1p(-kBallAlpha);  // per world unit (spacing 1)
   // Chords well inside the rim: near grazing, the chord's sensitivity to the model surface's
   // 1/(4R) offset (dchord/dR = 2R / sqrt(R^2 - b^2)) exceeds the tolerance.
   for (double b : {0.0, 20.0, 40.0}) {
     vec3 pWorld(Real(b), Real(0.3), Real(-75));
     double chord = 2 * std::sqrt(kBallR * kBallR - b * b);
-    EXPECT_NEAR(exactShadowTransmittance(s, ls, e, pWorld), std::exp(-sigma * chord), 1e-5)
-        << "offset " << b;
+    Estimate T = exactShadowTransmittance(s, ls, e, glm::dvec3(pWorld), 1e-7);
+    EXPECT_NEAR(T.value, std::exp(-sigma * chord), 1e-5) << "offset " << b;
+    EXPECT_LE(T.error, 1e-7) << "offset " << b;
   }
   // Beside the ball the light path is empty.
-  EXPECT_NEAR(exactShadowTransmittance(s, ls, e, vec3(75, 0, -75)), 1.0, 1e-12);
+  EXPECT_NEAR(exactShadowTransmittance(s, ls, e, glm::dvec3(75, 0, -75), 1e-7).value, 1.0, 1e-12);
 }
 
 TEST(ShadowRays, DiscreteTransmittanceConvergesToExactAtFirstOrder) {
@@ -66,6 +68,7 @@ TEST(ShadowRays, DiscreteTransmittanceConvergesToExactAtFirstOrder) {
   RaycastSetup s = makeRaycastSetup(p);
   LightSpace ls = lightSpaceOf(s, false);
   ExactSetup e;
+  e.kinks = findTransferKinks(s.transfer);
   std::vector<vec3> points;
   for (int k = 0; k < 40; ++k) points.emplace_back(Real(1.37 * k), Real(0.61 * k - 9), Real(-76));
   auto rmsError = [&](Real h, bool correct) {
@@ -74,7 +77,8 @@ TEST(ShadowRays, DiscreteTransmittanceConvergesToExactAtFirstOrder) {
     f.stepRatio = correct ? h : Real(1);  // reference step = 1 world unit
     double sum = 0;
     for (vec3 q : points) {
-      double d = shadowRayTransmittance(s, ls, f, q) - exactShadowTransmittance(s, ls, e, q);
+      double d = shadowRayTransmittance(s, ls, f, q) -
+                 exactShadowTransmittance(s, ls, e, glm::dvec3(q), 1e-7).value;
       sum += d * d;
     }
     return std::sqrt(sum / double(points.size()));
@@ -362,7 +366,7 @@ TEST(ShadowTechniques, EveryTechniqueRendersBothModesWithinBounds) {
       Scene scene =
           loadScene("builtin:synthetic",
                     {{"render.width", size}, {"render.height", size}, {"technique.name", name}});
-      if (mode == ShadowMode::Exact) scene.technique.exactTolerance = 1e-5;
+      if (mode == ShadowMode::Exact) scene.render.exactError = 1e-3;
       if (name != "none" && name != "rays" && name != "rays-opaque")
         scene.technique.shadowVolumeResolution = ivec3(16);
       if (name.find("map") != std::string::npos) scene.technique.mapResolution = 64;

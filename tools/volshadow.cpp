@@ -118,6 +118,7 @@ struct RenderFlags {
   int threads = 0, frames = 1;
   bool asJson = false, recompute = false;
   std::string mode = "discrete";
+  std::string exactError;  // --exact-error, as given (empty: the scene's render.exact_error)
   std::string backend = "cpu", gl = "osmesa", volumeFormat = "r32f";
 };
 
@@ -125,6 +126,13 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
               const std::vector<std::string>& sets, const RenderFlags& flags) {
   auto t0 = Clock::now();
   auto overrides = parseOverrides(sets);
+  if (!flags.exactError.empty()) {
+    if (flags.mode == "discrete")
+      throw vs::InputError("<command line>", "--exact-error",
+                           "applies to --mode exact-shadows and exact");
+    // The scene parser checks its range and names the field.
+    overrides.push_back(vs::parseOverride("render.exact_error=" + flags.exactError));
+  }
   // Refuse bad output paths before spending time on the render.
   for (const auto& o : outputs) {
     if (!vs::isSupportedImagePath(o))
@@ -145,7 +153,7 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
   vs::ShadowCache cache;
   vs::RenderOptions opt;
   opt.threads = flags.threads;
-  opt.mode = flags.mode == "exact" ? vs::ShadowMode::Exact : vs::ShadowMode::Discrete;
+  opt.mode = vs::parseShadowMode(flags.mode);
   opt.cache = &cache;
   opt.recomputeShadows = flags.recompute;
   json frames = json::array();
@@ -202,6 +210,12 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
                 {"write", writeMs},
                 {"total", msSince(t0)}}},
               {"stats", statsJson(prepared, st)}};
+    if (flags.mode != "discrete")
+      j["exact_error"] = {{"requested", prepared.scene.render.exactError},
+                          {"colour_max", st.exactErrorMax},
+                          {"colour_mean", st.exactErrorMean},
+                          {"shadow_max", st.shadowErrorMax},
+                          {"shadow_mean", st.shadowErrorMean}};
     if (flags.frames > 1)
       j["frames"] = frames;
     else
@@ -395,9 +409,15 @@ int main(int argc, char** argv) {
   render->add_option("--threads", flags.threads, "worker threads (0: all)")
       ->check(CLI::Range(0, 4096));
   render->add_flag("--json", flags.asJson, "print timings and statistics as JSON");
-  render->add_option("--mode", flags.mode, "discrete (what a shader runs) or exact (its ideal)")
-      ->check(CLI::IsMember({"discrete", "exact"}))
+  render
+      ->add_option("--mode", flags.mode,
+                   "discrete (what a shader runs), exact-shadows (the discrete march with exact "
+                   "shadows) or exact (the continuous ideal)")
+      ->check(CLI::IsMember({"discrete", "exact-shadows", "exact"}))
       ->capture_default_str();
+  render->add_option("--exact-error", flags.exactError,
+                     "exact modes: requested absolute error on S and each colour channel "
+                     "(default: the scene's render.exact_error, 1e-5)");
   render->add_option("--frames", flags.frames, "frames of an orbit around the volume, light fixed")
       ->check(CLI::Range(1, 100000));
   render->add_flag("--recompute-every-frame", flags.recompute,
