@@ -3,6 +3,7 @@
 // march converging to the exact integral as the step shrinks.
 #include <memory>
 
+#include "decompose.h"
 #include "exact_raycast.h"
 #include "exact_walk.h"
 #include "light_space.h"
@@ -286,6 +287,38 @@ TEST(ExactShadowsMode, RaysShadowOnAHomogeneousSlabIsTheClosedForm) {
       EXPECT_EQ(exactShadows.at(x, y, exactShadows.channelIndex("samples")),
                 discrete.at(x, y, discrete.channelIndex("samples")));
     }
+}
+
+TEST(ErrorDecomposition, ColourDifferenceIsOverRGBAOnly) {
+  Image a, b;
+  a.width = b.width = 2;
+  a.height = b.height = 1;
+  a.channels = b.channels = frameChannels();
+  a.pixels.assign(2 * a.channels.size(), 0.0f);
+  b.pixels = a.pixels;
+  b.pixels[1] = 0.5f;                       // pixel 0, G
+  b.pixels[a.channels.size() + 3] = 0.25f;  // pixel 1, A
+  b.pixels[4] = 9.0f;                       // depth: not colour
+  ImageDifference d = colourDifference(a, b);
+  EXPECT_EQ(d.maxAbs, 0.5);
+  EXPECT_DOUBLE_EQ(d.meanAbs, 0.75 / 8);
+}
+
+TEST(ErrorDecomposition, SeparatesTheShadowApproximationFromThePrimaryMarch) {
+  RawGrid g = makeGrid({16, 16, 16}, [](int, int, int) { return 0.5f; });
+  Scene s = headOnScene(0.1);
+  s.shading.enabled = true;
+  s.light.direction = glm::dvec3(0, 0, -1);
+  s.render.stepVoxels = 0.7;  // 23 samples cover 16.1 voxels: the march's error shows
+  // Without shadows there is no shadow approximation; the primary march's error remains.
+  Decomposition none = decompose(prepareScene(s, g));
+  EXPECT_EQ(none.shadowApproximation.difference.maxAbs, 0.0);
+  EXPECT_GT(none.primaryMarch.difference.maxAbs, 10 * none.primaryMarch.errorBar);
+  // Feelers start `offset` out and miss part of the slab: an error well above its error bar.
+  s.technique.name = "rays";
+  Decomposition rays = decompose(prepareScene(s, g));
+  EXPECT_GT(rays.shadowApproximation.difference.maxAbs, 10 * rays.shadowApproximation.errorBar);
+  EXPECT_LE(rays.primaryMarch.errorBar, 2 * kRequested);
 }
 
 }  // namespace

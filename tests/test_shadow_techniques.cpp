@@ -360,13 +360,13 @@ TEST(ShadowCacheTest, ReusedAcrossAnOrbitRebuiltWhenLightOrTransferChanges) {
 
 TEST(ShadowTechniques, EveryTechniqueRendersBothModesWithinBounds) {
   for (const auto& name : knownTechniques()) {
-    for (ShadowMode mode : {ShadowMode::Discrete, ShadowMode::Exact}) {
-      // Exact mode integrates every shadow continuously: keep its image tiny.
-      const std::string size = mode == ShadowMode::Exact ? "6" : "20";
+    for (ShadowMode mode : {ShadowMode::Discrete, ShadowMode::ExactShadows, ShadowMode::Exact}) {
+      // The exact modes integrate every shadow continuously: keep their images tiny.
+      const std::string size = usesExactShadows(mode) ? "6" : "20";
       Scene scene =
           loadScene("builtin:synthetic",
                     {{"render.width", size}, {"render.height", size}, {"technique.name", name}});
-      if (mode == ShadowMode::Exact) scene.render.exactError = 1e-3;
+      if (usesExactShadows(mode)) scene.render.exactError = 1e-3;
       if (name != "none" && name != "rays" && name != "rays-opaque")
         scene.technique.shadowVolumeResolution = ivec3(16);
       if (name.find("map") != std::string::npos) scene.technique.mapResolution = 64;

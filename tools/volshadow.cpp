@@ -14,6 +14,7 @@
 
 #include "atomic_file.h"
 #include "builtin_scenes.h"
+#include "decompose.h"
 #include "error.h"
 #include "gpu_commands.h"
 #include "gpu_error.h"
@@ -237,6 +238,63 @@ int cmdInfo(const std::string& scene, const std::vector<std::string>& sets) {
       {"extent_world",
        {p.volume.extentWorld().x, p.volume.extentWorld().y, p.volume.extentWorld().z}}};
   std::cout << j.dump(2) << "\n";
+  return 0;
+}
+
+// The error decomposition of one technique on one scene (see reference/decompose.h).
+int cmdDecompose(const std::string& scene, const std::string& technique,
+                 const std::vector<std::string>& sets, const std::string& exactError,
+                 const std::string& outDir, int threads, bool asJson) {
+  auto overrides = parseOverrides(sets);
+  overrides.push_back(vs::parseOverride("technique.name=\"" + technique + "\""));
+  if (!exactError.empty())
+    overrides.push_back(vs::parseOverride("render.exact_error=" + exactError));
+  vs::PreparedScene p = vs::prepareScene(vs::loadScene(scene, overrides));
+  if (!outDir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(outDir, ec);
+    if (ec) throw vs::InputError(outDir, "--out", "cannot create directory: " + ec.message());
+  }
+  vs::Decomposition d = vs::decompose(p, threads);
+  json images = json::object();
+  if (!outDir.empty()) {
+    for (auto [name, img] : {std::pair<const char*, const vs::Image*>{"discrete", &d.discrete},
+                             {"exact-shadows", &d.exactShadows},
+                             {"exact", &d.exact}}) {
+      std::string exr = (std::filesystem::path(outDir) / (std::string(name) + ".exr")).string();
+      std::string png = (std::filesystem::path(outDir) / (std::string(name) + ".png")).string();
+      vs::writeImage(exr, *img);
+      vs::writeImage(png, *img);
+      images[name] = {exr, png};
+    }
+  }
+  auto component = [](const vs::ErrorComponent& c) {
+    return json{{"max_abs", c.difference.maxAbs},
+                {"mean_abs", c.difference.meanAbs},
+                {"error_bar", c.errorBar}};
+  };
+  const char* floatNote = "not measured: needs a -DVOLSHADOW_DOUBLE=ON build of the same mode";
+  if (asJson) {
+    json j = {{"command", "decompose"},
+              {"scene", scene},
+              {"technique", technique},
+              {"exact_error", p.scene.render.exactError},
+              {"shadow_approximation", component(d.shadowApproximation)},
+              {"primary_march", component(d.primaryMarch)},
+              {"float", floatNote},
+              {"images", images}};
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  auto row = [](const char* what, const vs::ErrorComponent& c) {
+    std::printf("%-34s max %.3e  mean %.3e  (+- %.1e)\n", what, c.difference.maxAbs,
+                c.difference.meanAbs, c.errorBar);
+  };
+  std::printf("%s, %s, colour R G B A, %dx%d:\n", scene.c_str(), technique.c_str(), d.exact.width,
+              d.exact.height);
+  row("shadow approximation (discrete vs exact-shadows)", d.shadowApproximation);
+  row("primary march (exact-shadows vs exact)", d.primaryMarch);
+  std::printf("float error: %s\n", floatNote);
   return 0;
 }
 
@@ -481,6 +539,19 @@ int main(int argc, char** argv) {
 
   app.add_subcommand("scenes", "list the built-in scenes");
 
+  auto* decompose = app.add_subcommand(
+      "decompose", "a technique's error: shadow approximation and primary march, with error bars");
+  std::string decomposeTechnique, decomposeOut, decomposeError;
+  decompose->add_option("scene", scene, "scene JSON file or builtin:<name>")->required();
+  decompose->add_option("--technique", decomposeTechnique, "the shadow technique")->required();
+  decompose->add_option("--set", sets, "override a scene value: key=value (repeatable)");
+  decompose->add_option("--exact-error", decomposeError,
+                        "requested absolute error of the exact images (default: the scene's)");
+  decompose->add_option("--out", decomposeOut, "folder for the three images (EXR + PNG)");
+  decompose->add_option("--threads", threads, "worker threads (0: all)")
+      ->check(CLI::Range(0, 4096));
+  decompose->add_flag("--json", asJson, "print the result as JSON");
+
   auto* demo = app.add_subcommand("demo", "render every built-in scene and print timings");
   demo->add_option("--out", outDir, "output folder")->capture_default_str();
   demo->add_option("--set", sets, "override a value in every scene: key=value (repeatable)");
@@ -517,6 +588,9 @@ int main(int argc, char** argv) {
     if (render->parsed()) return cmdRender(scene, outputs, sets, flags);
     if (info->parsed()) return cmdInfo(scene, sets);
     if (app.got_subcommand("scenes")) return cmdScenes();
+    if (decompose->parsed())
+      return cmdDecompose(scene, decomposeTechnique, sets, decomposeError, decomposeOut, threads,
+                          asJson);
     if (demo->parsed()) return cmdDemo(outDir, sets, threads, asJson);
     if (bench->parsed()) return cmdBench(benchScene, sets, threads, frames, asJson);
     if (benchTech->parsed())
