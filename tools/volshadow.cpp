@@ -14,6 +14,7 @@
 
 #include "atomic_file.h"
 #include "builtin_scenes.h"
+#include "decompose.h"
 #include "error.h"
 #include "gpu_commands.h"
 #include "gpu_error.h"
@@ -119,6 +120,7 @@ struct RenderFlags {
   int threads = 0, frames = 1;
   bool asJson = false, recompute = false;
   std::string mode = "discrete";
+  std::string exactError;  // --exact-error, as given (empty: the scene's render.exact_error)
   std::string backend = "cpu", gl = "osmesa", volumeFormat = "r32f";
 };
 
@@ -126,6 +128,13 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
               const std::vector<std::string>& sets, const RenderFlags& flags) {
   auto t0 = Clock::now();
   auto overrides = parseOverrides(sets);
+  if (!flags.exactError.empty()) {
+    if (flags.mode == "discrete")
+      throw vs::InputError("<command line>", "--exact-error",
+                           "applies to --mode exact-shadows and exact");
+    // The scene parser checks its range and names the field.
+    overrides.push_back(vs::parseOverride("render.exact_error=" + flags.exactError));
+  }
   // Refuse bad output paths before spending time on the render.
   for (const auto& o : outputs) {
     if (!vs::isSupportedImagePath(o))
@@ -146,7 +155,7 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
   vs::ShadowCache cache;
   vs::RenderOptions opt;
   opt.threads = flags.threads;
-  opt.mode = flags.mode == "exact" ? vs::ShadowMode::Exact : vs::ShadowMode::Discrete;
+  opt.mode = vs::parseShadowMode(flags.mode);
   opt.cache = &cache;
   opt.recomputeShadows = flags.recompute;
   json frames = json::array();
@@ -204,6 +213,12 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
                 {"write", writeMs},
                 {"total", msSince(t0)}}},
               {"stats", statsJson(prepared, st)}};
+    if (flags.mode != "discrete")
+      j["exact_error"] = {{"requested", prepared.scene.render.exactError},
+                          {"colour_max", st.exactErrorMax},
+                          {"colour_mean", st.exactErrorMean},
+                          {"shadow_max", st.shadowErrorMax},
+                          {"shadow_mean", st.shadowErrorMean}};
     if (flags.frames > 1)
       j["frames"] = frames;
     else
@@ -225,6 +240,63 @@ int cmdInfo(const std::string& scene, const std::vector<std::string>& sets) {
       {"extent_world",
        {p.volume.extentWorld().x, p.volume.extentWorld().y, p.volume.extentWorld().z}}};
   std::cout << j.dump(2) << "\n";
+  return 0;
+}
+
+// The error decomposition of one technique on one scene (see reference/decompose.h).
+int cmdDecompose(const std::string& scene, const std::string& technique,
+                 const std::vector<std::string>& sets, const std::string& exactError,
+                 const std::string& outDir, int threads, bool asJson) {
+  auto overrides = parseOverrides(sets);
+  overrides.push_back(vs::parseOverride("technique.name=\"" + technique + "\""));
+  if (!exactError.empty())
+    overrides.push_back(vs::parseOverride("render.exact_error=" + exactError));
+  vs::PreparedScene p = vs::prepareScene(vs::loadScene(scene, overrides));
+  if (!outDir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(outDir, ec);
+    if (ec) throw vs::InputError(outDir, "--out", "cannot create directory: " + ec.message());
+  }
+  vs::Decomposition d = vs::decompose(p, threads);
+  json images = json::object();
+  if (!outDir.empty()) {
+    for (auto [name, img] : {std::pair<const char*, const vs::Image*>{"discrete", &d.discrete},
+                             {"exact-shadows", &d.exactShadows},
+                             {"exact", &d.exact}}) {
+      std::string exr = (std::filesystem::path(outDir) / (std::string(name) + ".exr")).string();
+      std::string png = (std::filesystem::path(outDir) / (std::string(name) + ".png")).string();
+      vs::writeImage(exr, *img);
+      vs::writeImage(png, *img);
+      images[name] = {exr, png};
+    }
+  }
+  auto component = [](const vs::ErrorComponent& c) {
+    return json{{"max_abs", c.difference.maxAbs},
+                {"mean_abs", c.difference.meanAbs},
+                {"error_bar", c.errorBar}};
+  };
+  const char* floatNote = "not measured: needs a -DVOLSHADOW_DOUBLE=ON build of the same mode";
+  if (asJson) {
+    json j = {{"command", "decompose"},
+              {"scene", scene},
+              {"technique", technique},
+              {"exact_error", p.scene.render.exactError},
+              {"shadow_approximation", component(d.shadowApproximation)},
+              {"primary_march", component(d.primaryMarch)},
+              {"float", floatNote},
+              {"images", images}};
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  auto row = [](const char* what, const vs::ErrorComponent& c) {
+    std::printf("%-34s max %.3e  mean %.3e  (+- %.1e)\n", what, c.difference.maxAbs,
+                c.difference.meanAbs, c.errorBar);
+  };
+  std::printf("%s, %s, colour R G B A, %dx%d:\n", scene.c_str(), technique.c_str(), d.exact.width,
+              d.exact.height);
+  row("shadow approximation (discrete vs exact-shadows)", d.shadowApproximation);
+  row("primary march (exact-shadows vs exact)", d.primaryMarch);
+  std::printf("float error: %s\n", floatNote);
   return 0;
 }
 
@@ -415,9 +487,15 @@ int main(int argc, char** argv) {
   render->add_option("--threads", flags.threads, "worker threads (0: all)")
       ->check(CLI::Range(0, 4096));
   render->add_flag("--json", flags.asJson, "print timings and statistics as JSON");
-  render->add_option("--mode", flags.mode, "discrete (what a shader runs) or exact (its ideal)")
-      ->check(CLI::IsMember({"discrete", "exact"}))
+  render
+      ->add_option("--mode", flags.mode,
+                   "discrete (what a shader runs), exact-shadows (the discrete march with exact "
+                   "shadows) or exact (the continuous ideal)")
+      ->check(CLI::IsMember({"discrete", "exact-shadows", "exact"}))
       ->capture_default_str();
+  render->add_option("--exact-error", flags.exactError,
+                     "exact modes: requested absolute error on S and each colour channel "
+                     "(default: the scene's render.exact_error, 1e-5)");
   render->add_option("--frames", flags.frames, "frames of an orbit around the volume, light fixed")
       ->check(CLI::Range(1, 100000));
   render->add_flag("--recompute-every-frame", flags.recompute,
@@ -481,6 +559,19 @@ int main(int argc, char** argv) {
 
   app.add_subcommand("scenes", "list the built-in scenes");
 
+  auto* decompose = app.add_subcommand(
+      "decompose", "a technique's error: shadow approximation and primary march, with error bars");
+  std::string decomposeTechnique, decomposeOut, decomposeError;
+  decompose->add_option("scene", scene, "scene JSON file or builtin:<name>")->required();
+  decompose->add_option("--technique", decomposeTechnique, "the shadow technique")->required();
+  decompose->add_option("--set", sets, "override a scene value: key=value (repeatable)");
+  decompose->add_option("--exact-error", decomposeError,
+                        "requested absolute error of the exact images (default: the scene's)");
+  decompose->add_option("--out", decomposeOut, "folder for the three images (EXR + PNG)");
+  decompose->add_option("--threads", threads, "worker threads (0: all)")
+      ->check(CLI::Range(0, 4096));
+  decompose->add_flag("--json", asJson, "print the result as JSON");
+
   auto* demo = app.add_subcommand("demo", "render every built-in scene and print timings");
   demo->add_option("--out", outDir, "output folder")->capture_default_str();
   demo->add_option("--set", sets, "override a value in every scene: key=value (repeatable)");
@@ -529,6 +620,9 @@ int main(int argc, char** argv) {
     if (render->parsed()) return cmdRender(scene, outputs, sets, flags);
     if (info->parsed()) return cmdInfo(scene, sets);
     if (app.got_subcommand("scenes")) return cmdScenes();
+    if (decompose->parsed())
+      return cmdDecompose(scene, decomposeTechnique, sets, decomposeError, decomposeOut, threads,
+                          asJson);
     if (demo->parsed()) return cmdDemo(outDir, sets, threads, asJson);
     if (bench->parsed()) return cmdBench(benchScene, sets, threads, frames, asJson);
     if (benchTech->parsed())

@@ -140,9 +140,12 @@ std::vector<double> probeShadow(const PreparedScene& p, ShadowMode mode,
   RaycastSetup setup = makeRaycastSetup(p);
   auto state = buildShadowState(p, setup, mode);
   std::vector<double> out;
-  withShadowFunction(*state, setup, [&](auto shadowFn) {
-    for (const auto& q : probes) out.push_back(double(shadowFn(vec3(q), nullptr)));
-  });
+  withShadowFunction(
+      *state, setup,
+      [&](auto shadowFn) {
+        for (const auto& q : probes) out.push_back(double(shadowFn(vec3(q), nullptr)));
+      },
+      p.scene.render.exactError);
   return out;
 }
 
@@ -372,8 +375,8 @@ Row studySlabShadow(double alpha, const ModeSpec& mode, const Options& o) {
         tol = expected * k * 2 * (4 + 2 * std::log(2.0) * x) * 0x1p-24 + kFloatMin;
       } else {
         expected = a >= 1 ? 0.0 : std::exp(-sigma * len);
-        // The integrator's budget, and one float rounding of the returned S.
-        tol = p.scene.technique.exactTolerance * len + expected * 0x1p-23 + 1e-300;
+        // The requested absolute error on S, and one float rounding of the returned S.
+        tol = p.scene.render.exactError + expected * 0x1p-23 + 1e-300;
       }
       expected *= 1 + o.perturb;
       const double e = std::abs(s[j] - expected);
@@ -474,6 +477,7 @@ std::string fmtValue(double v) {
 
 const std::vector<ModeSpec>& suiteModes() {
   static const std::vector<ModeSpec> modes = {{"discrete", ShadowMode::Discrete},
+                                              {"exact-shadows", ShadowMode::ExactShadows},
                                               {"exact", ShadowMode::Exact}};
   return modes;
 }

@@ -59,6 +59,13 @@ json headOnScene(glm::dvec3 extent, double alpha) {
           {"technique", {{"resolution", kMapResolution}}}};
 }
 
+// Exact mode's own error estimate for a pixel's colour and alpha (the `exact_error` channel),
+// else the requested error where a frame has no such channel.
+double reportedError(const PreparedScene& p, const Image& img, int x, int y) {
+  const int c = img.channelIndex("exact_error");
+  return c >= 0 ? double(img.at(x, y, c)) : p.scene.render.exactError;
+}
+
 // Where the ray o + t d, t >= 0, runs inside the volume's box, by a slab test in double:
 // [t0, t1], empty (t1 <= t0) when it misses.
 void rayIntervalInBox(const Volume& v, glm::dvec3 o, glm::dvec3 d, double& t0, double& t1) {
@@ -111,9 +118,9 @@ ClosedForm slabOpacity() {
         const double expected = (a >= 1 ? 1.0 : -std::expm1(-sigma * pathLen)) * (1 + perturb);
         // Discrete: float compositing loses about one ulp of the opacity a step (relative),
         // and the per-sample alpha is as good as its formula (1e-4 relative allows a correct
-        // one); exact: the integrator's estimate, 100x the light-path tolerance per world unit.
+        // one); exact: the estimate it reports for the pixel, and one float rounding.
         const double tol = mode == ShadowMode::Exact
-                               ? 100 * sc.technique.exactTolerance * L + expected * 0x1p-22
+                               ? reportedError(p, img, x, y) + expected * 0x1p-22
                                : expected * std::max(1e-4, 4.0 * n * 0x1p-24);
         const double e = std::abs(double(img.at(x, y, iOp)) - expected);
         const double ratio = std::isnan(e) ? INFINITY : e / tol;
@@ -143,17 +150,20 @@ ClosedForm stepTfOpacity(int k0) {
     const double expected = -std::expm1(-tau) * (1 + perturb);
     // Discrete: one sample may fall on either side of the jump, sigma * dt of optical depth.
     const double dt = p.scene.render.stepVoxels * p.volume.minSpacing();
-    const double tol = mode == ShadowMode::Exact
-                           ? 100 * p.scene.technique.exactTolerance * L + 1e-7
-                           : std::exp(-(tau - sigma * dt)) * sigma * dt + 1e-6;
+    // Exact: the estimate it reports for the pixel, and one float rounding.
+    const double discreteTol = std::exp(-(tau - sigma * dt)) * sigma * dt + 1e-6;
     const int iOp = img.channelIndex("opacity");
-    double worst = 0;
+    double worst = 0, tolAtWorst = 0, worstRatio = -1;  // the pixel closest to its limit
     for (int y = 0; y < img.height; ++y)
       for (int x = 0; x < img.width; ++x) {
-        double e = std::abs(double(img.at(x, y, iOp)) - expected);
-        worst = std::isnan(e) ? INFINITY : std::max(worst, e);
+        const double tol = mode == ShadowMode::Exact
+                               ? reportedError(p, img, x, y) + expected * 0x1p-22
+                               : discreteTol;
+        const double e = std::abs(double(img.at(x, y, iOp)) - expected);
+        const double ratio = std::isnan(e) ? INFINITY : e / tol;
+        if (ratio > worstRatio) worstRatio = ratio, worst = e, tolAtWorst = tol;
       }
-    return std::vector<Check>{{"step TF closed form", worst <= tol, worst, tol,
+    return std::vector<Check>{{"step TF closed form", worstRatio <= 1, worst, tolAtWorst,
                                "max |opacity - closed form of the filtered step|"}};
   };
 }
@@ -222,8 +232,8 @@ ClosedForm ballOpacity() {
         const double expected = -std::expm1(-fine) * (1 + perturb);
         // Exact mode's estimate, the quadrature's (Richardson: (coarse - fine) / 3, doubled),
         // and one float rounding of the channel.
-        const double tol = 100 * sc.technique.exactTolerance * (t1 - t0) + std::abs(coarse - fine) +
-                           expected * 0x1p-23;
+        const double tol =
+            reportedError(p, img, x, y) + std::abs(coarse - fine) + expected * 0x1p-23;
         const double e = std::abs(double(img.at(x, y, iOp)) - expected);
         const double ratio = std::isnan(e) ? INFINITY : e / tol;
         if (ratio > worstRatio) worstRatio = ratio, worst = e, tolAtWorst = tol;
