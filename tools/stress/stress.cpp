@@ -189,9 +189,10 @@ Row studyMonotone(const std::string& what, const std::string& technique, const M
       double rise = series[i][j] - series[i - 1][j];
       worstRise = std::isnan(rise) ? INFINITY : std::max(worstRise, rise);
     }
-  const double slack = isDeep(technique) && mode.mode == ShadowMode::Discrete
-                           ? 2 * TechniqueDesc{}.epsilon
-                           : kMonotoneSlack;
+  // Exact shadows are within the requested error of the truth each: two may disagree by twice.
+  const double slack = mode.mode != ShadowMode::Discrete ? 2 * RenderDesc{}.exactError
+                       : isDeep(technique)               ? 2 * TechniqueDesc{}.epsilon
+                                                         : kMonotoneSlack;
   row.checks.push_back(
       makeCheck("S non-increasing", worstRise, slack, "largest rise of S as " + what + " grows"));
   row.ms = msSince(t0);
@@ -320,7 +321,9 @@ Row studyFarLight(const std::string& technique, const ModeSpec& mode, const Opti
           for (int ch = 0; ch < 3; ++ch)
             sum += std::abs(double(img.at(x, y, ch)) - ref.at(x, y, ch));
       const double mean = sum / (3.0 * img.width * img.height);
-      const double allowed = kFarNoise + kFarSlope * radius / d;
+      // Exact shadows and colours carry their requested error on both sides.
+      const double exactNoise = mode.mode != ShadowMode::Discrete ? 2 * RenderDesc{}.exactError : 0;
+      const double allowed = kFarNoise + exactNoise + kFarSlope * radius / d;
       worstRatio = std::isnan(mean) ? INFINITY : std::max(worstRatio, mean / allowed);
       detail << " " << d << ": " << mean;
     }
