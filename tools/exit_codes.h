@@ -10,5 +10,6 @@ constexpr int kInternal = 3;         // a bug or a resource failure the input do
 constexpr int kGpuFailed = 4;        // no GL context, a shader that does not compile or link
 constexpr int kImagesDiffer = 5;     // parity: CPU and GPU images out of tolerance
 constexpr int kReferenceFailed = 6;  // parity: the CPU reference failed while rendering
+constexpr int kInvariantFailed = 7;  // stress: an invariant of the suite does not hold
 
 }  // namespace vs::exit_code

@@ -13,6 +13,7 @@
 
 #include "atomic_file.h"
 #include "builtin_scenes.h"
+#include "decompose.h"
 #include "error.h"
 #include "exit_codes.h"
 #include "gpu_commands.h"
@@ -22,6 +23,7 @@
 #include "memory_budget.h"
 #include "renderer.h"
 #include "scene.h"
+#include "stress.h"
 
 namespace {
 
@@ -119,6 +121,7 @@ struct RenderFlags {
   int threads = 0, frames = 1;
   bool asJson = false, recompute = false;
   std::string mode = "discrete";
+  std::string exactError;  // --exact-error, as given (empty: the scene's render.exact_error)
   std::string backend = "cpu", gl = "osmesa", volumeFormat = "r32f";
 };
 
@@ -126,6 +129,13 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
               const std::vector<std::string>& sets, const RenderFlags& flags) {
   auto t0 = Clock::now();
   auto overrides = parseOverrides(sets);
+  if (!flags.exactError.empty()) {
+    if (flags.mode == "discrete")
+      throw vs::InputError("<command line>", "--exact-error",
+                           "applies to --mode exact-shadows and exact");
+    // The scene parser checks its range and names the field.
+    overrides.push_back(vs::parseOverride("render.exact_error=" + flags.exactError));
+  }
   // Refuse bad output paths before spending time on the render. Every frame's outputs are
   // written under temporary names and renamed only when all of them are written.
   for (const auto& o : outputs)
@@ -150,7 +160,7 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
   vs::ShadowCache cache;
   vs::RenderOptions opt;
   opt.threads = flags.threads;
-  opt.mode = flags.mode == "exact" ? vs::ShadowMode::Exact : vs::ShadowMode::Discrete;
+  opt.mode = vs::parseShadowMode(flags.mode);
   opt.cache = &cache;
   opt.recomputeShadows = flags.recompute;
   json frames = json::array();
@@ -211,6 +221,12 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
                 {"write", writeMs},
                 {"total", msSince(t0)}}},
               {"stats", statsJson(prepared, st)}};
+    if (flags.mode != "discrete")
+      j["exact_error"] = {{"requested", prepared.scene.render.exactError},
+                          {"colour_max", st.exactErrorMax},
+                          {"colour_mean", st.exactErrorMean},
+                          {"shadow_max", st.shadowErrorMax},
+                          {"shadow_mean", st.shadowErrorMean}};
     if (flags.frames > 1)
       j["frames"] = frames;
     else
@@ -232,6 +248,63 @@ int cmdInfo(const std::string& scene, const std::vector<std::string>& sets) {
       {"extent_world",
        {p.volume.extentWorld().x, p.volume.extentWorld().y, p.volume.extentWorld().z}}};
   std::cout << j.dump(2) << "\n";
+  return 0;
+}
+
+// The error decomposition of one technique on one scene (see reference/decompose.h).
+int cmdDecompose(const std::string& scene, const std::string& technique,
+                 const std::vector<std::string>& sets, const std::string& exactError,
+                 const std::string& outDir, int threads, bool asJson) {
+  auto overrides = parseOverrides(sets);
+  overrides.push_back(vs::parseOverride("technique.name=\"" + technique + "\""));
+  if (!exactError.empty())
+    overrides.push_back(vs::parseOverride("render.exact_error=" + exactError));
+  vs::PreparedScene p = vs::prepareScene(vs::loadScene(scene, overrides));
+  if (!outDir.empty()) {
+    std::error_code ec;
+    std::filesystem::create_directories(outDir, ec);
+    if (ec) throw vs::InputError(outDir, "--out", "cannot create directory: " + ec.message());
+  }
+  vs::Decomposition d = vs::decompose(p, threads);
+  json images = json::object();
+  if (!outDir.empty()) {
+    for (auto [name, img] : {std::pair<const char*, const vs::Image*>{"discrete", &d.discrete},
+                             {"exact-shadows", &d.exactShadows},
+                             {"exact", &d.exact}}) {
+      std::string exr = (std::filesystem::path(outDir) / (std::string(name) + ".exr")).string();
+      std::string png = (std::filesystem::path(outDir) / (std::string(name) + ".png")).string();
+      vs::writeImage(exr, *img);
+      vs::writeImage(png, *img);
+      images[name] = {exr, png};
+    }
+  }
+  auto component = [](const vs::ErrorComponent& c) {
+    return json{{"max_abs", c.difference.maxAbs},
+                {"mean_abs", c.difference.meanAbs},
+                {"error_bar", c.errorBar}};
+  };
+  const char* floatNote = "not measured: needs a -DVOLSHADOW_DOUBLE=ON build of the same mode";
+  if (asJson) {
+    json j = {{"command", "decompose"},
+              {"scene", scene},
+              {"technique", technique},
+              {"exact_error", p.scene.render.exactError},
+              {"shadow_approximation", component(d.shadowApproximation)},
+              {"primary_march", component(d.primaryMarch)},
+              {"float", floatNote},
+              {"images", images}};
+    std::cout << j.dump(2) << "\n";
+    return 0;
+  }
+  auto row = [](const char* what, const vs::ErrorComponent& c) {
+    std::printf("%-34s max %.3e  mean %.3e  (+- %.1e)\n", what, c.difference.maxAbs,
+                c.difference.meanAbs, c.errorBar);
+  };
+  std::printf("%s, %s, colour R G B A, %dx%d:\n", scene.c_str(), technique.c_str(), d.exact.width,
+              d.exact.height);
+  row("shadow approximation (discrete vs exact-shadows)", d.shadowApproximation);
+  row("primary march (exact-shadows vs exact)", d.primaryMarch);
+  std::printf("float error: %s\n", floatNote);
   return 0;
 }
 
@@ -397,6 +470,24 @@ int cmdBenchTechniques(const std::string& scene, const std::vector<std::string>&
 
 }  // namespace
 
+// `volshadow stress`: 0 when every invariant holds, 7 when one fails (the table says which).
+int cmdStress(const vs::stress::Options& options, bool asJson) {
+  const bool tty = ::isatty(STDERR_FILENO) != 0;
+  vs::stress::Report report = vs::stress::runStress(options, [&](const vs::stress::Row& r) {
+    if (tty)
+      std::fprintf(stderr, "\r\033[K%s %s %s: %s", r.caseName.c_str(), r.technique.c_str(),
+                   r.mode.c_str(), r.pass() ? "pass" : "FAIL");
+  });
+  if (tty) std::fprintf(stderr, "\r\033[K");
+  if (asJson) {
+    std::printf("%s\n", vs::stress::reportJson(report).dump(2).c_str());
+  } else {
+    std::printf("%s\n%s", vs::stress::formatTable(report).c_str(),
+                vs::stress::formatSummary(report).c_str());
+  }
+  return report.failures() == 0 ? vs::exit_code::kOk : vs::exit_code::kInvariantFailed;
+}
+
 int main(int argc, char** argv) {
   CLI::App app{"volshadow: CPU reference renderer for shadows in direct volume rendering"};
   app.require_subcommand(1);
@@ -414,9 +505,15 @@ int main(int argc, char** argv) {
   render->add_option("--threads", flags.threads, "worker threads (0: all)")
       ->check(CLI::Range(0, 4096));
   render->add_flag("--json", flags.asJson, "print timings and statistics as JSON");
-  render->add_option("--mode", flags.mode, "discrete (what a shader runs) or exact (its ideal)")
-      ->check(CLI::IsMember({"discrete", "exact"}))
+  render
+      ->add_option("--mode", flags.mode,
+                   "discrete (what a shader runs), exact-shadows (the discrete march with exact "
+                   "shadows) or exact (the continuous ideal)")
+      ->check(CLI::IsMember({"discrete", "exact-shadows", "exact"}))
       ->capture_default_str();
+  render->add_option("--exact-error", flags.exactError,
+                     "exact modes: requested absolute error on S and each colour channel "
+                     "(default: the scene's render.exact_error, 1e-5)");
   render->add_option("--frames", flags.frames, "frames of an orbit around the volume, light fixed")
       ->check(CLI::Range(1, 100000));
   render->add_flag("--recompute-every-frame", flags.recompute,
@@ -480,6 +577,19 @@ int main(int argc, char** argv) {
 
   app.add_subcommand("scenes", "list the built-in scenes");
 
+  auto* decompose = app.add_subcommand(
+      "decompose", "a technique's error: shadow approximation and primary march, with error bars");
+  std::string decomposeTechnique, decomposeOut, decomposeError;
+  decompose->add_option("scene", scene, "scene JSON file or builtin:<name>")->required();
+  decompose->add_option("--technique", decomposeTechnique, "the shadow technique")->required();
+  decompose->add_option("--set", sets, "override a scene value: key=value (repeatable)");
+  decompose->add_option("--exact-error", decomposeError,
+                        "requested absolute error of the exact images (default: the scene's)");
+  decompose->add_option("--out", decomposeOut, "folder for the three images (EXR + PNG)");
+  decompose->add_option("--threads", threads, "worker threads (0: all)")
+      ->check(CLI::Range(0, 4096));
+  decompose->add_flag("--json", asJson, "print the result as JSON");
+
   auto* demo = app.add_subcommand("demo", "render every built-in scene and print timings");
   demo->add_option("--out", outDir, "output folder")->capture_default_str();
   demo->add_option("--set", sets, "override a value in every scene: key=value (repeatable)");
@@ -507,6 +617,18 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 10000));
   benchTech->add_flag("--json", asJson, "print the table as JSON");
 
+  vs::stress::Options stressOptions;
+  auto* stress = app.add_subcommand(
+      "stress", "the stiff and extreme suite: every technique and mode against invariants");
+  stress->add_flag("--quick", stressOptions.quick, "the quick subset (seconds)");
+  stress->add_option("--only", stressOptions.only, "only cases and studies whose name has this");
+  stress->add_option("--threads", stressOptions.threads, "worker threads (0: all)")
+      ->check(CLI::Range(0, 4096));
+  stress->add_option("--budget-ms", stressOptions.runBudgetMs, "time limit of one render")
+      ->check(CLI::Range(1.0, 3.6e6))
+      ->capture_default_str();
+  stress->add_flag("--json", asJson, "print the rows and their checks as JSON");
+
   // Every command that loads a scene takes the memory budget of its up-front check.
   std::string memoryLimit;
   for (auto* sub : {render, info, demo, bench, benchTech, parity, benchGpu})
@@ -525,6 +647,9 @@ int main(int argc, char** argv) {
     if (render->parsed()) return cmdRender(scene, outputs, sets, flags);
     if (info->parsed()) return cmdInfo(scene, sets);
     if (app.got_subcommand("scenes")) return cmdScenes();
+    if (decompose->parsed())
+      return cmdDecompose(scene, decomposeTechnique, sets, decomposeError, decomposeOut, threads,
+                          asJson);
     if (demo->parsed()) return cmdDemo(outDir, sets, threads, asJson);
     if (bench->parsed()) return cmdBench(benchScene, sets, threads, frames, asJson);
     if (benchTech->parsed())
@@ -532,6 +657,7 @@ int main(int argc, char** argv) {
     if (parity->parsed()) return cmdParity(scene, sets, gpuFlags);
     if (benchGpu->parsed()) return cmdBenchGpu(benchScene, sets, threads, gpuFlags);
     if (shaders->parsed()) return cmdShaders(gpuFlags);
+    if (stress->parsed()) return cmdStress(stressOptions, asJson);
   } catch (const vs::gpu::GpuError& e) {
     std::fprintf(stderr, "volshadow: error: GPU path failed: %s\n", e.what());
     return vs::exit_code::kGpuFailed;
