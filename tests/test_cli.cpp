@@ -88,6 +88,17 @@ TEST_F(Cli, MalformedJsonIsRejected) {
   expectRejected(dir + "/bad.json", dir + "/bad.json", "malformed JSON");
 }
 
+TEST_F(Cli, ExactErrorOutOfRangeOrWithoutAnExactModeIsRejected) {
+  const std::string out = dir + "/exact.exr";
+  CliRun range = run("render builtin:synthetic -o " + out + " --mode exact --exact-error 5");
+  EXPECT_EQ(range.exitCode, 1) << range.output;
+  EXPECT_NE(range.output.find("render.exact_error"), std::string::npos) << range.output;
+  CliRun discrete = run("render builtin:synthetic -o " + out + " --exact-error 1e-4");
+  EXPECT_EQ(discrete.exitCode, 1) << discrete.output;
+  EXPECT_NE(discrete.output.find("--exact-error"), std::string::npos) << discrete.output;
+  EXPECT_FALSE(std::filesystem::exists(out));
+}
+
 TEST_F(Cli, UnknownKeyIsRejected) {
   writeFile(dir + "/s.json", R"({"volume": {"builtin": "synthetic"}, "render": {"widht": 5}})");
   expectRejected(dir + "/s.json", "s.json", "render.widht");
