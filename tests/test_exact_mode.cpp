@@ -289,6 +289,19 @@ TEST(ExactShadowsMode, RaysShadowOnAHomogeneousSlabIsTheClosedForm) {
     }
 }
 
+TEST(ExactMode, ImagesAreBitwiseIdenticalForAnyThreadCount) {
+  for (ShadowMode mode : {ShadowMode::ExactShadows, ShadowMode::Exact}) {
+    Scene sc = loadScene("builtin:synthetic", {{"render.width", "8"},
+                                               {"render.height", "8"},
+                                               {"render.tile_size", "4"},
+                                               {"render.exact_error", "1e-3"},
+                                               {"technique.name", "rays"}});
+    PreparedScene p = prepareScene(sc);
+    EXPECT_TRUE(imagesIdentical(renderPrepared(p, mode, 1), renderPrepared(p, mode, 2),
+                                std::string("exact_threads_") + shadowModeName(mode)));
+  }
+}
+
 TEST(ErrorDecomposition, ColourDifferenceIsOverRGBAOnly) {
   Image a, b;
   a.width = b.width = 2;
