@@ -124,11 +124,13 @@ ExactPixel castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3 
         g[k] = (fieldAtTexel(s.volume, u + h) - fieldAtTexel(s.volume, u - h)) /
                (2 * double(s.spacingWorld[k]));
       }
-      const dvec3 toLight = s.light.directional
-                                ? glm::normalize(dvec3(s.light.toLightWorld))
-                                : glm::normalize(dvec3(s.light.positionWorld) - pWorld);
+      // A point light on the sample: a zero direction, lit as if facing it (shadePhong's rule).
+      const dvec3 toLightRaw =
+          s.light.directional ? dvec3(s.light.toLightWorld) : dvec3(s.light.positionWorld) - pWorld;
+      const double toLightLength = glm::length(toLightRaw);
+      const dvec3 toLight = toLightLength > 0 ? toLightRaw / toLightLength : dvec3(0);
       double len = glm::length(g), nDotL = 1, rDotV = 0;
-      if (len > double(kMinGradientMagnitude)) {
+      if (len > double(kMinGradientMagnitude) && toLightLength > 0) {
         dvec3 n = -g / len;
         nDotL = std::max(glm::dot(n, toLight), 0.0);
         dvec3 r = 2 * glm::dot(n, toLight) * n - toLight;

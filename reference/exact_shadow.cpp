@@ -34,9 +34,10 @@ void lightPathExact(const RaycastSetup& s, const LightSpace& ls, dvec3 p, dvec3&
   if (ls.directional) {
     dir = glm::normalize(dvec3(ls.toLightWorld));
   } else {
+    // A light on the point: an empty path (S = 1), as LightSpace::lightPath has it.
     dvec3 d = dvec3(ls.positionWorld) - p;
     limit = glm::length(d);
-    dir = d / limit;
+    dir = limit > 0 ? d / limit : dvec3(0);
   }
   double tNear = -1e300, tFar = 1e300;
   for (int a = 0; a < 3; ++a) {
