@@ -99,13 +99,13 @@ ExactPixel castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3 
   double tau = 0, error = 0;
   dvec3 C(0);
   int steps = 0;
-  Real tNear, tFar;
-  if (intersectBox(originWorld, dirWorld, s.boxMinWorld, s.boxMaxWorld, tNear, tFar)) {
+  double tNear, tFar;
+  if (boxIntervalExact(s, o, d, tNear, tFar)) {
     const dvec3 dims(s.volume.dims), boxMin(s.boxMinWorld), boxMax(s.boxMaxWorld);
     const dvec3 uO = (o - boxMin) / (boxMax - boxMin) * dims - 0.5,
                 uD = d / (boxMax - boxMin) * dims;
-    const double tStart = std::max(double(tNear), 0.0);
-    const double tEnd = std::min(double(tFar), double(stop.tStopWorld));
+    const double tStart = std::max(tNear, 0.0);
+    const double tEnd = std::min(tFar, double(stop.tStopWorld));
     const double budgetPerWorld =
         tEnd > tStart ? kRayQuadratureShare * e.error / (tEnd - tStart) : 0.0;
     const SpectralIntegration& Q = spectralIntegration();
@@ -238,7 +238,9 @@ ExactPixel castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3 
     }
   }
   out.samples = Real(steps);
-  const double T = std::exp(-tau), opacity = 1 - T;
+  // -expm1, not 1 - exp: an optical depth of 1e-11 keeps its digits (1 - exp(-tau) in double
+  // loses about 1e-16 / tau of them, 1e-5 relative there).
+  const double T = std::exp(-tau), opacity = -std::expm1(-tau);
   out.opacity = Real(opacity);
   out.rgba = vec4(dvec4(C, opacity) + T * behind);
   px.error = error;

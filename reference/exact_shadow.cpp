@@ -39,19 +39,10 @@ void lightPathExact(const RaycastSetup& s, const LightSpace& ls, dvec3 p, dvec3&
     limit = glm::length(d);
     dir = limit > 0 ? d / limit : dvec3(0);
   }
-  double tNear = -1e300, tFar = 1e300;
-  for (int a = 0; a < 3; ++a) {
-    if (std::abs(dir[a]) < 1e-300) {
-      if (p[a] < double(s.boxMinWorld[a]) || p[a] > double(s.boxMaxWorld[a])) tFar = -1;
-      continue;
-    }
-    double t0 = (double(s.boxMinWorld[a]) - p[a]) / dir[a];
-    double t1 = (double(s.boxMaxWorld[a]) - p[a]) / dir[a];
-    tNear = std::max(tNear, std::min(t0, t1));
-    tFar = std::min(tFar, std::max(t0, t1));
-  }
+  double tNear, tFar;
+  const bool hit = boxIntervalExact(s, p, dir, tNear, tFar);
   start = length = 0;
-  if (tFar > tNear && tFar > 0) {
+  if (hit) {
     length = std::min(tFar, limit);
     start = std::min(std::max(tNear, 0.0), length);
   }

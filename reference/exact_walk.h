@@ -32,6 +32,27 @@ struct GaussKronrod7 {
   static constexpr double gauss[7] = {0, 5.0 / 9, 0, 8.0 / 9, 0, 5.0 / 9, 0};
 };
 
+// The parameter interval [tNear, tFar] of p + t dir inside the volume box, in double: the exact
+// integrals start and end where the continuous ray does (the float slab test of the discrete
+// march rounds a far camera's entry by its ulp, 6e-5 at 1000 units, an error the estimate does
+// not hold). An axis the direction does not move along keeps the whole line or none of it.
+// False when the line misses the box or the interval is empty.
+inline bool boxIntervalExact(const RaycastSetup& s, glm::dvec3 p, glm::dvec3 dir, double& tNear,
+                             double& tFar) {
+  tNear = -1e300, tFar = 1e300;
+  for (int a = 0; a < 3; ++a) {
+    const double lo = double(s.boxMinWorld[a]), hi = double(s.boxMaxWorld[a]);
+    if (std::abs(dir[a]) < 1e-300) {
+      if (p[a] < lo || p[a] > hi) return false;
+      continue;
+    }
+    const double t0 = (lo - p[a]) / dir[a], t1 = (hi - p[a]) / dir[a];
+    tNear = std::max(tNear, std::min(t0, t1));
+    tFar = std::min(tFar, std::max(t0, t1));
+  }
+  return tFar > tNear && tFar > 0;
+}
+
 // A run of a path inside one texel cell: the field is q((t - t0) / len) for t in [t0, t0 + len].
 struct CellRun {
   Cubic q;
