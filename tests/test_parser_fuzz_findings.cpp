@@ -73,17 +73,19 @@ void expectInputError(F&& fn, const std::string& field, const std::string& detai
 // ---- NRRD --------------------------------------------------------------------------------------
 
 // Found reviewing what fuzz_nrrd reaches: `sizes` alone made the gzip reader allocate (and zero)
-// the whole claimed volume before inflating a byte, 1 GiB for this 90-byte file.
+// the whole claimed volume before inflating a byte, 1 GiB for a 90-byte file claiming 1024^3.
+// 512^3 here, so the claim stays under any machine's memory budget (memory_budget.h, checked
+// first) and it is the gzip reader's own bound that refuses it.
 TEST(VolumeErrors, NrrdGzipSizesBeyondWhatTheBodyCanHoldAllocateNothing) {
   const fs::path dir = findingDir("nrrd_gzip_bomb");
   const fs::path path = dir / "bomb.nrrd";
   writeBytes(path,
-             "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 1024 1024 1024\nencoding: gzip\n\n" +
+             "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 512 512 512\nencoding: gzip\n\n" +
                  gzipBytes("tiny"));
   // What the claim would cost if allocated; a quarter of it is far above this test's own needs.
-  constexpr uint64_t kClaimedBytes = uint64_t(1) << 30;
+  constexpr uint64_t kClaimedBytes = uint64_t(1) << 27;
   const uint64_t before = peakResidentBytes();
-  expectInputError([&] { readNrrd(path.string()); }, "sizes", "cannot hold sizes 1024x1024x1024");
+  expectInputError([&] { readNrrd(path.string()); }, "sizes", "cannot hold sizes 512x512x512");
   EXPECT_LT(peakResidentBytes() - before, kClaimedBytes / 4);
 }
 
