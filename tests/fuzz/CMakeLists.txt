@@ -7,7 +7,7 @@ set(reference ${CMAKE_SOURCE_DIR}/reference)
 add_library(volshadow_parsers STATIC
   ${reference}/scene.cpp ${reference}/builtin_scenes.cpp ${reference}/transfer_function.cpp
   ${reference}/volume.cpp ${reference}/volume_raw.cpp ${reference}/volume_vdb.cpp
-  ${reference}/atomic_file.cpp ${reference}/mesh.cpp)
+  ${reference}/atomic_file.cpp ${reference}/mesh.cpp ${reference}/memory_budget.cpp)
 target_include_directories(volshadow_parsers PUBLIC ${reference})
 target_link_libraries(volshadow_parsers
   PUBLIC volshadow_options glm::glm nlohmann_json::nlohmann_json TBB::tbb fmt::fmt ZLIB::ZLIB
