@@ -99,22 +99,8 @@ double exactOpaqueVisibility(const RaycastSetup& s, const ExactSetup& e, dvec3 p
   walkCells(s, path.uO, path.uD, 0.0, lengthWorld, false, [&](const CellRun& run) {
     const Cubic& q = run.q;
     // Monotone pieces of the cubic, split at its critical points in (0,1).
-    double xs[4] = {0, 1, 1, 1};
-    int nx = 1;
-    double A = 3 * q.c[3], B = 2 * q.c[2], C = q.c[1];
-    if (std::abs(A) > 1e-300) {
-      double disc = B * B - 4 * A * C;
-      if (disc >= 0) {
-        double r = std::sqrt(disc);
-        for (double x : {(-B - r) / (2 * A), (-B + r) / (2 * A)})
-          if (x > 0 && x < 1) xs[nx++] = x;
-      }
-    } else if (std::abs(B) > 1e-300) {
-      double x = -C / B;
-      if (x > 0 && x < 1) xs[nx++] = x;
-    }
-    if (nx == 3 && xs[2] < xs[1]) std::swap(xs[1], xs[2]);
-    xs[nx++] = 1;
+    double xs[4];
+    const int nx = monotoneBreaks(q, xs);
     for (int k = 0; k < nx; ++k) {
       double g = q(xs[k]) - e.tau;
       if (first) {

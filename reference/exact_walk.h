@@ -127,13 +127,12 @@ inline double solveMonotone(const Cubic& q, double v, double lo, double hi) {
 }
 
 // Splits a cell run at the cubic's critical points and where it crosses a kink, and calls
-// fn(tA, tB) -> bool on each smooth run in path order.
-template <class Fn>
-bool forEachSmoothRun(const CellRun& run, const std::vector<double>& kinks, Fn&& fn) {
-  // Step 1: monotone pieces, split at the roots of q' in (0, 1).
-  double xs[4] = {0, 1, 1, 1};
+// The ends of the monotone pieces of q on [0, 1]: 0, the roots of q' inside (0, 1) in order,
+// and 1, written to xs; returns their count (2 to 4).
+inline int monotoneBreaks(const Cubic& q, double xs[4]) {
+  xs[0] = 0, xs[1] = xs[2] = xs[3] = 1;
   int nx = 1;
-  const double A = 3 * run.q.c[3], B = 2 * run.q.c[2], C = run.q.c[1];
+  const double A = 3 * q.c[3], B = 2 * q.c[2], C = q.c[1];
   if (std::abs(A) > 1e-300) {
     double disc = B * B - 4 * A * C;
     if (disc >= 0) {
@@ -147,6 +146,15 @@ bool forEachSmoothRun(const CellRun& run, const std::vector<double>& kinks, Fn&&
   }
   if (nx == 3 && xs[2] < xs[1]) std::swap(xs[1], xs[2]);
   xs[nx++] = 1;
+  return nx;
+}
+
+// fn(tA, tB) -> bool on each smooth run in path order.
+template <class Fn>
+bool forEachSmoothRun(const CellRun& run, const std::vector<double>& kinks, Fn&& fn) {
+  // Step 1: monotone pieces, split at the roots of q' in (0, 1).
+  double xs[4];
+  const int nx = monotoneBreaks(run.q, xs);
   // Step 2: in each monotone piece, the kinks strictly between its end values, in path order.
   double prev = 0;
   auto emit = [&](double x) {
