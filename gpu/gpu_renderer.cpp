@@ -532,6 +532,13 @@ std::shared_ptr<ShadowState> shadowParameters(const PreparedScene& p, const Rayc
                      "the GPU path holds at most " + std::to_string(kMaxGpuDeepLayers) +
                          " deep shadow map layers (4 RGBA32F targets), got " +
                          std::to_string(st->deep.layers));
+  // The GPU map pass runs the paper's greedy build only.
+  if (usesMap(st->technique) && st->technique != Technique::ShadowMap &&
+      st->deep.compression != DeepCompression::Greedy)
+    throw InputError(p.scene.sourceName, "technique.compression",
+                     std::string("the GPU path builds only the greedy deep shadow map, got '") +
+                         deepCompressionName(st->deep.compression) +
+                         "' (render it with --backend cpu)");
   return st;
 }
 

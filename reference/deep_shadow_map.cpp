@@ -2,73 +2,136 @@
 
 #include <tbb/parallel_for.h>
 
+#include "deep_shadow_compression.h"
+#include "error.h"
+#include "memory_budget.h"
+
 namespace vs {
+
+DeepCompression parseDeepCompression(const std::string& name) {
+  for (DeepCompression c : {DeepCompression::Greedy, DeepCompression::Avsm,
+                            DeepCompression::OpacitySlices, DeepCompression::Uncompressed})
+    if (name == deepCompressionName(c)) return c;
+  throw InputError(
+      "", "technique.compression",
+      "unknown compression '" + name + "' (greedy, avsm, opacity-slices or uncompressed)");
+}
+
+const char* deepCompressionName(DeepCompression c) {
+  switch (c) {
+    case DeepCompression::Greedy:
+      return "greedy";
+    case DeepCompression::Avsm:
+      return "avsm";
+    case DeepCompression::OpacitySlices:
+      return "opacity-slices";
+    case DeepCompression::Uncompressed:
+      break;
+  }
+  return "uncompressed";
+}
+
+// Outside every slope window: the window of a segment's first chord is unbounded.
+constexpr Real kOpenSlope = Real(1e30);
+
+bool GreedyPolyline::push(Real t, Real alpha, bool aboveTau) {
+  const int k = k_++;
+  if (!hit_) {
+    // The first hit becomes layer 0.
+    if (!aboveTau) return true;
+    hit_ = true;
+    out_[count_++] = glm::vec2(float(t), float(alpha));
+    vt_ = t, va_ = alpha, segmentStart_ = k;
+    slopeLo_ = -kOpenSlope, slopeHi_ = kOpenSlope;
+    if (count_ == p_.layers) return false;
+  } else {
+    // Extend the segment while its chord stays within +-epsilon.
+    Real slope = (alpha - va_) / (t - vt_);
+    const bool outside = slope < slopeLo_ || slope > slopeHi_;
+    const bool capped = k - segmentStart_ > p_.maxSegmentSamples;
+    if (outside || capped) {
+      segmentCut_ = segmentCut_ || !outside;
+      out_[count_++] = glm::vec2(float(prevT_), float(prevA_));
+      if (count_ == p_.layers) return false;
+      vt_ = prevT_, va_ = prevA_, segmentStart_ = k - 1;
+      slopeLo_ = -kOpenSlope, slopeHi_ = kOpenSlope;
+    }
+    slopeLo_ = std::max(slopeLo_, (alpha - p_.epsilon - va_) / (t - vt_));
+    slopeHi_ = std::min(slopeHi_, (alpha + p_.epsilon - va_) / (t - vt_));
+  }
+  prevT_ = t, prevA_ = alpha;
+  return true;
+}
+
+int GreedyPolyline::finish() {
+  // The last sample closes the polyline.
+  if (hit_ && count_ < p_.layers && Real(out_[count_ - 1].x) < prevT_)
+    out_[count_++] = glm::vec2(float(prevT_), float(prevA_));
+  return count_;
+}
 
 int buildDeepShadowTexel(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
                          const DeepShadowParams& p, ivec3 res, int i, int j, glm::vec2* out,
                          Real tStopWorld) {
-  // Step 1: the texel's ray against the volume box.
-  vec3 originWorld, dirWorld;
-  ls.texelRay(i, j, res, originWorld, dirWorld);
-  Real tNear, tFar;
-  if (!intersectBox(originWorld, dirWorld, s.boxMinWorld, s.boxMaxWorld, tNear, tFar)) return 0;
-  const Real tEntry = std::max(tNear, Real(0));
-  const int n = std::max(sampleCount(tEntry, std::min(tFar, tStopWorld), f.stepWorld), 0);
-  int count = 0;
-  Real alpha = 0;  // opacity in front of the current sample
-  // The open segment: its start vertex, the admissible slope window, the previous sample.
-  Real vt = 0, va = 0, slopeLo = 0, slopeHi = 0, prevT = 0, prevA = 0;
-  int segmentStart = 0;
-  bool hit = false;
-  for (int k = 0; k < n; ++k) {
-    Real t = tEntry + Real(k) * f.stepWorld;
-    Real intensity = sampleVolume(s.volume, s.texFromWorld(originWorld + t * dirWorld));
-    if (!hit) {
-      // Step 2: the first hit becomes layer 0.
-      if (intensity >= f.tau) {
-        hit = true;
-        out[count++] = glm::vec2(float(t), float(alpha));
-        vt = t, va = alpha, segmentStart = k;
-        slopeLo = -Real(1e30), slopeHi = Real(1e30);
-        if (count == p.layers) return count;
-      }
-    } else {
-      // Step 3: extend the segment while its chord stays within +-epsilon.
-      Real slope = (alpha - va) / (t - vt);
-      if (slope < slopeLo || slope > slopeHi || k - segmentStart > p.maxSegmentSamples) {
-        out[count++] = glm::vec2(float(prevT), float(prevA));
-        if (count == p.layers) return count;
-        vt = prevT, va = prevA, segmentStart = k - 1;
-        slopeLo = -Real(1e30), slopeHi = Real(1e30);
-      }
-      slopeLo = std::max(slopeLo, (alpha - p.epsilon - va) / (t - vt));
-      slopeHi = std::min(slopeHi, (alpha + p.epsilon - va) / (t - vt));
-    }
-    prevT = t, prevA = alpha;
-    // Step 4: accumulate this sample's absorption for the samples behind it.
-    Real a = sampleTransfer(s.transfer, intensity).a;
-    if (a > Real(0)) alpha += (Real(1) - alpha) * correctOpacity(a, f.stepRatio);
-  }
-  // Step 5: the last sample closes the polyline.
-  if (hit && count < p.layers && Real(out[count - 1].x) < prevT)
-    out[count++] = glm::vec2(float(prevT), float(prevA));
-  return count;
+  GreedyPolyline greedy(p, out);
+  bool full = false;
+  walkDeepShadowTexel(s, f, texelSpan(s, ls, f, res, i, j, tStopWorld),
+                      [&](Real t, Real alpha, bool aboveTau) {
+                        full = !greedy.push(t, alpha, aboveTau);
+                        return !full;
+                      });
+  return full ? greedy.count() : greedy.finish();
 }
+
+namespace {
+
+Real texelStop(const std::vector<float>* meshDepth, size_t t) {
+  return meshDepth ? Real((*meshDepth)[t]) : kNoStop;
+}
+
+// The alternatives: every texel's samples collected, then compressed (deep_shadow_compression.h).
+void buildCompressedTexels(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
+                           const CompressionSetup& cs, const std::vector<float>* meshDepth,
+                           DeepShadowMap& map) {
+  const ivec3 res = map.res;
+  tbb::parallel_for(0, res.y, [&](int j) {
+    TexelSamples samples;
+    for (int i = 0; i < res.x; ++i) {
+      size_t t = size_t(j) * size_t(res.x) + size_t(i);
+      collectTexelSamples(s, ls, f, res, i, j, texelStop(meshDepth, t), samples);
+      map.count[t] =
+          uint16_t(compressTexel(samples, cs, &map.vertices[t * size_t(map.layers)]).count);
+    }
+  });
+}
+
+}  // namespace
 
 DeepShadowMap buildDeepShadowMap(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
                                  const DeepShadowParams& p, ivec3 res,
                                  const std::vector<float>* meshDepth) {
   DeepShadowMap map;
   map.res = ivec3(res.x, res.y, 1);
-  map.layers = p.layers;
-  map.vertices.assign(size_t(res.x) * size_t(res.y) * size_t(p.layers), glm::vec2(0));
+  const CompressionSetup cs = compressionSetup(s, ls, f, p, map.res, meshDepth);
+  map.layers = compressionCapacity(cs);
+  if (p.compression == DeepCompression::Uncompressed)
+    checkMemory({{"technique.compression",
+                  "uncompressed deep shadow map (" + std::to_string(map.layers) +
+                      " vertices on the longest texel ray)",
+                  uint64_t(res.x) * uint64_t(res.y) * uint64_t(map.layers) * sizeof(glm::vec2)}},
+                "");
+  map.vertices.assign(size_t(res.x) * size_t(res.y) * size_t(map.layers), glm::vec2(0));
   map.count.assign(size_t(res.x) * size_t(res.y), 0);
+  if (p.compression != DeepCompression::Greedy) {
+    buildCompressedTexels(s, ls, f, cs, meshDepth, map);
+    return map;
+  }
   tbb::parallel_for(0, res.y, [&](int j) {
     for (int i = 0; i < res.x; ++i) {
       size_t t = size_t(j) * size_t(res.x) + size_t(i);
-      Real tStop = meshDepth ? Real((*meshDepth)[t]) : kNoStop;
       map.count[t] = uint16_t(buildDeepShadowTexel(s, ls, f, p, map.res, i, j,
-                                                   &map.vertices[t * size_t(p.layers)], tStop));
+                                                   &map.vertices[t * size_t(p.layers)],
+                                                   texelStop(meshDepth, t)));
     }
   });
   return map;

@@ -17,6 +17,8 @@
 // alpha) a target.
 #pragma once
 
+#include <algorithm>
+#include <string>
 #include <vector>
 
 #include "light_space.h"
@@ -24,10 +26,76 @@
 
 namespace vs {
 
+// How the texel's sampled function becomes its polyline (`technique.compression`): the
+// paper's greedy epsilon build above, or an alternative from deep_shadow_compression.h.
+enum class DeepCompression { Greedy, Avsm, OpacitySlices, Uncompressed };
+DeepCompression parseDeepCompression(const std::string& name);  // InputError on an unknown name
+const char* deepCompressionName(DeepCompression c);
+
 struct DeepShadowParams {
   Real epsilon = Real(0.01);
   int layers = 8;
   int maxSegmentSamples = 255;
+  DeepCompression compression = DeepCompression::Greedy;
+};
+
+// The part of a texel's ray inside the volume box that the map build samples: n samples at
+// tEntry + k stepWorld (n = 0 when the ray misses the box).
+struct TexelSpan {
+  vec3 originWorld{0}, dirWorld{0, 0, 1};
+  Real tEntry = 0;
+  int n = 0;
+};
+VS_INLINE TexelSpan texelSpan(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
+                              ivec3 res, int i, int j, Real tStopWorld) {
+  TexelSpan r;
+  ls.texelRay(i, j, res, r.originWorld, r.dirWorld);
+  Real tNear, tFar;
+  if (!intersectBox(r.originWorld, r.dirWorld, s.boxMinWorld, s.boxMaxWorld, tNear, tFar)) return r;
+  r.tEntry = std::max(tNear, Real(0));
+  r.n = std::max(sampleCount(r.tEntry, std::min(tFar, tStopWorld), f.stepWorld), 0);
+  return r;
+}
+
+// Walks the texel's ray as the map build samples it: visit(t, alpha, aboveTau) for every feeler
+// sample of its span in order, t its light distance, alpha the opacity in front of it, aboveTau
+// whether its intensity reaches tau; stops early when visit returns false. Samples at or past
+// tStopWorld (an opaque mesh) are not on the ray.
+template <class Visit>
+void walkDeepShadowTexel(const RaycastSetup& s, const FeelerSetup& f, const TexelSpan& span,
+                         Visit&& visit) {
+  Real alpha = 0;  // opacity in front of the current sample
+  for (int k = 0; k < span.n; ++k) {
+    Real t = span.tEntry + Real(k) * f.stepWorld;
+    Real intensity = sampleVolume(s.volume, s.texFromWorld(span.originWorld + t * span.dirWorld));
+    if (!visit(t, alpha, intensity >= f.tau)) return;
+    // Accumulate this sample's absorption for the samples behind it.
+    Real a = sampleTransfer(s.transfer, intensity).a;
+    if (a > Real(0)) alpha += (Real(1) - alpha) * correctOpacity(a, f.stepRatio);
+  }
+}
+
+// The paper's greedy epsilon build, fed one sample at a time (the description at the top of
+// this file): push() each sample in order while it returns true, then finish().
+class GreedyPolyline {
+ public:
+  GreedyPolyline(const DeepShadowParams& p, glm::vec2* out) : p_(p), out_(out) {}
+  // False once every layer is used (later samples cannot change the polyline).
+  bool push(Real t, Real alpha, bool aboveTau);
+  // Closes the polyline at the last sample pushed if layers remain; returns the vertex count.
+  int finish();
+  int count() const { return count_; }
+  // A vertex was placed because the segment reached max_segment_samples while its chord still
+  // fitted within epsilon.
+  bool segmentCapCut() const { return segmentCut_; }
+
+ private:
+  DeepShadowParams p_;
+  glm::vec2* out_;
+  int count_ = 0, k_ = 0, segmentStart_ = 0;
+  bool hit_ = false, segmentCut_ = false;
+  // The open segment: its start vertex, the admissible slope window, the previous sample.
+  Real vt_ = 0, va_ = 0, slopeLo_ = 0, slopeHi_ = 0, prevT_ = 0, prevA_ = 0;
 };
 
 struct DeepShadowMap {
@@ -48,7 +116,8 @@ int buildDeepShadowTexel(const RaycastSetup& s, const LightSpace& ls, const Feel
                          const DeepShadowParams& p, ivec3 res, int i, int j, glm::vec2* out,
                          Real tStopWorld = kNoStop);
 
-// `meshDepth` (null: no meshes) gives each texel's tStopWorld.
+// `meshDepth` (null: no meshes) gives each texel's tStopWorld. A non-greedy p.compression
+// builds through deep_shadow_compression.h; `uncompressed` sizes the layers to the longest ray.
 DeepShadowMap buildDeepShadowMap(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
                                  const DeepShadowParams& p, ivec3 res,
                                  const std::vector<float>* meshDepth = nullptr);

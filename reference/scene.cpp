@@ -330,10 +330,11 @@ const std::map<std::string, std::vector<std::string>>& techniqueKeys() {
       {"rays-cached", {"feeler_step", "offset", "resolution", "shadow_volume_resolution"}},
       {"shadow-map", {"tau", "feeler_step", "bias", "pcf", "resolution"}},
       {"deep-shadow-map",
-       {"tau", "feeler_step", "bias", "epsilon", "layers", "max_segment_samples", "resolution"}},
+       {"tau", "feeler_step", "bias", "epsilon", "layers", "max_segment_samples", "resolution",
+        "compression"}},
       {"deep-shadow-map-cached",
        {"tau", "feeler_step", "bias", "epsilon", "layers", "max_segment_samples", "resolution",
-        "shadow_volume_resolution"}},
+        "shadow_volume_resolution", "compression"}},
   };
   return keys;
 }
@@ -354,6 +355,8 @@ TechniqueDesc parseTechnique(Reader r) {
   t.epsilon = r.number("epsilon", t.epsilon, 0, 1);
   t.layers = r.integer("layers", t.layers, 1, 4096);
   t.maxSegmentSamples = r.integer("max_segment_samples", t.maxSegmentSamples, 1, 1 << 20);
+  t.compression =
+      r.string("compression", t.compression, {"greedy", "avsm", "opacity-slices", "uncompressed"});
   if (auto v = r.optVector<3>("shadow_volume_resolution", 1, 2048)) {
     for (int a = 0; a < 3; ++a)
       if ((*v)[a] != std::floor((*v)[a])) r.fail("shadow_volume_resolution", "expected integers");
@@ -699,6 +702,7 @@ json sceneToJson(const Scene& s) {
                     {"epsilon", td.epsilon},
                     {"layers", td.layers},
                     {"max_segment_samples", td.maxSegmentSamples},
+                    {"compression", td.compression},
                     {"shadow_volume_resolution",
                      td.shadowVolumeResolution
                          ? json::array({td.shadowVolumeResolution->x, td.shadowVolumeResolution->y,

@@ -90,6 +90,9 @@ struct TechniqueDesc {
   double epsilon = 0.01;        // `epsilon`: deep shadow map error value
   int layers = 8;               // `layers`: deep shadow map layers
   int maxSegmentSamples = 255;  // `max_segment_samples`: longest deep shadow map segment
+  // `compression`: how a deep shadow map texel is compressed (deep_shadow_compression.h):
+  // greedy (the paper's), avsm, opacity-slices or uncompressed.
+  std::string compression = "greedy";
   std::optional<glm::ivec3> shadowVolumeResolution;  // `shadow_volume_resolution`: default dims
 };
 

@@ -116,6 +116,7 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
   st->deep.epsilon = Real(td.epsilon);
   st->deep.layers = td.layers;
   st->deep.maxSegmentSamples = td.maxSegmentSamples;
+  st->deep.compression = parseDeepCompression(td.compression);
   st->pcf = td.pcf;
   st->biasWorld = Real(td.biasVoxels * voxel);
   if (usesExactShadows(mode) || st->technique == Technique::None) return st;

@@ -14,6 +14,7 @@
 #include "atomic_file.h"
 #include "builtin_scenes.h"
 #include "decompose.h"
+#include "dsm_error_command.h"
 #include "error.h"
 #include "exit_codes.h"
 #include "gpu_commands.h"
@@ -590,6 +591,26 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 4096));
   decompose->add_flag("--json", asJson, "print the result as JSON");
 
+  DsmErrorFlags dsmFlags;
+  auto* dsmError = app.add_subcommand(
+      "dsm-error", "the deep shadow map's own error texel by texel: greedy, optimal, AVSM, slices");
+  dsmError->add_option("scene", scene, "scene JSON file or builtin:<name>")->required();
+  dsmError->add_option("--set", dsmFlags.sets, "override a scene value: key=value (repeatable)");
+  dsmError->add_option("--vary", dsmFlags.vary, "a grid axis: key=v1,v2,... (repeatable)");
+  dsmError->add_option("--out", dsmFlags.outDir, "folder for maps, CSV, JSON and plots");
+  dsmError->add_option("--k-max", dsmFlags.kMax, "the K table's largest vertex count")
+      ->check(CLI::Range(1, 64))
+      ->capture_default_str();
+  dsmError
+      ->add_option("--floor-stride", dsmFlags.floorStride,
+                   "the optimal floor on every n-th texel per axis (0: at most 1024 texels)")
+      ->check(CLI::Range(0, 8192));
+  dsmError->add_option("--threads", dsmFlags.threads, "worker threads (0: all)")
+      ->check(CLI::Range(0, 4096));
+  dsmError->add_flag("--json", dsmFlags.asJson, "print the summary as JSON");
+  dsmError->add_flag(
+      "--no-plots", [&](int64_t) { dsmFlags.plots = false; }, "skip the matplotlib plots");
+
   auto* demo = app.add_subcommand("demo", "render every built-in scene and print timings");
   demo->add_option("--out", outDir, "output folder")->capture_default_str();
   demo->add_option("--set", sets, "override a value in every scene: key=value (repeatable)");
@@ -631,7 +652,7 @@ int main(int argc, char** argv) {
 
   // Every command that loads a scene takes the memory budget of its up-front check.
   std::string memoryLimit;
-  for (auto* sub : {render, info, demo, bench, benchTech, parity, benchGpu})
+  for (auto* sub : {render, info, demo, bench, benchTech, parity, benchGpu, dsmError})
     sub->add_option("--memory-limit", memoryLimit,
                     "memory budget of the up-front check, e.g. 2G, 512M (default: half the "
                     "physical memory)");
@@ -650,6 +671,7 @@ int main(int argc, char** argv) {
     if (decompose->parsed())
       return cmdDecompose(scene, decomposeTechnique, sets, decomposeError, decomposeOut, threads,
                           asJson);
+    if (dsmError->parsed()) return cmdDsmError(scene, dsmFlags);
     if (demo->parsed()) return cmdDemo(outDir, sets, threads, asJson);
     if (bench->parsed()) return cmdBench(benchScene, sets, threads, frames, asJson);
     if (benchTech->parsed())
@@ -663,7 +685,8 @@ int main(int argc, char** argv) {
     return vs::exit_code::kGpuFailed;
   } catch (const vs::InputError& e) {
     // An error below the scene loader that names no file is the scene's.
-    const bool ownScene = render->parsed() || info->parsed() || parity->parsed();
+    const bool ownScene =
+        render->parsed() || info->parsed() || parity->parsed() || dsmError->parsed();
     const bool onBenchScene = bench->parsed() || benchTech->parsed() || benchGpu->parsed();
     const std::string file = ownScene ? scene : onBenchScene ? benchScene : "<input>";
     std::fprintf(stderr, "volshadow: error: %s\n", vs::withFile(e, file).what());
