@@ -12,8 +12,12 @@
 //
 // The floor: the least L-infinity error against the sampled function over every polyline of at
 // most K vertices whose vertices are sample points, a vertex holding its sample's alpha (the
-// points the greedy, AVSM and uncompressed builds choose from). Found by dynamic programming on
-// the min-max chain: O(n^3) for the chord errors of n samples, O(K n^2) for the chains.
+// points the greedy, AVSM and uncompressed builds choose from), read as above. It is found in
+// double on the float vertices by dynamic programming on the min-max chain: the chord errors of
+// n samples in O(n^2 log n) (each chord's error is the max of two upper envelopes of lines in
+// the chord's slope), the chains in O(K n^2). The renderer evaluates the same polyline in float
+// (Real): its measured error may differ from the floor's double arithmetic by a few float ulps
+// of alpha (under 1e-6), so a stored polyline can sit that much below the floor.
 #pragma once
 
 #include <vector>
