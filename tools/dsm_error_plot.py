@@ -71,7 +71,8 @@ def plot_error_vs_k(settings, path):
                         positive([x["floor_texels_linf_sampled_mean"] for x in g]),
                         color=STYLE["greedy"][0], linestyle=":", label="greedy, floor texels")
             unc = rows_of(s, "uncompressed")
-            if unc:
+            # Against the sampled function the uncompressed map is exact by construction.
+            if unc and key != "linf_sampled_mean":
                 ax.axhline(max(unc[0][key], ZERO_DRAWN_AT), color="k", linestyle="--",
                            linewidth=0.8, label=f"uncompressed ({unc[0]['k']} vertices)")
             ax.set_yscale("log")
