@@ -1,6 +1,8 @@
 // The deep shadow map's own error (dsm-error): the compressions against the sampled function
 // they stand for, the optimal floor against brute force and the greedy build, opacity slices
 // against a homogeneous slab's closed form, and the command's refusals.
+#include <tbb/global_control.h>
+
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -99,6 +101,20 @@ TEST(DsmError, EpsilonZeroWithEnoughLayersHasNoErrorAgainstTheSampledFunction) {
   // The same measure sees a build that does compress.
   DsmErrorReport coarse = analyseDeepShadowError(ballScene(16, {0.05, 2}), quickOptions());
   EXPECT_GT(coarse.own.linfMax, 100 * kFloatStorage);
+}
+
+TEST(DsmError, TheReportIsBitwiseTheSameWhateverTheThreadCount) {
+  auto run = [](size_t threads) {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, threads);
+    return analyseDeepShadowError(ballScene(16), quickOptions());
+  };
+  DsmErrorReport one = run(1), many = run(4);
+  EXPECT_TRUE(imagesIdentical(many.maps, one.maps, "dsm_error_threads"));
+  ASSERT_EQ(one.rows.size(), many.rows.size());
+  for (size_t k = 0; k < one.rows.size(); ++k) {
+    EXPECT_EQ(one.rows[k].linfMean, many.rows[k].linfMean) << one.rows[k].method;
+    EXPECT_EQ(one.rows[k].l1ExactMean, many.rows[k].l1ExactMean) << one.rows[k].method;
+  }
 }
 
 TEST(DsmFloor, DynamicProgrammeMatchesBruteForceOnTinyInputs) {
@@ -228,6 +244,28 @@ class DsmErrorCommand : public ::testing::Test {
 };
 
 const char* kTinyScene = "builtin:balls --set technique.resolution=4 --no-plots";
+
+TEST(DsmErrorCommandOutputs, AGridWritesEveryOutputAndItsSummary) {
+  const std::string dir = outputDir("dsm_error_outputs") + "/run";
+  std::filesystem::remove_all(dir);
+  CliRun r = runCli(
+      "dsm-error builtin:cloud --set technique.resolution=4 --k-max 2 "
+      "--vary technique.epsilon=0,0.1 --out " +
+      dir + " --json");
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  for (const char* f : {"summary.json", "summary.csv", "histogram.csv", "error_vs_k.png",
+                        "histogram.png", "error_vs_setting.png", "s000_maps.exr",
+                        "s001_linf_sampled.png", "s001_linf_exact.png", "s001_vertices.png"})
+    EXPECT_TRUE(std::filesystem::exists(dir + "/" + f)) << f;
+  nlohmann::json j = nlohmann::json::parse(r.output);
+  ASSERT_EQ(j["settings"].size(), 2u);
+  EXPECT_EQ(j["settings"][1]["vary"]["technique.epsilon"], "0.1");
+  // greedy, avsm, opacity-slices and optimal at K = 1, 2, and uncompressed.
+  EXPECT_EQ(j["settings"][0]["rows"].size(), 9u);
+  Image maps = readImage(dir + "/s000_maps.exr");
+  EXPECT_EQ(maps.width, 4);
+  EXPECT_GE(maps.channelIndex("segment_cut"), 0);
+}
 
 TEST_F(DsmErrorCommand, AnUnknownVaryKeyIsBadInputNamingTheKey) {
   CliRun r = runCli(std::string("dsm-error ") + kTinyScene +
