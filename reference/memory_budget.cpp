@@ -121,6 +121,22 @@ std::string formatBytes(uint64_t bytes) {
   return u == 0 ? fmt::format("{} B", bytes) : fmt::format("{:.2f} {}", v, kNames[u]);
 }
 
+// Vertices a deep shadow map texel holds (deep_shadow_compression.h): `layers`, two slices a
+// layer for opacity slices, and for the uncompressed map at most the samples of a ray across the
+// box's diagonal (in smallest-spacing voxels, the spacing unknown before loading: 1 assumed when
+// the scene gives none).
+namespace {
+uint64_t deepShadowVerticesBound(const Scene& s, ivec3 dims) {
+  const std::string& c = s.technique.compression;
+  if (c == "opacity-slices") return 2 * uint64_t(s.technique.layers);
+  if (c != "uncompressed") return uint64_t(s.technique.layers);
+  const glm::dvec3 spacing = s.volume.spacing ? *s.volume.spacing : glm::dvec3(1.0);
+  const double minSpacing = std::min({spacing.x, spacing.y, spacing.z});
+  const double diagonal = glm::length(glm::dvec3(dims) * spacing) / minSpacing;
+  return uint64_t(std::ceil(diagonal / s.technique.feelerStepVoxels)) + 1;
+}
+}  // namespace
+
 std::vector<MemoryItem> estimateRenderMemory(const Scene& s, ivec3 dims, bool exact, bool gpu) {
   std::vector<MemoryItem> items;
   const uint64_t vox = voxels(dims);
@@ -151,11 +167,11 @@ std::vector<MemoryItem> estimateRenderMemory(const Scene& s, ivec3 dims, bool ex
     items.push_back({"technique.resolution", fmt::format("shadow map of {}^2 texels", res),
                      texels * kFloat * copies});
   if (t == "deep-shadow-map" || t == "deep-shadow-map-cached") {
-    const uint64_t layers = uint64_t(s.technique.layers);
+    const uint64_t layers = deepShadowVerticesBound(s, dims);
     items.push_back(
-        {"technique.layers",
-         fmt::format("deep shadow map of {}^2 texels (technique.resolution) x {} layers", res,
-                     layers),
+        {s.technique.compression == "uncompressed" ? "technique.compression" : "technique.layers",
+         fmt::format("deep shadow map of {}^2 texels (technique.resolution) x {} vertices ({})",
+                     res, layers, s.technique.compression),
          texels * (layers * kDeepVertexBytes + kDeepCountBytes) +
              (gpu ? texels * kGpuDeepBytesPerTexel : 0)});
   }

@@ -9,6 +9,7 @@
 
 #include "deep_shadow_compression.h"
 #include "dsm_error.h"
+#include "memory_budget.h"
 #include "polyline_error.h"
 #include "shadow_technique.h"
 #include "test_util.h"
@@ -195,6 +196,24 @@ TEST(DsmCompression, TheRenderersMapHoldsTheAnalysedPolylineForEveryCompression)
         for (int k = 0; k < count; ++k) ASSERT_EQ(v[size_t(k)], map.texel(i, j)[k]) << c;
       }
   }
+}
+
+TEST(DsmCompression, TheMemoryCheckCountsEachCompressionsVertices) {
+  Scene s;
+  s.technique.name = "deep-shadow-map";
+  s.technique.mapResolution = 100;
+  s.technique.layers = 5;
+  auto bytes = [&](const std::string& compression, const std::string& key) {
+    s.technique.compression = compression;
+    for (const MemoryItem& i : estimateRenderMemory(s, {64, 64, 64}, false))
+      if (i.key == key) return i.bytes;
+    return uint64_t(0);
+  };
+  const uint64_t texels = 100 * 100, vertex = 8, count = 2;
+  EXPECT_EQ(bytes("avsm", "technique.layers"), texels * (5 * vertex + count));
+  EXPECT_EQ(bytes("opacity-slices", "technique.layers"), texels * (10 * vertex + count));
+  // The 64^3 box's diagonal, 110.9 voxels, at the feeler step 0.5: 222 steps, 223 samples.
+  EXPECT_EQ(bytes("uncompressed", "technique.compression"), texels * (223 * vertex + count));
 }
 
 // A homogeneous cube lit straight down z: every texel ray crosses the same slab, and the
