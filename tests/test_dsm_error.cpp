@@ -249,7 +249,9 @@ TEST(DsmCompression, OpacitySlicesConvergeAtSecondOrderOnAHomogeneousSlab) {
 // The command's refusals leave an existing folder as it was and create none.
 class DsmErrorCommand : public ::testing::Test {
  protected:
-  std::string dir = outputDir("dsm_error_cli");
+  // One folder a test: ctest may run them at once.
+  std::string dir = outputDir(std::string("dsm_error_cli_") +
+                              ::testing::UnitTest::GetInstance()->current_test_info()->name());
   std::string stale = dir + "/summary.json";
   void SetUp() override { std::ofstream(stale) << "stale"; }
   void expectUntouched() {
