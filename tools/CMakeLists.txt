@@ -4,5 +4,24 @@ add_library(volshadow_stress STATIC stress/stress.cpp stress/stress_cases.cpp
 target_include_directories(volshadow_stress PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/stress)
 target_link_libraries(volshadow_stress PUBLIC volshadow_reference)
 
+# The sweep (error against run time): a library, so the tests reach its metrics and front.
+add_library(volshadow_sweep STATIC sweep/sweep.cpp sweep/sweep_cli.cpp sweep/sweep_jobs.cpp
+  sweep/sweep_metrics.cpp sweep/sweep_mpi.cpp sweep/sweep_pareto.cpp sweep/sweep_plan.cpp
+  sweep/sweep_report.cpp)
+target_include_directories(volshadow_sweep PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/sweep
+  ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(volshadow_sweep PUBLIC volshadow_reference CLI11::CLI11)
+target_compile_definitions(volshadow_sweep PRIVATE
+  VOLSHADOW_SWEEP_PLOT="${CMAKE_CURRENT_SOURCE_DIR}/sweep/plot_pareto.py")
+# The MPI driver of the sweep (OpenMPI: libopenmpi-dev); the build works without it.
+find_package(MPI COMPONENTS CXX QUIET)
+option(VOLSHADOW_MPI "Build the sweep's MPI driver" ${MPI_CXX_FOUND})
+if(VOLSHADOW_MPI)
+  find_package(MPI COMPONENTS CXX REQUIRED)
+  target_link_libraries(volshadow_sweep PUBLIC MPI::MPI_CXX)
+  target_compile_definitions(volshadow_sweep PUBLIC VOLSHADOW_MPI=1)
+endif()
+
 add_executable(volshadow volshadow.cpp gpu_commands.cpp)
-target_link_libraries(volshadow PRIVATE volshadow_reference volshadow_stress volshadow_gpu CLI11::CLI11)
+target_link_libraries(volshadow PRIVATE volshadow_reference volshadow_stress volshadow_gpu
+  volshadow_sweep CLI11::CLI11)

@@ -24,6 +24,7 @@
 #include "renderer.h"
 #include "scene.h"
 #include "stress.h"
+#include "sweep_cli.h"
 
 namespace {
 
@@ -629,9 +630,12 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   stress->add_flag("--json", asJson, "print the rows and their checks as JSON");
 
+  vs::sweep::CliFlags sweepFlags;
+  auto* sweep = vs::sweep::addSweepCommand(app, sweepFlags);
+
   // Every command that loads a scene takes the memory budget of its up-front check.
   std::string memoryLimit;
-  for (auto* sub : {render, info, demo, bench, benchTech, parity, benchGpu})
+  for (auto* sub : {render, info, demo, bench, benchTech, parity, benchGpu, sweep})
     sub->add_option("--memory-limit", memoryLimit,
                     "memory budget of the up-front check, e.g. 2G, 512M (default: half the "
                     "physical memory)");
@@ -658,14 +662,18 @@ int main(int argc, char** argv) {
     if (benchGpu->parsed()) return cmdBenchGpu(benchScene, sets, threads, gpuFlags);
     if (shaders->parsed()) return cmdShaders(gpuFlags);
     if (stress->parsed()) return cmdStress(stressOptions, asJson);
+    if (sweep->parsed()) return vs::sweep::runSweepCommand(sweepFlags);
   } catch (const vs::gpu::GpuError& e) {
     std::fprintf(stderr, "volshadow: error: GPU path failed: %s\n", e.what());
     return vs::exit_code::kGpuFailed;
   } catch (const vs::InputError& e) {
     // An error below the scene loader that names no file is the scene's.
-    const bool ownScene = render->parsed() || info->parsed() || parity->parsed();
+    const bool ownScene = render->parsed() || info->parsed() || parity->parsed() || sweep->parsed();
     const bool onBenchScene = bench->parsed() || benchTech->parsed() || benchGpu->parsed();
-    const std::string file = ownScene ? scene : onBenchScene ? benchScene : "<input>";
+    const std::string file = sweep->parsed() ? sweepFlags.options.scene
+                             : ownScene      ? scene
+                             : onBenchScene  ? benchScene
+                                             : "<input>";
     std::fprintf(stderr, "volshadow: error: %s\n", vs::withFile(e, file).what());
     return vs::exit_code::kBadInput;
   } catch (const std::exception& e) {

@@ -1,0 +1,328 @@
+#include "sweep_plan.h"
+
+#include <algorithm>
+#include <cinttypes>
+#include <cstdio>
+#include <set>
+
+#include "error.h"
+
+namespace vs::sweep {
+namespace {
+
+using nlohmann::json;
+
+const std::string kCommandLine = "<command line>";
+const std::string kStep = "render.step";
+const std::string kTechniquePrefix = "technique.";
+
+Axis axis(const std::string& key, std::vector<std::string> values) { return {key, values}; }
+
+// A shadow volume at 1/divisor of the volume's cells per axis (at least one cell).
+std::string shadowVolumeAt(glm::ivec3 dims, int divisor) {
+  auto side = [&](int n) { return std::to_string(std::max(1, (n + divisor - 1) / divisor)); };
+  return "[" + side(dims.x) + "," + side(dims.y) + "," + side(dims.z) + "]";
+}
+
+bool takes(const std::string& technique, const std::string& key) {
+  if (key == kStep) return true;
+  return key.rfind(kTechniquePrefix, 0) == 0 &&
+         techniqueTakes(technique, key.substr(kTechniquePrefix.size()));
+}
+
+std::vector<std::string> selectedTechniques(const Options& o) {
+  if (o.technique == "all") return knownTechniques();
+  const auto& known = knownTechniques();
+  if (std::find(known.begin(), known.end(), o.technique) == known.end())
+    throw InputError(kCommandLine, "--technique",
+                     "unknown technique '" + o.technique + "' (a technique.name or all)");
+  return {o.technique};
+}
+
+std::vector<Override> baseOverrides(const Options& o) {
+  std::vector<Override> out;
+  for (const auto& s : o.sets) out.push_back(parseOverride(s));
+  if (!o.size.empty()) {
+    int w = 0, h = 0;
+    char x = 0, rest = 0;
+    if (std::sscanf(o.size.c_str(), "%d%c%d%c", &w, &x, &h, &rest) != 3 || x != 'x' || w < 1 ||
+        h < 1)
+      throw InputError(kCommandLine, "--size", "expected WxH, e.g. 128x128, got '" + o.size + "'");
+    out.push_back({"render.width", std::to_string(w)});
+    out.push_back({"render.height", std::to_string(h)});
+  }
+  return out;
+}
+
+// The base overrides a technique takes (a technique key applies where the technique takes it).
+std::vector<Override> overridesFor(const Options& o, const std::string& technique) {
+  std::vector<Override> out;
+  for (const auto& ov : baseOverrides(o)) {
+    if (ov.key == "technique.name")
+      throw InputError(kCommandLine, "--set technique.name", "the sweep sets it: use --technique");
+    if (ov.key.rfind(kTechniquePrefix, 0) != 0 || takes(technique, ov.key)) out.push_back(ov);
+  }
+  out.push_back({"technique.name", "\"" + technique + "\""});
+  return out;
+}
+
+// The technique rendered for a reference: any technique of the form gives the same exact image.
+std::string representative(ExactForm form) {
+  switch (form) {
+    case ExactForm::None:
+      return "none";
+    case ExactForm::Opaque:
+      return "rays-opaque";
+    case ExactForm::Transmittance:
+      return "rays";
+  }
+  return "none";
+}
+
+// Exact mode of the opaque form is out of reach on the built-ins: S is a step function along
+// the primary ray and each of its many flips costs the step bisection its depth (README, exact
+// modes: a 16x16 engine frame takes 19 CPU-s at exact_error 1e-2, over 40 at 1e-5). Its colour
+// reference is exact-shadows (the same discrete march with the exact 0/1 S), which measures
+// the shadow approximation alone; the primary march's share is the `none` rows'.
+ShadowMode colourReferenceMode(ExactForm form) {
+  switch (form) {
+    case ExactForm::None:
+    case ExactForm::Transmittance:
+      return ShadowMode::Exact;
+    case ExactForm::Opaque:
+      return ShadowMode::ExactShadows;
+  }
+  return ShadowMode::Exact;
+}
+
+int addReference(Plan& plan, const PreparedScene& base, const Scene& pointScene, ExactForm form,
+                 ShadowMode mode) {
+  ReferenceJob r;
+  r.form = form;
+  r.mode = mode;
+  r.scene = pointScene;
+  r.scene.technique = TechniqueDesc{};
+  r.scene.technique.name = representative(form);
+  json j = resolvedSceneJson(r.scene, base);
+  json technique = {{"exact_form", exactFormName(form)}};
+  if (form == ExactForm::Opaque) technique["tau"] = pointScene.technique.tau;
+  j["technique"] = technique;
+  j["mode"] = shadowModeName(mode);
+  // Exact mode integrates the continuous ray: render.step changes no pixel of it.
+  if (mode == ShadowMode::Exact) j["render"].erase("step");
+  r.canonical = j.dump();
+  r.key = hashText(r.canonical);
+  for (size_t i = 0; i < plan.references.size(); ++i)
+    if (plan.references[i].key == r.key) return int(i);
+  plan.references.push_back(std::move(r));
+  return int(plan.references.size() - 1);
+}
+
+std::string formatValue(const json& v) {
+  if (v.is_string()) return v.get<std::string>();
+  return v.dump();
+}
+
+}  // namespace
+
+ExactForm exactForm(const std::string& technique) {
+  // Mirrors exactShadow() in reference/shadow_technique.h; a name it does not list is refused,
+  // never given another form.
+  switch (parseTechniqueName(technique)) {
+    case Technique::None:
+      return ExactForm::None;
+    case Technique::RaysOpaque:
+    case Technique::RaysOpaqueCached:
+    case Technique::ShadowMap:
+      return ExactForm::Opaque;
+    case Technique::Rays:
+    case Technique::RaysCached:
+    case Technique::DeepShadowMap:
+    case Technique::DeepShadowMapCached:
+      return ExactForm::Transmittance;
+  }
+  throw InputError(kCommandLine, "--technique", "no exact form for technique '" + technique + "'");
+}
+
+const char* exactFormName(ExactForm form) {
+  switch (form) {
+    case ExactForm::None:
+      return "none";
+    case ExactForm::Opaque:
+      return "opaque";
+    case ExactForm::Transmittance:
+      return "transmittance";
+  }
+  return "none";
+}
+
+std::string ReferenceJob::describe() const {
+  std::string s = std::string("reference ") + exactFormName(form) + " " + shadowModeName(mode);
+  if (mode != ShadowMode::Exact) s += " render.step=" + formatValue(json(scene.render.stepVoxels));
+  return s;
+}
+
+std::string PointJob::describe() const {
+  return technique + (axis.empty() ? std::string(" (scene values)") : " " + axis + "=" + value);
+}
+
+std::string Plan::describeJob(size_t job) const {
+  return job < references.size() ? references[job].describe()
+                                 : points[job - references.size()].describe();
+}
+
+const std::vector<std::string>& sweepKeys() {
+  static const std::vector<std::string> keys = {kStep,
+                                                "technique.feeler_step",
+                                                "technique.resolution",
+                                                "technique.pcf",
+                                                "technique.layers",
+                                                "technique.epsilon",
+                                                "technique.max_segment_samples",
+                                                "technique.shadow_volume_resolution",
+                                                "technique.tau",
+                                                "technique.offset",
+                                                "technique.bias"};
+  return keys;
+}
+
+std::vector<Axis> defaultAxes(const std::string& technique, glm::ivec3 dims) {
+  const Axis step = axis(kStep, {"0.25", "0.5", "1"});
+  const Axis shadowVolume = axis("technique.shadow_volume_resolution",
+                                 {shadowVolumeAt(dims, 4), shadowVolumeAt(dims, 2)});
+  switch (parseTechniqueName(technique)) {
+    case Technique::None:
+      return {step};
+    case Technique::RaysOpaque:
+    case Technique::Rays:
+      return {step, axis("technique.feeler_step", {"0.25", "0.5", "1", "2"})};
+    case Technique::RaysOpaqueCached:
+    case Technique::RaysCached:
+    case Technique::DeepShadowMapCached:
+      return {shadowVolume};
+    case Technique::ShadowMap:
+      return {step, axis("technique.resolution", {"128", "256", "512", "1024"}),
+              axis("technique.pcf", {"1", "3", "5"})};
+    case Technique::DeepShadowMap:
+      return {step, axis("technique.layers", {"1", "2", "4", "8"}),
+              axis("technique.epsilon", {"0", "1e-4", "1e-3", "1e-2", "0.1"}),
+              axis("technique.max_segment_samples", {"16", "64", "255"}),
+              axis("technique.resolution", {"128", "256", "512"})};
+  }
+  return {};
+}
+
+Axis parseVary(const std::string& text) {
+  const size_t eq = text.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw InputError(kCommandLine, "--vary " + text, "expected key=v1,v2,...");
+  Axis a;
+  a.key = text.substr(0, eq);
+  const auto& keys = sweepKeys();
+  if (std::find(keys.begin(), keys.end(), a.key) == keys.end()) {
+    std::string list;
+    for (const auto& k : keys) list += (list.empty() ? "" : ", ") + k;
+    throw InputError(kCommandLine, "--vary " + a.key, "unknown sweep key (one of " + list + ")");
+  }
+  const std::string values = text.substr(eq + 1);
+  size_t start = 0;
+  while (start <= values.size()) {
+    size_t comma = values.find(',', start);
+    if (comma == std::string::npos) comma = values.size();
+    std::string v = values.substr(start, comma - start);
+    if (v.empty())
+      throw InputError(kCommandLine, "--vary " + a.key,
+                       "empty grid or empty value (expected v1,v2,...)");
+    // A vector value (shadow_volume_resolution) is written AxBxC.
+    if (v.find('x') != std::string::npos) {
+      std::string json = "[";
+      for (char c : v) json += c == 'x' ? ',' : c;
+      v = json + "]";
+    }
+    a.values.push_back(v);
+    start = comma + 1;
+  }
+  return a;
+}
+
+Scene baseScene(const Options& options) {
+  return loadScene(options.scene, overridesFor(options, "none"));
+}
+
+Plan makePlan(const Options& options, const PreparedScene& base) {
+  Plan plan;
+  plan.options = options;
+  std::vector<Axis> vary;
+  for (const auto& v : options.vary) {
+    Axis a = parseVary(v);
+    for (const auto& b : vary)
+      if (b.key == a.key) throw InputError(kCommandLine, "--vary " + a.key, "given twice");
+    vary.push_back(a);
+  }
+  const std::vector<std::string> techniques = selectedTechniques(options);
+  for (const auto& a : vary)
+    if (std::none_of(techniques.begin(), techniques.end(),
+                     [&](const std::string& t) { return takes(t, a.key); }))
+      throw InputError(kCommandLine, "--vary " + a.key, "no selected technique takes this key");
+  std::set<std::string> seen;
+  for (const auto& t : techniques) {
+    std::vector<Axis> axes = defaultAxes(t, base.volume.dims);
+    for (const auto& a : vary) {
+      if (!takes(t, a.key)) continue;
+      auto it =
+          std::find_if(axes.begin(), axes.end(), [&](const Axis& b) { return b.key == a.key; });
+      if (it != axes.end())
+        *it = a;
+      else
+        axes.push_back(a);
+    }
+    std::vector<std::pair<std::string, std::string>> grid = {{"", ""}};  // the base point first
+    for (const auto& a : axes)
+      for (const auto& v : a.values) grid.push_back({a.key, v});
+    const ExactForm form = exactForm(t);
+    for (const auto& [key, value] : grid) {
+      PointJob p;
+      p.technique = t;
+      p.axis = key;
+      p.value = value;
+      std::vector<Override> ov = overridesFor(options, t);
+      if (!key.empty()) ov.push_back({key, value});
+      p.scene = loadScene(options.scene, ov);
+      p.colourReference = addReference(plan, base, p.scene, form, colourReferenceMode(form));
+      p.shadowReference = addReference(plan, base, p.scene, form, ShadowMode::ExactShadows);
+      json j = resolvedSceneJson(p.scene, base);
+      j["frames"] = options.frames;
+      j["references"] = {plan.references[size_t(p.colourReference)].key,
+                         plan.references[size_t(p.shadowReference)].key};
+      p.canonical = j.dump();
+      p.key = hashText(p.canonical);
+      // A value equal to the scene's is the base point again.
+      if (!seen.insert(p.key).second) continue;
+      plan.points.push_back(std::move(p));
+    }
+  }
+  return plan;
+}
+
+std::string hashText(const std::string& text) {
+  constexpr uint64_t kFnvOffset = 14695981039346656037ull, kFnvPrime = 1099511628211ull;
+  uint64_t h = kFnvOffset;
+  for (unsigned char c : text) h = (h ^ c) * kFnvPrime;
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016" PRIx64, h);
+  return buf;
+}
+
+json resolvedSceneJson(const Scene& scene, const PreparedScene& prepared) {
+  json j = sceneToJson(scene);
+  const Volume& v = prepared.volume;
+  j["volume"]["resolved"] = {{"dims", {v.dims.x, v.dims.y, v.dims.z}},
+                             {"spacing", {v.spacing.x, v.spacing.y, v.spacing.z}},
+                             {"window", {prepared.window.x, prepared.window.y}}};
+  // Keys that change no pixel (README: tile size; parity's tolerances are no render setting).
+  j["render"].erase("tile_size");
+  j.erase("parity");
+  return j;
+}
+
+}  // namespace vs::sweep
