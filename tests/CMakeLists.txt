@@ -6,6 +6,10 @@ target_link_libraries(volshadow_tests PRIVATE volshadow_reference volshadow_gpu 
 target_compile_definitions(volshadow_tests PRIVATE
   VOLSHADOW_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output"
   VOLSHADOW_CLI="$<TARGET_FILE:volshadow>")
+if(VOLSHADOW_MPI)
+  # The sweep's MPI test launches two ranks.
+  target_compile_definitions(volshadow_tests PRIVATE VOLSHADOW_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
 include(GoogleTest)
 gtest_discover_tests(volshadow_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 

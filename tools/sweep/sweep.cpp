@@ -84,10 +84,12 @@ void printSummary(const json& result, const json& counts, bool asJson) {
 }  // namespace
 
 int runSweep(const Options& options, const RunMode& mode) {
+  // Bad flags and an unusable folder are refused before the volume loads.
+  (void)checkOptions(options);
+  if (!mode.listJobs) prepareOutDir(options.outDir);
   PreparedScene prepared = prepareScene(baseScene(options));
   const Plan plan = makePlan(options, prepared);
   if (mode.listJobs) return listJobs(plan, options.asJson);
-  prepareOutDir(options.outDir);
   if (mode.job >= 0) {
     if (size_t(mode.job) >= plan.jobCount())
       throw InputError("<command line>", "--job",

@@ -249,9 +249,7 @@ Scene baseScene(const Options& options) {
   return loadScene(options.scene, overridesFor(options, "none"));
 }
 
-Plan makePlan(const Options& options, const PreparedScene& base) {
-  Plan plan;
-  plan.options = options;
+std::vector<Axis> checkOptions(const Options& options) {
   std::vector<Axis> vary;
   for (const auto& v : options.vary) {
     Axis a = parseVary(v);
@@ -264,6 +262,15 @@ Plan makePlan(const Options& options, const PreparedScene& base) {
     if (std::none_of(techniques.begin(), techniques.end(),
                      [&](const std::string& t) { return takes(t, a.key); }))
       throw InputError(kCommandLine, "--vary " + a.key, "no selected technique takes this key");
+  for (const auto& t : techniques) (void)overridesFor(options, t);
+  return vary;
+}
+
+Plan makePlan(const Options& options, const PreparedScene& base) {
+  Plan plan;
+  plan.options = options;
+  const std::vector<Axis> vary = checkOptions(options);
+  const std::vector<std::string> techniques = selectedTechniques(options);
   std::set<std::string> seen;
   for (const auto& t : techniques) {
     std::vector<Axis> axes = defaultAxes(t, base.volume.dims);

@@ -71,6 +71,9 @@ const std::vector<std::string>& sweepKeys();
 std::vector<Axis> defaultAxes(const std::string& technique, glm::ivec3 dims);
 // Parses `--vary key=v1,v2`; a vector value is written AxBxC. Throws InputError naming --vary.
 Axis parseVary(const std::string& text);
+// Checks the flags that need no scene data (--technique, --vary, --size, --set technique.name):
+// a bad one is refused before the volume loads. Returns the parsed --vary axes.
+std::vector<Axis> checkOptions(const Options& options);
 // Validates the options and builds every job's scene; throws InputError before any render.
 Plan makePlan(const Options& options, const PreparedScene& base);
 // The base scene of the sweep (--set, --size; technique none).

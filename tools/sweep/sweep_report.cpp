@@ -105,7 +105,9 @@ std::string reportMarkdown(const Plan& plan, const json& rows, bool plot) {
         "techniques, whose exact mode is out of reach); shadow: S at the first contributing "
         "sample against exact-shadows' S. Time: median ms per frame with the shadow data "
         "rebuilt every frame (`ms_total`), reused (`ms_render`), and the one-off build. "
-        "Front: no other point has both less colour RMSE and less `ms_total`.\n\n";
+        "Front: no other shadow technique's point has both less colour RMSE and less "
+        "`ms_total` (`none` is measured against the unshadowed exact image and is not on "
+        "it).\n\n";
   if (plot) md << "![Pareto plot](pareto.png)\n\n";
   md << "| front | technique | parameters | ms build | ms render | ms total | colour RMSE | mean "
         "abs | max abs | p99.9 | S RMSE | S max abs | reference estimate (colour max / S max) "
@@ -161,11 +163,19 @@ std::string sweepCsv(const json& rows) {
 json mergeSweep(const Plan& plan) {
   json rows = json::array();
   for (size_t i = 0; i < plan.points.size(); ++i) rows.push_back(readPoint(plan, i));
+  // `none` is measured against the unshadowed exact image (its error is the primary march's
+  // alone), not against a shadow model: it is drawn but takes no part in the front.
   std::vector<Cost> costs;
-  for (const auto& r : rows)
-    costs.push_back({r["metrics"][kParetoError].get<double>(), r[kParetoTime].get<double>()});
+  std::vector<size_t> eligible;
+  for (size_t i = 0; i < rows.size(); ++i) {
+    rows[i]["pareto"] = false;
+    if (rows[i]["exact_form"] == exactFormName(ExactForm::None)) continue;
+    eligible.push_back(i);
+    costs.push_back(
+        {rows[i]["metrics"][kParetoError].get<double>(), rows[i][kParetoTime].get<double>()});
+  }
   const std::vector<bool> front = paretoFront(costs);
-  for (size_t i = 0; i < rows.size(); ++i) rows[i]["pareto"] = bool(front[i]);
+  for (size_t k = 0; k < eligible.size(); ++k) rows[eligible[k]]["pareto"] = bool(front[k]);
   const Options& o = plan.options;
   json j = {{"command", "sweep"},
             {"scene", o.scene},

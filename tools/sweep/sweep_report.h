@@ -9,7 +9,8 @@
 
 namespace vs::sweep {
 
-// The front is over (colour RMSE, ms per frame with the data rebuilt every frame).
+// The front is over (colour RMSE, ms per frame with the data rebuilt every frame), among the
+// shadow techniques (`none` has no shadow model to be measured against).
 constexpr const char* kParetoError = "colour_rmse";
 constexpr const char* kParetoTime = "ms_total";
 
