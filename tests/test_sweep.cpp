@@ -7,6 +7,7 @@
 
 #include "sweep_metrics.h"
 #include "sweep_pareto.h"
+#include "sweep_report.h"
 #include "test_util.h"
 
 namespace vs::test {
@@ -132,6 +133,39 @@ TEST(SweepPareto, MarksTheFrontOfAHandMadeSet) {
                                         {0.1, 10}, {0.6, 2}, {0.9, 1}};
   const std::vector<bool> front = sweep::paretoFront(pts);
   EXPECT_EQ(front, std::vector<bool>({true, true, false, true, false, true}));
+}
+
+TEST(SweepCsv, QuotesAVectorValueSoEveryRowKeepsItsColumns) {
+  json metrics = json::object();
+  for (const char* k : {"colour_rmse", "colour_mean_abs", "colour_max_abs", "colour_p999",
+                        "shadow_rmse", "shadow_mean_abs", "shadow_max_abs", "shadow_pixels",
+                        "reference_colour_estimate_max", "reference_colour_estimate_mean",
+                        "reference_shadow_estimate_max", "reference_shadow_estimate_mean"})
+    metrics[k] = 0.5;
+  json row = {{"technique", "rays-cached"},
+              {"axis", "technique.shadow_volume_resolution"},
+              {"value", "[64,64,32]"},
+              {"exact_form", "transmittance"},
+              {"colour_reference", {{"mode", "exact"}}},
+              {"params", {{"technique.shadow_volume_resolution", {64, 64, 32}}}},
+              {"ms_build", 1.0},
+              {"ms_render", 2.0},
+              {"ms_total", 3.0},
+              {"metrics", metrics},
+              {"pareto", true},
+              {"key", "k"}};
+  const std::string csv = sweep::sweepCsv(json::array({row}));
+  EXPECT_NE(csv.find(",\"[64,64,32]\","), std::string::npos) << csv;
+  EXPECT_NE(csv.find(",64x64x32,"), std::string::npos) << csv;
+  // Outside the quotes, the row has as many commas as the header.
+  const std::string header = csv.substr(0, csv.find('\n')), line = csv.substr(header.size() + 1);
+  size_t commas = 0;
+  bool inQuotes = false;
+  for (char c : line) {
+    if (c == '"') inQuotes = !inQuotes;
+    if (c == ',' && !inQuotes) ++commas;
+  }
+  EXPECT_EQ(commas, size_t(std::count(header.begin(), header.end(), ',')));
 }
 
 TEST_F(Sweep, WritesARowPerPointWithEveryMetricAndTheOutputs) {

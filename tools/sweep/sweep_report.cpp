@@ -40,9 +40,17 @@ const std::vector<std::string>& metricColumns() {
   return c;
 }
 
+// RFC 4180: a field with a comma, a quote or a line break is quoted, its quotes doubled.
+std::string quoted(const std::string& s) {
+  if (s.find_first_of(",\"\n\r") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
 std::string cell(const json& v) {
   if (v.is_null()) return "";
-  if (v.is_string()) return v.get<std::string>();
+  if (v.is_string()) return quoted(v.get<std::string>());
   if (v.is_array()) {
     std::string s;
     for (const auto& e : v) s += (s.empty() ? "" : "x") + e.dump();
