@@ -16,13 +16,38 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-// Two points of `none` on synthetic at 16x16, one timed frame: a second or two a run.
-const std::string kTinySweep =
-    "sweep builtin:synthetic --technique none --vary render.step=0.5,1 --size 16x16 --frames 1";
+// The tests' scene: a 16^3 ball above a slab (kTinyScene in the test's folder), so a run
+// costs little more than the tool's start.
+constexpr int kTinyDims = 16;
+const std::string kTinyScene = "ball.json";
+const std::string kTinyVolume = "ball_16x16x16_float32.raw";
+
+void writeTinyScene(const std::string& dir) {
+  std::vector<float> v(size_t(kTinyDims) * kTinyDims * kTinyDims);
+  for (int z = 0; z < kTinyDims; ++z)
+    for (int y = 0; y < kTinyDims; ++y)
+      for (int x = 0; x < kTinyDims; ++x) {
+        const double r =
+            std::sqrt((x - 8.0) * (x - 8.0) + (y - 10.0) * (y - 10.0) + (z - 8.0) * (z - 8.0));
+        const float ball = float(std::clamp(5.0 - r, 0.0, 1.0));
+        v[(size_t(z) * kTinyDims + size_t(y)) * kTinyDims + size_t(x)] = y < 3 ? 1.0f : ball;
+      }
+  std::ofstream(dir + "/" + kTinyVolume, std::ios::binary)
+      .write(reinterpret_cast<const char*>(v.data()), std::streamsize(v.size() * sizeof(float)));
+  std::ofstream(dir + "/" + kTinyScene) << "{\"volume\": {\"file\": \"" << kTinyVolume << "\"}}";
+}
+
+// Two points of `none` at 16x16, one timed frame.
+std::string tinySweep(const std::string& dir) {
+  return "sweep " + dir + "/" + kTinyScene +
+         " --technique none --vary render.step=0.5,1 --size 16x16 --frames 1";
+}
 // Two points of a shadow technique (the front is among shadow techniques).
-const std::string kTinyShadowSweep =
-    "sweep builtin:synthetic --technique rays-opaque --vary render.step=0.5,1 "
-    "--vary technique.feeler_step=0.5 --size 16x16 --frames 1";
+std::string tinyShadowSweep(const std::string& dir) {
+  return "sweep " + dir + "/" + kTinyScene +
+         " --technique rays-opaque --vary render.step=0.5,1 --vary technique.feeler_step=0.5 "
+         "--size 16x16 --frames 1";
+}
 
 std::string readFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
@@ -80,9 +105,10 @@ class Sweep : public ::testing::Test {
                     std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     fs::remove_all(dir);
     fs::create_directories(dir);
+    writeTinyScene(dir);
   }
   CliRun sweep(const std::string& extra, const std::string& out) {
-    return runCli(kTinySweep + " --out " + out + " " + extra);
+    return runCli(tinySweep(dir) + " --out " + out + " " + extra);
   }
   void expectNoReport(const std::string& out) {
     for (const char* f : {"sweep.csv", "sweep.json", "report.md", "pareto.png"})
@@ -193,7 +219,7 @@ TEST_F(Sweep, WritesARowPerPointWithEveryMetricAndTheOutputs) {
 
 TEST_F(Sweep, TheReportHasAStripForEachFrontPoint) {
   const std::string out = dir + "/out";
-  CliRun r = runCli(kTinyShadowSweep + " --json --no-plot --out " + out);
+  CliRun r = runCli(tinyShadowSweep(dir) + " --json --no-plot --out " + out);
   ASSERT_EQ(r.exitCode, 0) << r.output;
   json j = json::parse(r.output);
   ASSERT_EQ(j["rows"].size(), 2u);
@@ -217,7 +243,7 @@ TEST_F(Sweep, ColourErrorMatchesAnIndependentRenderAndNoneHasNoShadowError) {
   ASSERT_EQ(r.exitCode, 0) << r.output;
   json row = json::parse(r.output)["rows"][0];  // render.step 0.5, the scene's value
   // The same frame and exact reference rendered here, the RMSE summed here.
-  Scene s = loadScene("builtin:synthetic",
+  Scene s = loadScene(dir + "/" + kTinyScene,
                       {{"render.width", "16"}, {"render.height", "16"}, {"render.step", "0.5"}});
   PreparedScene p = prepareScene(s);
   const Image discrete = renderPrepared(p, ShadowMode::Discrete);
@@ -292,7 +318,7 @@ TEST_F(Sweep, BadVaryKeysAndAnUnwritableFolderAreErrorsThatLeaveNoReport) {
         Case{"--technique rays --vary technique.layers=1,2 --out " + out,
              "--vary technique.layers"},
         Case{"--out " + dir + "/file/sub", "--out"}}) {
-    CliRun r = runCli("sweep builtin:synthetic --size 16x16 --frames 1 " + c.args);
+    CliRun r = runCli("sweep " + dir + "/" + kTinyScene + " --size 16x16 --frames 1 " + c.args);
     EXPECT_EQ(r.exitCode, 1) << c.args << "\n" << r.output;
     EXPECT_NE(r.output.find(c.field), std::string::npos) << r.output;
     EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
@@ -327,7 +353,7 @@ TEST_F(Sweep, AnMpiRunOnTwoRanksGivesTheRowsOfOneProcess) {
   ASSERT_EQ(sweep("--no-plot", whole).exitCode, 0);
   const std::string cmd = std::string(VOLSHADOW_MPIEXEC) +
                           " --allow-run-as-root --oversubscribe -np 2 " + VOLSHADOW_CLI + " " +
-                          kTinySweep + " --no-plot --out " + mpi + " 2>&1";
+                          tinySweep(dir) + " --no-plot --out " + mpi + " 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
   EXPECT_EQ(withoutTimings(readCsv(mpi + "/sweep.csv")),
             withoutTimings(readCsv(whole + "/sweep.csv")));

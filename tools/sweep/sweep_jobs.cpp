@@ -99,17 +99,19 @@ json pointParams(const PointJob& p) {
   return params;
 }
 
-Image renderReference(const ReferenceJob& r, PreparedScene& prepared, RenderStats& st) {
+Image renderReference(const ReferenceJob& r, int threads, PreparedScene& prepared,
+                      RenderStats& st) {
   prepared.scene = r.scene;
   RenderOptions opt;
   opt.mode = r.mode;
+  opt.threads = threads;
   return renderFrame(prepared, opt, st);
 }
 
 void runReference(const Plan& plan, size_t i, PreparedScene& prepared) {
   const ReferenceJob& r = plan.references[i];
   RenderStats st;
-  const Image img = renderReference(r, prepared, st);
+  const Image img = renderReference(r, plan.options.threads, prepared, st);
   OutputBatch batch;
   writeImage(batch.add(referencePath(plan, i, ".exr"), "--out"), img);
   writeImage(batch.add(referencePath(plan, i, ".png"), "--out"), img);
