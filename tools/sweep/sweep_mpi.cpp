@@ -14,8 +14,9 @@
 namespace vs::sweep {
 
 bool launchedByMpi() {
-  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_RANK"})
-    if (std::getenv(v)) return true;
+  // One rank (srun of a single task, mpirun -np 1) runs the sweep in-process as it is.
+  for (const char* v : {"OMPI_COMM_WORLD_SIZE", "PMI_SIZE"})
+    if (const char* size = std::getenv(v)) return std::atoi(size) > 1;
   return false;
 }
 

@@ -10,7 +10,8 @@
 
 namespace vs::sweep {
 
-// True when an MPI launcher started this process (OpenMPI, PMI or PMIx environment).
+// True when an MPI launcher started this process among several ranks (OpenMPI's or PMI's
+// world size over 1).
 bool launchedByMpi();
 
 // Runs `job(j)` for this rank's share of jobs [0, references) and then of the points, with a
