@@ -353,8 +353,9 @@ TEST_F(Sweep, AnMpiRunOnTwoRanksGivesTheRowsOfOneProcess) {
   ASSERT_EQ(sweep("--no-plot", whole).exitCode, 0);
   const std::string cmd = std::string(VOLSHADOW_MPIEXEC) +
                           " --allow-run-as-root --oversubscribe -np 2 " + VOLSHADOW_CLI + " " +
-                          tinySweep(dir) + " --no-plot --out " + mpi + " 2>&1";
-  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+                          tinySweep(dir) + " --no-plot --out " + mpi + " > " + dir +
+                          "/mpi.log 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd << "\n" << readFile(dir + "/mpi.log");
   EXPECT_EQ(withoutTimings(readCsv(mpi + "/sweep.csv")),
             withoutTimings(readCsv(whole + "/sweep.csv")));
 }
