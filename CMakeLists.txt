@@ -9,6 +9,8 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
 endif()
 
 option(VOLSHADOW_DOUBLE "Run the reference math in double precision" OFF)
+option(VOLSHADOW_DOUBLE_TWIN
+  "In a float build, also build volshadow_double (the reference in double) for decompose's float error" ON)
 option(VOLSHADOW_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(VOLSHADOW_TESTS "Build the test suites" ON)
 option(VOLSHADOW_FUZZ "Build only the parsers' libFuzzer targets (clang; see tools/fuzz)" OFF)

@@ -8,6 +8,8 @@ namespace vs {
 namespace {
 
 constexpr int kColourChannels = 4;  // R, G, B, A lead every frame's channels
+// A double rounded to float moves by at most half an ulp: 2^-24 of its magnitude.
+constexpr double kFloatStorageRounding = 0x1p-24;
 
 double maxChannel(const Image& img, const char* name) {
   const int c = img.channelIndex(name);
@@ -43,6 +45,17 @@ ImageDifference colourDifference(const Image& a, const Image& b) {
     }
   d.meanAbs = n ? sum / double(n * kColourChannels) : 0.0;
   return d;
+}
+
+ErrorComponent floatError(const Image& floatBuild, const Image& doubleBuild) {
+  ErrorComponent e;
+  e.difference = colourDifference(floatBuild, doubleBuild);
+  double largest = 0;
+  for (size_t i = 0; i < doubleBuild.pixels.size(); i += doubleBuild.channels.size())
+    for (int c = 0; c < kColourChannels; ++c)
+      largest = std::max(largest, std::abs(double(doubleBuild.pixels[i + size_t(c)])));
+  e.errorBar = largest * kFloatStorageRounding;
+  return e;
 }
 
 Decomposition decompose(const PreparedScene& p, int threads) {

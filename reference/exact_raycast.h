@@ -17,12 +17,16 @@
 // Error bound (a posteriori, per colour channel, for the model in double): the sum over steps
 // of T_a (|C_K7 - C_G3| + |tau_K7 - tau_G3| c_max), plus the shadow factors' own estimates
 // weighted by their share of the colour, plus T c_max at an early stop; c_max bounds any colour
-// behind a point (shaded colour, mesh, background).
+// behind a point (shaded colour, mesh, background). For a 0/1 shadow (opaque techniques) the
+// lit part of a step is either settled (as above) or bounded by its largest possible
+// contribution (castRayExact below).
 #pragma once
 
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <queue>
+#include <utility>
 
 #include "exact_shadow.h"
 #include "exact_walk.h"
@@ -30,16 +34,25 @@
 
 namespace vs {
 
+// Opaque techniques: at most this many splits of unresolved steps per pixel (each evaluates at
+// most 18 light paths); a pixel that spends them reports the bound left in its estimate.
+constexpr int kOpaqueRefinements = 512;
+
 struct ExactRaycastSetup {
   double referenceStepWorld = 1;
   double error = kDefaultExactError;  // requested absolute error on each colour channel
   const TransferKinks* kinks = nullptr;
+  // The shadow factor is 0/1 and jumps (opaque techniques, exactly found at any point): a step
+  // whose nodes' factors differ is bounded by its lit colour's weight and refined (below).
+  bool stepShadow = false;
+  int refinementBudget = kOpaqueRefinements;
 };
 
 // A step's optical depth at most this: exp(-tau) over the step stays within what the degree-6
 // interpolant integrates to the requested error without wasted bisections.
 constexpr double kMaxStepDepth = 2.0;
-// Shares of the requested error: quadrature, early stop, shadow factors.
+// Shares of the requested error: quadrature, early stop, shadow factors (for a 0/1 shadow, the
+// unresolved steps).
 constexpr double kRayQuadratureShare = 0.5, kRayTruncationShare = 0.25, kRayShadowShare = 0.25;
 constexpr int kMaxRayDepth = 40;
 
@@ -73,11 +86,41 @@ inline ColourBounds colourBounds(const RaycastSetup& s) {
 // The result of castRayExact beside the pixel: the colour's error estimate.
 struct ExactPixel {
   PixelResult result;
-  double error = 0;  // per colour channel (max over R, G, B, A)
+  double error = 0;          // per colour channel (max over R, G, B, A)
+  double unresolved = 0;     // the part of `error` bounding steps whose 0/1 shadow is unresolved
+  bool budgetSpent = false;  // refinementBudget splits were spent before the bound was met
+};
+
+// One quadrature step [v0, v1] of a smooth run at the 7 Kronrod nodes: optical depth (K7, and
+// |K7 - G3|) and each node's colour weight T(node) sigma dt, relative to the step's entry, by
+// spectral integration (wG on G3's nodes, 0 elsewhere).
+struct StepNodes {
+  double t[7], g[7], wK[7], wG[7];
+  glm::dvec4 rgba[7];
+  double tauK = 0, tauErr = 0;
+};
+
+// A shaded sample split by the shadow factor: colour = ambient + S lit (lit >= 0: the table's
+// colours and the light's are validated non-negative).
+struct ShadeParts {
+  glm::dvec3 ambient{0}, lit{0};
 };
 
 // `shadow(dvec3 pWorld, double error)` returns the technique's exact S as an Estimate to
 // absolute error `error`; `stop` ends the integral at an opaque mesh and puts its colour behind.
+//
+// With e.stepShadow (S in {0, 1}) a step is bisected on its optical depth and ambient colour
+// alone (smooth on a run: S's jumps and the lit colour's kinks cost no bisection depth) and S is
+// then found at its ends and nodes.
+// Nodes and ends that agree settle the step (S is taken as constant between agreeing points: a
+// shadow that enters and leaves between two of them, less than 0.22 of a step wide, is not
+// seen; the light path at each point is exact). A step
+// whose nodes differ is unresolved: its lit part lies in [0, L], L its unshadowed lit integral,
+// so |true - estimate| <= max(E, L - E) + the quadrature error of L, E the node estimate (and
+// where the lit colour itself misses its budget, L is replaced by its bound, the step's opacity
+// times dc/dS). The unresolved steps are refined largest bound first (a priority queue: the work
+// goes where the error is) until their summed bound is below the shadow share of the requested
+// error or refinementBudget splits are spent; the bound left is part of the pixel's estimate.
 template <class ShadowFn>
 ExactPixel castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3 originWorld,
                         vec3 dirWorld, ShadowFn&& shadow, const RayStop& stop = {},
@@ -96,6 +139,7 @@ ExactPixel castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3 
   const double cMax = std::max({1.0, bounds.colour, std::abs(behind.r), std::abs(behind.g),
                                 std::abs(behind.b), std::abs(behind.a)});
   const double shadowError = dColourdS > 0 ? kRayShadowShare * e.error / dColourdS : e.error;
+  const bool stepShadow = e.stepShadow && p.enabled;
   double tau = 0, error = 0;
   dvec3 C(0);
   int steps = 0;
@@ -111,11 +155,14 @@ ExactPixel castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3 
     const SpectralIntegration& Q = spectralIntegration();
     ExactCounters local;
 
-    // The shaded colour at ray parameter t, and the error of its shadow factor.
-    auto colourAt = [&](double t, dvec4 rgba, double& sErr) {
+    // The shaded colour at ray parameter t, split by the shadow factor (not evaluated here).
+    auto shadeAt = [&](double t, dvec4 rgba) {
       const dvec3 albedo(rgba);
-      sErr = 0;
-      if (!p.enabled) return albedo;
+      ShadeParts sh;
+      if (!p.enabled) {
+        sh.ambient = albedo;
+        return sh;
+      }
       const dvec3 u = uO + t * uD, pWorld = o + t * d;
       dvec3 g;
       for (int k = 0; k < 3; ++k) {
@@ -139,66 +186,171 @@ ExactPixel castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3 
       double highlight = p.specular > 0 && (rDotV > 0 || p.shininess == 0)
                              ? std::pow(rDotV, double(p.shininess))
                              : 0.0;
-      Estimate S = shadow(pWorld, shadowError);
-      sErr = S.error;
-      return double(p.ambient) * albedo +
-             S.value *
-                 (double(p.diffuse) * nDotL * albedo + dvec3(double(p.specular) * highlight)) *
-                 dvec3(s.light.radiance);
+      sh.ambient = double(p.ambient) * albedo;
+      sh.lit = (double(p.diffuse) * nDotL * albedo + dvec3(double(p.specular) * highlight)) *
+               dvec3(s.light.radiance);
+      return sh;
+    };
+    auto shadowAt = [&](double t) {
+      return p.enabled ? Estimate(shadow(o + t * d, shadowError)) : Estimate{1.0, 0.0};
+    };
+
+    auto sampleStep = [&](const CellRun& run, const RunMap& map, double v0, double v1,
+                          StepNodes& n) {
+      const double h = 0.5 * (v1 - v0), m = 0.5 * (v0 + v1);
+      for (int i = 0; i < 7; ++i) {
+        const double v = m + h * R::node[i];
+        n.t[i] = map.t(v);
+        n.rgba[i] = transferAt(s.transfer, run.field(n.t[i]));
+        n.g[i] = extinction(std::clamp(n.rgba[i].a, 0.0, 1.0), e.referenceStepWorld) * map.dtdv(v);
+      }
+      local.evaluations += 7;
+      double tauK = 0, tauG = 0;
+      for (int i = 0; i < 7; ++i) tauK += R::kronrod[i] * n.g[i], tauG += R::gauss[i] * n.g[i];
+      n.tauK = h * tauK;
+      n.tauErr = std::abs(h * tauK - h * tauG);
+    };
+    // The colour weights, once a step is accepted on its optical depth.
+    auto weighStep = [&](double v0, double v1, StepNodes& n) {
+      const double h = 0.5 * (v1 - v0);
+      for (int i = 0; i < 7; ++i) {
+        n.wK[i] = n.wG[i] = 0;
+        if (n.g[i] <= 0) continue;
+        double tauI = 0;
+        for (int j = 0; j < 7; ++j) tauI += Q.k7[i][j] * n.g[j];
+        n.wK[i] = R::kronrod[i] * h * std::exp(-h * tauI) * n.g[i];
+        if (R::gauss[i] > 0) {
+          const int gi = i / 2;  // G3 node index: nodes 1, 3, 5
+          double tauG3 = 0;
+          for (int j = 0; j < 3; ++j) tauG3 += Q.g3[gi][j] * n.g[2 * j + 1];
+          n.wG[i] = R::gauss[i] * h * std::exp(-h * tauG3) * n.g[i];
+        }
+      }
+    };
+    auto maxAbs = [](dvec3 v) { return std::max({std::abs(v.x), std::abs(v.y), std::abs(v.z)}); };
+
+    // An unresolved step of a 0/1 shadow, with what it put into C and `error`.
+    struct Pending {
+      double bound;  // |true - estimate| of its lit part
+      CellRun run;
+      RunMap map;
+      double v0, v1, T0;
+      dvec3 contribution;
+      double settledError;  // its error outside the bound (quadrature of the smooth parts)
+      bool operator<(const Pending& b) const { return bound < b.bound; }
+    };
+    std::priority_queue<Pending> pending;
+    double unresolved = 0;
+    struct {
+      double t = -INFINITY, S = 0;
+    } lastEnd;  // the last step's far end and its S
+
+    // A step's |K7 - G3| of the ambient part (smooth on a run) and of the unshadowed lit part
+    // (Phong's clamp of n.L and its gradient threshold put kinks and jumps in it).
+    struct PartErrors {
+      double ambient = 0, lit = 0;
+    };
+    auto shadeParts = [&](const StepNodes& n, ShadeParts(&sh)[7]) {
+      dvec3 aK(0), aG(0), lK(0), lG(0);
+      for (int i = 0; i < 7; ++i) {
+        if (n.g[i] <= 0) continue;
+        sh[i] = shadeAt(n.t[i], n.rgba[i]);
+        aK += n.wK[i] * sh[i].ambient, aG += n.wG[i] * sh[i].ambient;
+        lK += n.wK[i] * sh[i].lit, lG += n.wG[i] * sh[i].lit;
+      }
+      return PartErrors{maxAbs(aK - aG), maxAbs(lK - lG)};
+    };
+
+    // A 0/1-shadow step [v0, v1] accepted on its optical depth and ambient part, entered with
+    // transmittance T0. Its lit part is settled when S agrees at its ends and nodes and the
+    // quadrature meets the step's budget; else it is queued with a bound that needs neither:
+    //  - S differs, lit smooth: the true lit part lies in [0, L], L the unshadowed lit integral
+    //    (K7, within |K7 - G3|), and so does the node estimate E: max(E, L - E) + |K7 - G3|;
+    //  - lit not resolved: the lit integrand lies in [0, dc/dS] and its weight, the step's
+    //    opacity T0 (1 - e^{-tau}), is known to tau's error: max(E, Lmax - E).
+    auto shadowStep = [&](const CellRun& run, const RunMap& map, double v0, double v1, double T0,
+                          const StepNodes& n, const ShadeParts(&sh)[7], PartErrors pe) {
+      // S at the step's ends too: a jump between two steps is inside neither's nodes. The end a
+      // step shares with the one before is found once.
+      const double tA = map.t(v0), tB = map.t(v1);
+      const double sA = tA == lastEnd.t ? lastEnd.S : shadowAt(tA).value;
+      const double sB = shadowAt(tB).value;
+      lastEnd = {tB, sB};
+      double S[7] = {};
+      bool agree = sA == sB;
+      for (int i = 0; i < 7; ++i) {
+        if (n.g[i] <= 0) continue;
+        S[i] = shadowAt(n.t[i]).value;
+        agree = agree && S[i] == sA;
+      }
+      dvec3 amb(0), lit(0), litS(0);
+      for (int i = 0; i < 7; ++i) {
+        if (n.g[i] <= 0) continue;
+        amb += n.wK[i] * sh[i].ambient;
+        lit += n.wK[i] * sh[i].lit;
+        litS += n.wK[i] * S[i] * sh[i].lit;
+      }
+      const double allowed = budgetPerWorld * (map.b - map.a) * (v1 - v0);
+      const bool litResolved = T0 * pe.lit <= 0.5 * allowed;
+      const dvec3 contribution = T0 * (amb + litS);
+      const double settledError =
+          T0 * (pe.ambient + n.tauErr * cMax + (agree && litResolved ? pe.lit : 0.0));
+      C += contribution;
+      error += settledError;
+      if (agree && litResolved) return;
+      const dvec3 E = T0 * litS;
+      double b;
+      if (litResolved) {
+        const dvec3 L = T0 * lit;
+        b = std::max(maxAbs(E), maxAbs(L - E)) + T0 * pe.lit;
+      } else {
+        const double Lmax = T0 * (-std::expm1(-n.tauK) + n.tauErr) * dColourdS;
+        b = std::max(maxAbs(E), maxAbs(dvec3(Lmax) - E));
+      }
+      pending.push({b, run, map, v0, v1, T0, contribution, settledError});
+      unresolved += b;
     };
 
     // One step [v0, v1] of a smooth run (in its map's variable), bisected until it meets its
     // budget; false ends the ray.
     auto stepOver = [&](const CellRun& run, const RunMap& map, double v0, double v1, int depth,
                         auto&& self) -> bool {
-      const double h = 0.5 * (v1 - v0), m = 0.5 * (v0 + v1);
-      double t[7], sigma[7], g[7];  // g = sigma dt/dv
-      dvec4 rgba[7];
-      for (int i = 0; i < 7; ++i) {
-        const double v = m + h * R::node[i];
-        t[i] = map.t(v);
-        rgba[i] = transferAt(s.transfer, run.field(t[i]));
-        sigma[i] = extinction(std::clamp(rgba[i].a, 0.0, 1.0), e.referenceStepWorld);
-        g[i] = sigma[i] * map.dtdv(v);
-      }
-      local.evaluations += 7;
-      double tauK = 0, tauG = 0;
-      for (int i = 0; i < 7; ++i) tauK += R::kronrod[i] * g[i], tauG += R::gauss[i] * g[i];
-      tauK *= h, tauG *= h;
+      StepNodes n;
+      sampleStep(run, map, v0, v1, n);
+      const double m = 0.5 * (v0 + v1);
       const double T0 = std::exp(-tau), allowed = budgetPerWorld * (map.b - map.a) * (v1 - v0);
-      const double tauErr = std::abs(tauK - tauG);
       auto bisect = [&] {
         if (!self(run, map, v0, m, depth + 1, self)) return false;
         return self(run, map, m, v1, depth + 1, self);
       };
       // Stage 1: the optical depth alone (cheap: no shading) decides most bisections.
-      if (depth < kMaxRayDepth && (tauK > kMaxStepDepth || T0 * tauErr * cMax > 0.5 * allowed))
+      if (depth < kMaxRayDepth && (n.tauK > kMaxStepDepth || T0 * n.tauErr * cMax > 0.5 * allowed))
         return bisect();
-      // Stage 2: colours, and the optical depth to each node by spectral integration.
-      dvec3 CK(0), CG(0);
-      double shadowErr = 0;
-      for (int i = 0; i < 7; ++i) {
-        if (g[i] <= 0) continue;
-        double tauI = 0;
-        for (int j = 0; j < 7; ++j) tauI += Q.k7[i][j] * g[j];
-        double sErr;
-        const dvec3 c = colourAt(t[i], rgba[i], sErr);
-        const double w = h * std::exp(-h * tauI) * g[i];
-        CK += R::kronrod[i] * w * c;
-        shadowErr += R::kronrod[i] * w * sErr * dColourdS;
-        if (R::gauss[i] > 0) {
-          const int gi = i / 2;  // G3 node index: nodes 1, 3, 5
-          double tauG3 = 0;
-          for (int j = 0; j < 3; ++j) tauG3 += Q.g3[gi][j] * g[2 * j + 1];
-          CG += R::gauss[i] * h * std::exp(-h * tauG3) * g[i] * c;
+      // Stage 2: colours, with the optical depth to each node by spectral integration.
+      weighStep(v0, v1, n);
+      if (stepShadow) {
+        ShadeParts sh[7];
+        const PartErrors pe = shadeParts(n, sh);
+        if (depth < kMaxRayDepth && T0 * pe.ambient > 0.5 * allowed) return bisect();
+        shadowStep(run, map, v0, v1, T0, n, sh, pe);
+      } else {
+        dvec3 CK(0), CG(0);
+        double shadowErr = 0;
+        for (int i = 0; i < 7; ++i) {
+          if (n.g[i] <= 0) continue;
+          const ShadeParts sh = shadeAt(n.t[i], n.rgba[i]);
+          const Estimate S = shadowAt(n.t[i]);
+          const dvec3 c = sh.ambient + S.value * sh.lit;
+          CK += n.wK[i] * c;
+          CG += n.wG[i] * c;
+          shadowErr += n.wK[i] * S.error * dColourdS;
         }
+        const double CErr = maxAbs(CK - CG);
+        if (depth < kMaxRayDepth && T0 * CErr > 0.5 * allowed) return bisect();
+        C += T0 * CK;
+        error += T0 * (CErr + n.tauErr * cMax + shadowErr);
       }
-      const dvec3 dC = glm::abs(CK - CG);
-      const double CErr = std::max({dC.x, dC.y, dC.z});
-      if (depth < kMaxRayDepth && T0 * CErr > 0.5 * allowed) return bisect();
-      C += T0 * CK;
-      tau += tauK;
-      error += T0 * (CErr + tauErr * cMax + shadowErr);
+      tau += n.tauK;
       ++steps;
       // Early stop: nothing behind can change the pixel by more than T c_max.
       if (std::exp(-tau) * cMax < kRayTruncationShare * e.error) {
@@ -220,11 +372,11 @@ ExactPixel castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3 
         if (out.depth < 0) out.depth = Real(a);
         if (aMid >= 1) {
           // Infinite extinction: a surface at the run's entry takes all that is left.
-          double sErr;
-          const dvec3 c = colourAt(a, ca, sErr);
+          const ShadeParts sh = shadeAt(a, ca);
+          const Estimate S = shadowAt(a);
           const double T0 = std::exp(-tau);
-          C += T0 * c;
-          error += T0 * sErr * dColourdS;
+          C += T0 * (sh.ambient + S.value * sh.lit);
+          error += T0 * S.error * dColourdS;
           tau = INFINITY;
           ++steps;
           return false;
@@ -232,6 +384,36 @@ ExactPixel castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3 
         return stepOver(run, runMap(a, b, aA, aB), 0.0, 1.0, 0, stepOver);
       });
     });
+
+    // Refine the unresolved steps, largest bound first: each is replaced by its two halves.
+    const double target = kRayShadowShare * e.error;
+    int splits = 0;
+    while (!pending.empty() && unresolved > target) {
+      if (splits == e.refinementBudget) {
+        px.budgetSpent = true;
+        break;
+      }
+      ++splits;
+      const Pending top = pending.top();
+      pending.pop();
+      unresolved -= top.bound;
+      C -= top.contribution;
+      error -= top.settledError;
+      const double mid = 0.5 * (top.v0 + top.v1);
+      double T0 = top.T0;
+      for (const auto& [v0, v1] : {std::pair{top.v0, mid}, std::pair{mid, top.v1}}) {
+        StepNodes n;
+        sampleStep(top.run, top.map, v0, v1, n);
+        weighStep(v0, v1, n);
+        ShadeParts sh[7];
+        shadowStep(top.run, top.map, v0, v1, T0, n, sh, shadeParts(n, sh));
+        T0 *= std::exp(-n.tauK);
+      }
+    }
+    // The bound left, summed afresh (the running sum is only the stopping test).
+    px.unresolved = 0;
+    for (; !pending.empty(); pending.pop()) px.unresolved += pending.top().bound;
+    error += px.unresolved;
     if (counters) {
       counters->runs += local.runs;
       counters->evaluations += local.evaluations;

@@ -199,6 +199,7 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   tbb::combinable<RayCounters> counters;
   struct ErrorSums {
     double colourMax = 0, colourSum = 0, shadowMax = 0, shadowSum = 0;
+    uint64_t budgetPixels = 0;
   };
   tbb::combinable<ErrorSums> errors;
   std::atomic<size_t> tilesDone{0};
@@ -207,6 +208,7 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   exactSetup.referenceStepWorld = p.scene.render.referenceStepVoxels * p.volume.minSpacing();
   exactSetup.error = p.scene.render.exactError;
   exactSetup.kinks = &shadow->exact.kinks;
+  exactSetup.stepShadow = hasStepShadow(shadow->technique);
   // The shadow factors' requested error: on S, and small enough that the colour's share of it
   // (dc/dS times the opacity of the samples it shades) stays within the requested error.
   const double colourPerShadow = colourBounds(setup).perShadow;
@@ -259,6 +261,7 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
                         castRayExact(setup, exactSetup, o[k], d[k], exactShadowAt, stops[k]);
                     r[k] = e.result;
                     colourError[k] = e.error;
+                    if (e.budgetSpent) ++errors.local().budgetPixels;
                     c.evaluated += uint64_t(r[k].samples);
                   }
                 } else if (options.mode == ShadowMode::ExactShadows) {
@@ -360,9 +363,11 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
     e.colourSum += x.colourSum;
     e.shadowMax = std::max(e.shadowMax, x.shadowMax);
     e.shadowSum += x.shadowSum;
+    e.budgetPixels += x.budgetPixels;
   });
   stats.exactErrorMax = e.colourMax;
   stats.exactErrorMean = stats.rays ? e.colourSum / double(stats.rays) : 0.0;
+  stats.exactBudgetPixels = e.budgetPixels;
   stats.shadowErrorMax = e.shadowMax;
   stats.shadowErrorMean = stats.rays ? e.shadowSum / double(stats.rays) : 0.0;
   requireFinite(img, "the CPU reference");

@@ -68,6 +68,9 @@ struct RenderStats {
   std::string shadowBuiltWhat;    // "shadow map", "deep shadow map + shadow volume", ...
   // Exact modes: the a-posteriori error estimates over the pixels (max and mean).
   double exactErrorMax = 0, exactErrorMean = 0, shadowErrorMax = 0, shadowErrorMean = 0;
+  // Exact mode, 0/1 shadows: pixels whose refinement budget ran out before their bound met the
+  // requested error (their estimate says how far it is).
+  uint64_t exactBudgetPixels = 0;
   // Fetched samples per second (what the CPU actually evaluated).
   double samplesPerSecond() const {
     return renderMs > 0 ? double(samplesEvaluated) / (renderMs * 1e-3) : 0.0;

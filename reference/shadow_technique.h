@@ -94,6 +94,12 @@ VS_INLINE bool insideBox(const RaycastSetup& s, vec3 pWorld) {
 Real uncachedShadow(const ShadowState& st, const RaycastSetup& s, vec3 pWorld,
                     int* layers = nullptr);
 
+// The exact shadow factor is 0/1 and jumps (the opaque techniques).
+inline bool hasStepShadow(Technique t) {
+  return t == Technique::RaysOpaque || t == Technique::RaysOpaqueCached ||
+         t == Technique::ShadowMap;
+}
+
 // Exact modes: the technique's exact shadow factor at a point with its error estimate, to
 // absolute error `error` (the continuous quantity each technique approximates: no maps, no
 // caches; meshes by an occlusion ray).

@@ -1,12 +1,16 @@
 // Exact mode: the continuous primary-ray integral and the exact shadows against closed forms,
 // their error estimates bounding the true error, the cost on stiff media, and the discrete
 // march converging to the exact integral as the step shrinks.
+#include <fstream>
 #include <memory>
+#include <nlohmann/json.hpp>
 
+#include "camera.h"
 #include "decompose.h"
 #include "exact_raycast.h"
 #include "exact_walk.h"
 #include "light_space.h"
+#include "shadow_technique.h"
 #include "test_util.h"
 
 namespace vs::test {
@@ -289,17 +293,128 @@ TEST(ExactShadowsMode, RaysShadowOnAHomogeneousSlabIsTheClosedForm) {
     }
 }
 
-TEST(ExactMode, ImagesAreBitwiseIdenticalForAnyThreadCount) {
-  for (ShadowMode mode : {ShadowMode::ExactShadows, ShadowMode::Exact}) {
-    Scene sc = loadScene("builtin:synthetic", {{"render.width", "8"},
-                                               {"render.height", "8"},
-                                               {"render.tile_size", "4"},
-                                               {"render.exact_error", "1e-3"},
-                                               {"technique.name", "rays"}});
-    PreparedScene p = prepareScene(sc);
-    EXPECT_TRUE(imagesIdentical(renderPrepared(p, mode, 1), renderPrepared(p, mode, 2),
-                                std::string("exact_threads_") + shadowModeName(mode)));
+// An opaque slab casting an exact shadow edge onto a semi-transparent receiver. The 16 x 16 x 4
+// volume holds intensity r everywhere but the texels x < 8, y >= 8 (intensity 1); the light is
+// straight up (+y), the table a constant alpha a and white colour, tau = 0.5. Along a light path
+// at texel x-coordinate 7 + w the field above row 8 is (1 - w) + w r, which reaches tau exactly
+// for w <= (1 - tau) / (1 - r): S jumps from 0 to 1 at u* = 7 + (1 - tau) / (1 - r). A ray along
+// +x through the rows y <= 6 sees the constant field r (no gradient: n.L = 1, no highlight), so
+// with x_j the distance from the box entry to the jump and L = 16 the box length,
+//   C = ambient (1 - e^{-sigma L}) + diffuse (e^{-sigma x_j} - e^{-sigma L}).
+constexpr double kReceiver = 0.2, kTau = 0.5;
+constexpr double kJumpTexel = 7 + (1 - kTau) / (1 - kReceiver);
+RawGrid slabOverReceiver() {
+  return makeGrid({16, 16, 4},
+                  [](int x, int y, int) { return x < 8 && y >= 8 ? 1.0f : float(kReceiver); });
+}
+Scene receiverScene(double a) {
+  Scene s = headOnScene(a, 16);
+  s.camera.position = glm::dvec3(-1000, 0, 0);
+  s.camera.orthoWidth = 20;
+  s.shading.enabled = true;
+  s.technique.name = "rays-opaque";
+  s.technique.tau = kTau;
+  s.light.direction = glm::dvec3(0, 1, 0);
+  return s;
+}
+// The closed form of a ray along +x (box x in [-8, 8], texel i at x = i - 7.5).
+double receiverColour(const Scene& s, double a, double jumpTexel = kJumpTexel) {
+  const double sigma = -std::log1p(-stored(a)), L = 16, xj = jumpTexel - 7.5 + 8;
+  return s.shading.ambient * (1 - std::exp(-sigma * L)) +
+         s.shading.diffuse * (std::exp(-sigma * xj) - std::exp(-sigma * L));
+}
+// The pixels whose ray runs along +x through the receiver rows (y texel in [0.5, 6]), away from
+// the z faces (where the ray would graze the box).
+template <class Fn>
+int forEachReceiverRay(const PreparedScene& p, Fn&& fn) {
+  const RenderDesc& rd = p.scene.render;
+  const Camera cam = makeCamera(p.scene.camera, p.volume.extentWorld(), rd.width, rd.height, 0);
+  int n = 0;
+  for (int y = 0; y < rd.height; ++y)
+    for (int x = 0; x < rd.width; ++x) {
+      vec3 o, d;
+      cam.generateRay(x, y, o, d);
+      if (d.x < 0.999f || o.y < -7.0f || o.y > -1.5f || std::abs(o.z) > 1.5f) continue;
+      fn(x, y, o, d);
+      ++n;
+    }
+  return n;
+}
+
+TEST(ExactOpaqueShadow, ShadowEdgeOnAReceiverIsTheClosedFormWithinTheBound) {
+  for (double a : {0.02, 0.1, 0.3}) {
+    const Scene s = receiverScene(a);
+    PreparedScene p = prepareScene(s, slabOverReceiver());
+    RenderStats st;
+    Image img = renderPrepared(p, ShadowMode::Exact, 0, &st);
+    const double expected = receiverColour(s, a);
+    const int ec = img.channelIndex("exact_error");
+    const int rays = forEachReceiverRay(p, [&](int x, int y, vec3, vec3) {
+      const double err = img.at(x, y, ec);
+      EXPECT_LE(err, kRequested) << a << " " << x << "," << y;
+      EXPECT_NEAR(img.at(x, y, 0), expected, err + kFloatRounding) << a << " " << x << "," << y;
+      // The check can fail: the edge a hundredth of a texel away is far outside the bound.
+      EXPECT_GT(std::abs(img.at(x, y, 0) - receiverColour(s, a, kJumpTexel + 0.01)),
+                10 * (err + kFloatRounding));
+    });
+    EXPECT_GE(rays, 4);
+    EXPECT_EQ(st.exactBudgetPixels, 0u) << a;
   }
+}
+
+// The unresolved steps' bound is what makes the estimate a bound: with too small a refinement
+// budget the estimate still holds the true error (and says the budget was spent), but the same
+// estimate without the unresolved part (an integrator that took its node values as settled)
+// does not.
+TEST(ExactOpaqueShadow, AnEstimateWithoutTheUnresolvedBoundIsCaught) {
+  const double a = 0.3;
+  const Scene s = receiverScene(a);
+  PreparedScene p = prepareScene(s, slabOverReceiver());
+  const RaycastSetup setup = makeRaycastSetup(p);
+  const auto st = buildShadowState(p, setup, ShadowMode::Exact);
+  ExactRaycastSetup e;
+  e.referenceStepWorld = 1;
+  e.kinks = &st->exact.kinks;
+  e.stepShadow = hasStepShadow(st->technique);
+  ASSERT_TRUE(e.stepShadow);
+  auto S = [&](glm::dvec3 q, double err) { return exactShadow(*st, setup, q, err); };
+  const double expected = receiverColour(s, a);
+  int caught = 0;
+  for (int budget : {0, 1, 2, 4}) {
+    e.refinementBudget = budget;
+    forEachReceiverRay(p, [&](int, int, vec3 o, vec3 d) {
+      const ExactPixel px = castRayExact(setup, e, o, d, S);
+      const double trueError = std::abs(double(px.result.rgba.r) - expected);
+      EXPECT_TRUE(px.budgetSpent) << budget;
+      EXPECT_GT(px.unresolved, 0.0) << budget;
+      EXPECT_LE(trueError, px.error + kFloatRounding) << budget;
+      caught += trueError > px.error - px.unresolved;
+    });
+  }
+  EXPECT_GT(caught, 0);
+  // With the default budget the edge is resolved to the request.
+  e.refinementBudget = kOpaqueRefinements;
+  forEachReceiverRay(p, [&](int, int, vec3 o, vec3 d) {
+    const ExactPixel px = castRayExact(setup, e, o, d, S);
+    EXPECT_FALSE(px.budgetSpent);
+    EXPECT_LE(px.error, kRequested);
+    EXPECT_NEAR(double(px.result.rgba.r), expected, px.error + kFloatRounding);
+  });
+}
+
+TEST(ExactMode, ImagesAreBitwiseIdenticalForAnyThreadCount) {
+  // rays-opaque: the refinement of its unresolved steps is per pixel, in a fixed order.
+  for (const char* technique : {"rays", "rays-opaque"})
+    for (ShadowMode mode : {ShadowMode::ExactShadows, ShadowMode::Exact}) {
+      Scene sc = loadScene("builtin:synthetic", {{"render.width", "8"},
+                                                 {"render.height", "8"},
+                                                 {"render.tile_size", "4"},
+                                                 {"render.exact_error", "1e-3"},
+                                                 {"technique.name", technique}});
+      PreparedScene p = prepareScene(sc);
+      EXPECT_TRUE(imagesIdentical(renderPrepared(p, mode, 1), renderPrepared(p, mode, 2),
+                                  std::string("exact_threads_") + shadowModeName(mode)));
+    }
 }
 
 TEST(ErrorDecomposition, ColourDifferenceIsOverRGBAOnly) {
@@ -332,6 +447,60 @@ TEST(ErrorDecomposition, SeparatesTheShadowApproximationFromThePrimaryMarch) {
   Decomposition rays = decompose(prepareScene(s, g));
   EXPECT_GT(rays.shadowApproximation.difference.maxAbs, 10 * rays.shadowApproximation.errorBar);
   EXPECT_LE(rays.primaryMarch.errorBar, 2 * kRequested);
+}
+
+// `volshadow decompose ... --json`, parsed (the float error needs the double twin).
+nlohmann::json decomposeJson(const std::string& args) {
+  const CliRun r = runCli("decompose " + args + " --json");
+  EXPECT_EQ(r.exitCode, 0) << r.output;
+  return nlohmann::json::parse(r.output, nullptr, false);
+}
+bool haveDoubleTwin() { return std::string(VOLSHADOW_DOUBLE_CLI).size() > 0; }
+
+TEST(ErrorDecomposition, FloatErrorIsTinyButNonZeroOnAShadedScene) {
+  if (!haveDoubleTwin()) GTEST_SKIP() << "built without VOLSHADOW_DOUBLE_TWIN";
+  const nlohmann::json j = decomposeJson(
+      "builtin:synthetic --technique rays --set render.width=12 --set render.height=12 "
+      "--exact-error 1e-3 --double-binary " VOLSHADOW_DOUBLE_CLI);
+  const nlohmann::json& f = j["float"];
+  ASSERT_TRUE(f.is_object()) << j.dump();
+  // Float rounding along a march of a few hundred samples: far below the shadow and march
+  // errors, far above the double image's own rounding to float.
+  EXPECT_GT(f["max_abs"].get<double>(), 10 * f["error_bar"].get<double>());
+  EXPECT_LT(f["max_abs"].get<double>(), 1e-4);
+  EXPECT_GT(f["error_bar"].get<double>(), 0.0);
+  EXPECT_GT(j["shadow_approximation"]["max_abs"].get<double>(), 100 * f["max_abs"].get<double>());
+}
+
+// 16 samples of alpha 1/2, white, unshaded, one voxel apart in a homogeneous volume: every
+// composited value is dyadic, so float and double compute the same image bit for bit.
+TEST(ErrorDecomposition, FloatErrorIsZeroWhereTheMarchIsExactInFloat) {
+  if (!haveDoubleTwin()) GTEST_SKIP() << "built without VOLSHADOW_DOUBLE_TWIN";
+  const std::string dir = outputDir("float_error_exact");
+  std::ofstream(dir + "/h_16x16x16_uint8.raw", std::ios::binary)
+      << std::string(16 * 16 * 16, char(128));
+  std::ofstream(dir + "/s.json") << R"({
+    "volume": {"file": "h_16x16x16_uint8.raw"},
+    "transfer_function": {"keys": [{"intensity": 0, "color": [1, 1, 1], "alpha": 0.5},
+                                   {"intensity": 1, "color": [1, 1, 1], "alpha": 0.5}]},
+    "camera": {"type": "orthographic", "position": [0, 0, 1000], "look_at": [0, 0, 0], "width": 4},
+    "shading": {"enabled": false},
+    "render": {"width": 4, "height": 4, "step": 1.0, "termination_opacity": 1.0,
+               "background": [0, 0, 0, 0]}})";
+  const nlohmann::json j =
+      decomposeJson(dir + "/s.json --technique none --double-binary " VOLSHADOW_DOUBLE_CLI);
+  ASSERT_TRUE(j["float"].is_object()) << j.dump();
+  EXPECT_EQ(j["float"]["max_abs"].get<double>(), 0.0);
+  // The frame is not empty (1 - 2^-16 of white): its bar, 2^-24 of the largest value, is not 0.
+  EXPECT_GT(j["float"]["error_bar"].get<double>(), 0.0);
+}
+
+TEST(ErrorDecomposition, AMissingDoubleBinaryIsAnErrorNamingTheFlag) {
+  const CliRun r = runCli(
+      "decompose builtin:synthetic --technique none --set render.width=4 --set render.height=4 "
+      "--double-binary /nonexistent/volshadow_double");
+  EXPECT_EQ(r.exitCode, 1) << r.output;
+  EXPECT_NE(r.output.find("--double-binary"), std::string::npos) << r.output;
 }
 
 }  // namespace

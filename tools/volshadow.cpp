@@ -14,6 +14,7 @@
 #include "atomic_file.h"
 #include "builtin_scenes.h"
 #include "decompose.h"
+#include "double_twin.h"
 #include "error.h"
 #include "exit_codes.h"
 #include "gpu_commands.h"
@@ -226,7 +227,8 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
                           {"colour_max", st.exactErrorMax},
                           {"colour_mean", st.exactErrorMean},
                           {"shadow_max", st.shadowErrorMax},
-                          {"shadow_mean", st.shadowErrorMean}};
+                          {"shadow_mean", st.shadowErrorMean},
+                          {"budget_pixels", st.exactBudgetPixels}};
     if (flags.frames > 1)
       j["frames"] = frames;
     else
@@ -251,60 +253,88 @@ int cmdInfo(const std::string& scene, const std::vector<std::string>& sets) {
   return 0;
 }
 
-// The error decomposition of one technique on one scene (see reference/decompose.h).
+// The error decomposition of one technique on one scene (see reference/decompose.h); the float
+// error from the double twin (tools/double_twin.h) on the discrete mode.
 int cmdDecompose(const std::string& scene, const std::string& technique,
                  const std::vector<std::string>& sets, const std::string& exactError,
-                 const std::string& outDir, int threads, bool asJson) {
-  auto overrides = parseOverrides(sets);
-  overrides.push_back(vs::parseOverride("technique.name=\"" + technique + "\""));
-  if (!exactError.empty())
-    overrides.push_back(vs::parseOverride("render.exact_error=" + exactError));
+                 const std::string& outDir, const std::string& doubleBinaryFlag, int threads,
+                 bool asJson) {
+  std::vector<std::string> twinSets = sets;
+  twinSets.push_back("technique.name=\"" + technique + "\"");
+  if (!exactError.empty()) twinSets.push_back("render.exact_error=" + exactError);
+  auto overrides = parseOverrides(twinSets);
   vs::PreparedScene p = vs::prepareScene(vs::loadScene(scene, overrides));
   if (!outDir.empty()) {
     std::error_code ec;
     std::filesystem::create_directories(outDir, ec);
     if (ec) throw vs::InputError(outDir, "--out", "cannot create directory: " + ec.message());
   }
+  // The twin's absence is a note when it was not asked for, an error when it was.
+  const std::string doubleBinary =
+      doubleBinaryFlag.empty() ? vs::defaultDoubleBinary() : doubleBinaryFlag;
+  const bool haveTwin = !doubleBinaryFlag.empty() || std::filesystem::exists(doubleBinary);
+  if (haveTwin) vs::requireDoubleBinary(doubleBinary);  // before minutes of rendering
   vs::Decomposition d = vs::decompose(p, threads);
+  vs::Image twin;
+  vs::ErrorComponent floatError;
+  if (haveTwin) {
+    twin = vs::renderDoubleTwin(doubleBinary, scene, twinSets, vs::ShadowMode::Discrete, threads);
+    floatError = vs::floatError(d.discrete, twin);
+  }
   json images = json::object();
   if (!outDir.empty()) {
-    for (auto [name, img] : {std::pair<const char*, const vs::Image*>{"discrete", &d.discrete},
-                             {"exact-shadows", &d.exactShadows},
-                             {"exact", &d.exact}}) {
-      std::string exr = (std::filesystem::path(outDir) / (std::string(name) + ".exr")).string();
-      std::string png = (std::filesystem::path(outDir) / (std::string(name) + ".png")).string();
-      vs::writeImage(exr, *img);
-      vs::writeImage(png, *img);
-      images[name] = {exr, png};
+    std::vector<std::pair<const char*, const vs::Image*>> all = {
+        {"discrete", &d.discrete}, {"exact-shadows", &d.exactShadows}, {"exact", &d.exact}};
+    if (haveTwin) all.push_back({"discrete-double", &twin});
+    // All of them renamed into place together, or none.
+    vs::OutputBatch batch;
+    for (auto [name, img] : all) {
+      const std::filesystem::path base = std::filesystem::path(outDir) / name;
+      vs::writeImage(batch.add(base.string() + ".exr", "--out"), *img);
+      vs::writeImage(batch.add(base.string() + ".png", "--out"), *img);
+      images[name] = {base.string() + ".exr", base.string() + ".png"};
     }
+    batch.commit();
   }
   auto component = [](const vs::ErrorComponent& c) {
     return json{{"max_abs", c.difference.maxAbs},
                 {"mean_abs", c.difference.meanAbs},
                 {"error_bar", c.errorBar}};
   };
-  const char* floatNote = "not measured: needs a -DVOLSHADOW_DOUBLE=ON build of the same mode";
+  const std::string floatNote = "not measured: no double twin at " + doubleBinary +
+                                " (configure with -DVOLSHADOW_DOUBLE_TWIN=ON)";
   if (asJson) {
     json j = {{"command", "decompose"},
               {"scene", scene},
               {"technique", technique},
+              {"width", d.exact.width},
+              {"height", d.exact.height},
               {"exact_error", p.scene.render.exactError},
               {"shadow_approximation", component(d.shadowApproximation)},
               {"primary_march", component(d.primaryMarch)},
-              {"float", floatNote},
               {"images", images}};
+    if (haveTwin) {
+      j["float"] = component(floatError);
+      j["float"]["mode"] = "discrete";
+      j["float"]["double_binary"] = doubleBinary;
+    } else {
+      j["float"] = floatNote;
+    }
     std::cout << j.dump(2) << "\n";
     return 0;
   }
   auto row = [](const char* what, const vs::ErrorComponent& c) {
-    std::printf("%-34s max %.3e  mean %.3e  (+- %.1e)\n", what, c.difference.maxAbs,
+    std::printf("%-50s max %.3e  mean %.3e  (+- %.1e)\n", what, c.difference.maxAbs,
                 c.difference.meanAbs, c.errorBar);
   };
   std::printf("%s, %s, colour R G B A, %dx%d:\n", scene.c_str(), technique.c_str(), d.exact.width,
               d.exact.height);
   row("shadow approximation (discrete vs exact-shadows)", d.shadowApproximation);
   row("primary march (exact-shadows vs exact)", d.primaryMarch);
-  std::printf("float error: %s\n", floatNote);
+  if (haveTwin)
+    row("float (discrete: float build vs double build)", floatError);
+  else
+    std::printf("float error: %s\n", floatNote.c_str());
   return 0;
 }
 
@@ -579,13 +609,17 @@ int main(int argc, char** argv) {
 
   auto* decompose = app.add_subcommand(
       "decompose", "a technique's error: shadow approximation and primary march, with error bars");
-  std::string decomposeTechnique, decomposeOut, decomposeError;
+  std::string decomposeTechnique, decomposeOut, decomposeError, doubleBinary;
   decompose->add_option("scene", scene, "scene JSON file or builtin:<name>")->required();
   decompose->add_option("--technique", decomposeTechnique, "the shadow technique")->required();
   decompose->add_option("--set", sets, "override a scene value: key=value (repeatable)");
   decompose->add_option("--exact-error", decomposeError,
                         "requested absolute error of the exact images (default: the scene's)");
-  decompose->add_option("--out", decomposeOut, "folder for the three images (EXR + PNG)");
+  decompose->add_option("--out", decomposeOut,
+                        "folder for the images behind the errors (EXR + PNG)");
+  decompose->add_option("--double-binary", doubleBinary,
+                        "the reference built in double, for the float error (default: "
+                        "volshadow_double beside this executable)");
   decompose->add_option("--threads", threads, "worker threads (0: all)")
       ->check(CLI::Range(0, 4096));
   decompose->add_flag("--json", asJson, "print the result as JSON");
@@ -648,8 +682,8 @@ int main(int argc, char** argv) {
     if (info->parsed()) return cmdInfo(scene, sets);
     if (app.got_subcommand("scenes")) return cmdScenes();
     if (decompose->parsed())
-      return cmdDecompose(scene, decomposeTechnique, sets, decomposeError, decomposeOut, threads,
-                          asJson);
+      return cmdDecompose(scene, decomposeTechnique, sets, decomposeError, decomposeOut,
+                          doubleBinary, threads, asJson);
     if (demo->parsed()) return cmdDemo(outDir, sets, threads, asJson);
     if (bench->parsed()) return cmdBench(benchScene, sets, threads, frames, asJson);
     if (benchTech->parsed())
