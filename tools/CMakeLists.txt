@@ -22,8 +22,16 @@ if(VOLSHADOW_MPI)
   target_compile_definitions(volshadow_sweep PUBLIC VOLSHADOW_MPI=1)
 endif()
 
-add_executable(volshadow volshadow.cpp gpu_commands.cpp dsm_error_command.cpp)
+add_executable(volshadow volshadow.cpp gpu_commands.cpp dsm_error_command.cpp double_twin.cpp)
 # dsm-error runs its plot script from the source tree.
 target_compile_definitions(volshadow PRIVATE VOLSHADOW_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(volshadow PRIVATE volshadow_reference volshadow_stress volshadow_gpu
   volshadow_sweep CLI11::CLI11)
+
+# The reference in double, one frame to EXR: what `volshadow decompose` compares the float build
+# with (its float error). Beside volshadow, where decompose looks for it by default.
+if(TARGET volshadow_reference_double)
+  add_executable(volshadow_double volshadow_double.cpp)
+  target_link_libraries(volshadow_double PRIVATE volshadow_reference_double CLI11::CLI11)
+  add_dependencies(volshadow volshadow_double)
+endif()
