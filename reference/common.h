@@ -62,9 +62,11 @@ VS_INLINE Real sampleVolume(const VolumeTexture& tex, vec3 texCoord) {
   return lerp(c0, c1, f.z);
 }
 
-// Linear filtering between table entries at entry centres, clamp-to-edge: a GL 1D texture.
+// Linear filtering between table entries, entry j at intensity j / (size - 1), clamp-to-edge:
+// a GL 1D texture read at (intensity (size - 1) + 0.5) / size. A key on the entry grid (0 and
+// 1 always) is returned exactly: u is then an integer and f = 0.
 VS_INLINE vec4 sampleTransfer(const TransferTexture& tf, Real intensity) {
-  Real u = intensity * Real(tf.size) - Real(0.5);
+  Real u = intensity * Real(tf.size - 1);
   Real base = std::floor(u);
   Real f = u - base;
   int j0 = std::clamp(int(base), 0, tf.size - 1);

@@ -31,14 +31,14 @@ inline double fieldAtTexel(const VolumeTexture& tex, glm::dvec3 u) {
 }
 
 inline glm::dvec4 transferAt(const TransferTexture& tf, double intensity) {
-  double u = intensity * double(tf.size) - 0.5, b = std::floor(u), w = u - b;
+  double u = intensity * double(tf.size - 1), b = std::floor(u), w = u - b;
   int j0 = std::clamp(int(b), 0, tf.size - 1), j1 = std::clamp(int(b) + 1, 0, tf.size - 1);
   glm::dvec4 a(tf.texels[j0]), c(tf.texels[j1]);
   return a + w * (c - a);
 }
 
 inline double alphaAt(const TransferTexture& tf, double intensity) {
-  double u = intensity * double(tf.size) - 0.5, b = std::floor(u), w = u - b;
+  double u = intensity * double(tf.size - 1), b = std::floor(u), w = u - b;
   int j0 = std::clamp(int(b), 0, tf.size - 1), j1 = std::clamp(int(b) + 1, 0, tf.size - 1);
   double a = tf.texels[j0].a, c = tf.texels[j1].a;
   return std::clamp(a + w * (c - a), 0.0, 1.0);
@@ -111,7 +111,7 @@ inline TransferKinks findTransferKinks(const TransferTexture& tf) {
       anyKink |= kink;
       if (c == 3) alphaKink = kink;
     }
-    const double at = (j + 0.5) / double(n);  // entry centre: where linear filtering bends
+    const double at = j / double(n - 1);  // entry j's intensity: where linear filtering bends
     if (alphaKink) k.alpha.push_back(at);
     if (anyKink) k.rgba.push_back(at);
   }

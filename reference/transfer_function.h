@@ -1,6 +1,8 @@
-// @brief Transfer function: RGBA keys over intensity, sampled into a table of N entries that is
-// read with linear filtering at entry centres, exactly as a GL 1D texture with GL_LINEAR and
-// clamp-to-edge is.
+// @brief Transfer function: RGBA keys over intensity, sampled into a table of N entries at
+// intensities j / (N - 1), so entry 0 holds intensity 0 and entry N - 1 intensity 1: a key on
+// that grid (in particular at 0 and 1) holds exactly at its intensity. The table is read with
+// linear filtering between entries at lookup coordinate u = intensity (N - 1), which is a GL 1D
+// texture with GL_LINEAR and clamp-to-edge read at texture coordinate (v (N - 1) + 0.5) / N.
 #pragma once
 
 #include <vector>
@@ -21,7 +23,7 @@ struct TransferFunction {
   // Piecewise-linear evaluation of the keys, clamped outside the first and last key. Used only
   // to fill the table: the renderer never sees the keys.
   glm::dvec4 evaluateKeys(double intensity) const;
-  // Table entry j holds evaluateKeys((j + 0.5) / tableSize).
+  // Table entry j holds evaluateKeys(j / (tableSize - 1)); a table has at least 2 entries.
   std::vector<glm::vec4> buildTable() const;
 };
 
@@ -29,8 +31,9 @@ struct TransferFunction {
 struct TransferTable {
   std::vector<glm::vec4> entries;
   int size() const { return int(entries.size()); }
-  // Largest alpha over the entries a lookup of any intensity in [lo, hi] can touch. Conservative:
-  // one entry of slack on each side covers rounding of the lookup coordinate.
+  // Largest alpha over the entries a lookup can weigh when the sample is interpolated from
+  // texels in [lo, hi] (see kSampleRangeSlack in the .cpp); 0 means every such lookup has
+  // alpha exactly 0.
   float maxAlphaOver(float lo, float hi) const;
 };
 

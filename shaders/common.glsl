@@ -66,10 +66,11 @@ float sampleVolume(sampler3D tex, ivec3 dims, vec3 size, vec3 texCoord) {
   return lerp(c0, c1, f.z);
 }
 
-// Linear filtering between table entries at entry centres, clamp-to-edge.
+// Linear filtering between table entries, entry j at intensity j / (size - 1), clamp-to-edge:
+// the texture read at (intensity (size - 1) + 0.5) / size, with the weights computed here.
 vec4 sampleTransfer(float intensity) {
   int size = dims.w;
-  precise float u = intensity * float(size) - 0.5;
+  precise float u = intensity * float(size - 1);
   float base = floor(u);
   float f = u - base;
   int j0 = clamp(int(base), 0, size - 1);

@@ -102,14 +102,15 @@ Estimate along(const XPath& x, glm::dvec3 from, glm::dvec3 dir, double length, d
 // G(y) = (1 - y) ln(1 - y) + y: the integral of -ln(1 - y') dy' from 0 to y.
 double G(double y) { return y < 1 ? (1 - y) * std::log1p(-y) + y : 1.0; }
 
-// A step in the field between texels 15 and 16 (0 | 1) under a 2-entry table with alpha 0 at
-// intensity 0.25 and a at 0.75: along x, alpha is 0 up to u = 15.25, rises linearly to a at
+// A step in the field between texels 15 and 16 (0 | 1) under a 5-entry table (entries at 0,
+// 0.25, 0.5, 0.75, 1, so the keys' function is the table's) with alpha 0 up to intensity 0.25
+// and a from 0.75: along x, alpha is 0 up to u = 15.25, rises linearly to a at
 // 15.75 and stays there; the 0.5 crossing lies on the voxel boundary u = 15.5. From x = -10 to
 // x = 1 (u = 16.5): tau = 0.5 G(a) / a + 0.75 (-ln(1 - a)).
 std::unique_ptr<XPath> stepPath(double a) {
   return xPath(
       [](int i) { return i < 16 ? 0.0f : 1.0f; },
-      {{0.0, {1, 1, 1, 0}}, {0.25, {1, 1, 1, 0}}, {0.75, {1, 1, 1, a}}, {1.0, {1, 1, 1, a}}}, 2);
+      {{0.0, {1, 1, 1, 0}}, {0.25, {1, 1, 1, 0}}, {0.75, {1, 1, 1, a}}, {1.0, {1, 1, 1, a}}}, 5);
 }
 double stepPathTransmittance(double a) {
   a = stored(a);
@@ -128,13 +129,15 @@ TEST(ExactTransmittance, StepAtAVoxelBoundaryGivesTheClosedFormWithinTheEstimate
   }
 }
 
-// Alpha = amax * intensity (a 256-entry table of a linear ramp is linear between its first
-// and last entry centres) on the field (i + 0.5) / 32: along a path whose x runs from xa to xb
-// with direction cosine c, tau = 32 / (amax c) [G(amax f(xb)) - G(amax f(xa))], f = (x + 16) / 32.
+// Alpha = amax * intensity (a 257-entry table of a linear ramp is linear over [0, 1], its
+// entries at j / 256: for amax = 0.5 each entry is an exact float, so rounding of the entries
+// does not bend the ramp the closed form assumes) on the field (i + 0.5) / 32: along a path whose x
+// runs from xa to xb with direction cosine c, tau = 32 / (amax c) [G(amax f(xb)) - G(amax f(xa))],
+// f = (x + 16) / 32.
 TEST(ExactTransmittance, LinearRampGivesTheClosedFormWithinTheEstimate) {
   for (double amax : {0.5, 0.9, 0.99}) {
     auto x = xPath([](int i) { return float((i + 0.5) / 32); },
-                   {{0.0, {1, 1, 1, 0}}, {1.0, {1, 1, 1, amax}}}, 256, {32, 32, 4});
+                   {{0.0, {1, 1, 1, 0}}, {1.0, {1, 1, 1, amax}}}, 257, {32, 32, 4});
     for (glm::dvec3 dir : {glm::dvec3(1, 0, 0), glm::dvec3(0.8, 0.6, 0)}) {
       const double length = 28 / dir.x * 0.95, xa = -14, xb = xa + length * dir.x;
       auto f = [](double xw) { return (xw + 16) / 32; };

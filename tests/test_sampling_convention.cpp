@@ -63,20 +63,46 @@ TEST(SamplingConvention, OutsideTheTexelCentresTheEdgeRepeats) {
   EXPECT_FLOAT_EQ(sampleVolume(t.tex, vec3(-3.0, 0.375, 2.0)), ramp(0, 1, 3));
 }
 
-TEST(SamplingConvention, TransferTableIsSampledAtEntryCentres) {
+TEST(SamplingConvention, AKeysValueHoldsAtItsIntensity) {
+  // Entries at j / (N - 1): with 5 entries they sit at 0, 0.25, 0.5, 0.75 and 1, so keys there
+  // come back exactly, and between entries the lookup is the linear interpolation.
   TransferFunction tf;
-  tf.keys = {{0.0, {0, 0, 0, 0}}, {1.0, {1, 0.5, 0.25, 1}}};
-  tf.tableSize = 4;
+  tf.keys = {{0.0, {0, 0, 0, 0}}, {0.25, {1, 0.5, 0.25, 0.5}}, {1.0, {0, 1, 0, 1}}};
+  tf.tableSize = 5;
   std::vector<glm::vec4> table = tf.buildTable();
-  ASSERT_EQ(table.size(), 4u);
-  EXPECT_FLOAT_EQ(table[0].a, 0.125f);  // entry 0 holds the keys at intensity 0.5 / 4
-  EXPECT_FLOAT_EQ(table[3].a, 0.875f);
-  TransferTexture tt{table.data(), 4};
-  EXPECT_FLOAT_EQ(sampleTransfer(tt, 0.125).a, 0.125f);  // at an entry centre
-  EXPECT_FLOAT_EQ(sampleTransfer(tt, 0.25).a, 0.25f);    // halfway between two centres
-  EXPECT_FLOAT_EQ(sampleTransfer(tt, 0.0).a, 0.125f);    // clamp-to-edge below the first centre
-  EXPECT_FLOAT_EQ(sampleTransfer(tt, 1.0).a, 0.875f);
-  EXPECT_FLOAT_EQ(sampleTransfer(tt, 0.25).r, 0.25f);
+  ASSERT_EQ(table.size(), 5u);
+  EXPECT_EQ(table[0].a, 0.0f);
+  EXPECT_EQ(table[1].a, 0.5f);
+  EXPECT_EQ(table[4].a, 1.0f);
+  TransferTexture tt{table.data(), 5};
+  EXPECT_EQ(sampleTransfer(tt, 0.0).a, Real(0));  // alpha 0 at intensity 0 is exactly 0
+  EXPECT_EQ(sampleTransfer(tt, 0.25).a, Real(0.5));
+  EXPECT_EQ(sampleTransfer(tt, 0.25).r, Real(1));
+  EXPECT_EQ(sampleTransfer(tt, 1.0).a, Real(1));
+  EXPECT_EQ(sampleTransfer(tt, 1.0).g, Real(1));
+  EXPECT_FLOAT_EQ(sampleTransfer(tt, 0.125).a, 0.25f);  // halfway between entries 0 and 1
+  EXPECT_FLOAT_EQ(sampleTransfer(tt, 0.625).a, 0.75f);  // halfway along the second key segment
+  // Clamp-to-edge outside [0, 1].
+  EXPECT_EQ(sampleTransfer(tt, -0.5).a, Real(0));
+  EXPECT_EQ(sampleTransfer(tt, 1.5).a, Real(1));
+}
+
+TEST(SamplingConvention, TheDefaultTableReturnsTheEndKeysAtTheEnds) {
+  // The common ramp on the default 256 entries: intensity 0 has alpha exactly 0 (the old
+  // entry-centre table gave it 0.5 / 256 of the ramp), intensity 1 the last key.
+  TransferFunction tf;
+  tf.keys = {{0.0, {0.2, 0.4, 0.6, 0.0}}, {1.0, {1, 1, 1, 0.9}}};
+  std::vector<glm::vec4> table = tf.buildTable();
+  TransferTexture tt{table.data(), int(table.size())};
+  EXPECT_EQ(sampleTransfer(tt, 0.0).a, Real(0));
+  EXPECT_EQ(sampleTransfer(tt, 0.0).r, Real(0.2f));
+  EXPECT_EQ(sampleTransfer(tt, 1.0).a, Real(0.9f));
+  // A key on the entry grid, j / 255, holds there too.
+  tf.keys = {{0.0, {1, 1, 1, 0.0}}, {51.0 / 255.0, {1, 1, 1, 0.0}}, {1.0, {1, 1, 1, 1.0}}};
+  table = tf.buildTable();
+  tt = {table.data(), int(table.size())};
+  EXPECT_EQ(sampleTransfer(tt, Real(51.0 / 255.0)).a, Real(0));
+  EXPECT_GT(sampleTransfer(tt, Real(52.0 / 255.0)).a, Real(0));
 }
 
 TEST(SamplingConvention, KeysBetweenTableEntriesAreInterpolatedPiecewiseLinearly) {

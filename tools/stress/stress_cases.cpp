@@ -133,8 +133,8 @@ ClosedForm slabOpacity() {
 
 // A field linear in z, (k + 0.5) / N at voxel k, and a transfer function that steps from 0 to
 // `a` at intensity k0 / N: the jump lies on the face between voxels k0 - 1 and k0. The table's
-// linear filtering turns it into a ramp w = L / M wide in z (M entries), over which alpha goes
-// linearly from 0 to a, so the optical depth from the top face is
+// linear filtering turns it into a ramp w = L / (M - 1) wide in z (M entries), over which alpha
+// goes linearly from 0 to a, so the optical depth from the top face is
 //   sigma (L - z_jump - w/2) + (w / dt_ref) I(a),  I(a) = ((1-a) ln(1-a) + a) / a,
 // the mean of -ln(1 - lambda a) over lambda in [0,1].
 ClosedForm stepTfOpacity(int k0) {
@@ -143,7 +143,7 @@ ClosedForm stepTfOpacity(int k0) {
     const double ref = p.scene.render.referenceStepVoxels * p.volume.minSpacing();
     const double L = p.volume.extentWorld().z;
     const double zJump = L * k0 / p.volume.dims.z;
-    const double w = L / p.table.size();
+    const double w = L / (p.table.size() - 1);  // entries j / (N - 1) apart
     const double sigma = -std::log1p(-a) / ref;
     const double meanRamp = ((1 - a) * std::log1p(-a) + a) / a;
     const double tau = sigma * (L - zJump - 0.5 * w) + w / ref * meanRamp;
