@@ -351,8 +351,8 @@ FrameBlock GpuRenderer::frameBlock(const PreparedScene& p, const RaycastSetup& s
   return b;
 }
 
-void GpuRenderer::shadowPasses(const ShadowState& st, const FrameBlock& b, ShaderFault fault,
-                               GpuFrameStats& stats) {
+void GpuRenderer::shadowPasses(const ShadowState& st, const RenderPlan& plan, const FrameBlock& b,
+                               ShaderFault fault, GpuFrameStats& stats) {
   const GlApi& gl = ctx_->gl();
   const Technique t = st.technique;
   auto t0 = Clock::now();
@@ -361,7 +361,7 @@ void GpuRenderer::shadowPasses(const ShadowState& st, const FrameBlock& b, Shade
   gl.Disable(GL_SCISSOR_TEST);
   const int res = b.mapRes.x;
   lastMeshMap_ = false;
-  if (b.meshParams.x != 0 && t != Technique::None) {
+  if (plan.meshDepthMap) {
     // The meshes' light-space depth map: one fragment per texel centre a triangle covers, the
     // nearest kept by the depth test on its light distance.
     meshTargets(gl, mapFbo_, meshDepthTex_, mapDepthTex_, res, res);
@@ -384,7 +384,7 @@ void GpuRenderer::shadowPasses(const ShadowState& st, const FrameBlock& b, Shade
   auto also = [&](const char* what) {
     stats.shadowBuiltWhat += stats.shadowBuiltWhat.empty() ? what : std::string(" + ") + what;
   };
-  if (t == Technique::ShadowMap) {
+  if (plan.shadowMap) {
     // Light-space pass: one fragment per texel centre into an R32F target.
     gl.BindTexture(GL_TEXTURE_2D, shadowMapTex_);
     gl.TexImage2D(GL_TEXTURE_2D, 0, GL_R32F, res, res, 0, GL_RED, GL_FLOAT, nullptr);
@@ -398,7 +398,7 @@ void GpuRenderer::shadowPasses(const ShadowState& st, const FrameBlock& b, Shade
     gl.DrawArrays(GL_TRIANGLES, 0, 3);
     also("shadow map");
   }
-  if (t == Technique::DeepShadowMap || t == Technique::DeepShadowMapCached) {
+  if (plan.deepShadowMap) {
     // Light-space pass: the polyline into 4 RGBA32F layers (two vertices each) and the count.
     gl.BindTexture(GL_TEXTURE_2D_ARRAY, deepLayersTex_);
     gl.TexImage3D(GL_TEXTURE_2D_ARRAY, 0, GL_RGBA32F, res, res, kMaxGpuDeepLayers / 2, 0, GL_RGBA,
@@ -422,7 +422,7 @@ void GpuRenderer::shadowPasses(const ShadowState& st, const FrameBlock& b, Shade
                               0);
     also("deep shadow map");
   }
-  if (isCached(t)) {
+  if (plan.shadowVolume) {
     // Compute pass: the uncached factor at every cell centre of the shadow volume.
     glm::ivec3 r(b.shadowVolumeRes);
     gl.BindTexture(GL_TEXTURE_3D, shadowVolumeTex_);
@@ -518,14 +518,11 @@ void GpuRenderer::raycastPass(const FrameBlock& b, Technique technique, bool tra
 
 namespace {
 
-// The technique's parameters as the CPU sets them up, without building its CPU data.
-std::shared_ptr<ShadowState> shadowParameters(const PreparedScene& p, const RaycastSetup& s) {
-  // Exact mode returns from buildShadowState with every parameter set and nothing built.
-  std::shared_ptr<ShadowState> st = buildShadowState(p, s, ShadowMode::Exact);
-  st->mode = ShadowMode::Discrete;
-  // The map frame, with the discrete mode's check of a point light inside the volume.
-  st->lightSpace =
-      namingFile(p.scene.sourceName, [&] { return sceneLightSpace(p, s, usesMap(st->technique)); });
+// The technique's parameters as the plan sets them up (no CPU data built), and the GPU's
+// limit on deep shadow map layers.
+std::shared_ptr<ShadowState> gpuShadowParameters(const PreparedScene& p, const RaycastSetup& s,
+                                                 const RenderPlan& plan) {
+  std::shared_ptr<ShadowState> st = shadowParameters(p, s, plan);
   if (usesMap(st->technique) && st->deep.layers > kMaxGpuDeepLayers &&
       st->technique != Technique::ShadowMap)
     throw InputError(p.scene.sourceName, "technique.layers",
@@ -583,7 +580,8 @@ FrameBlock GpuRenderer::beginFrame(const PreparedScene& p, double azimuthOffsetD
                                    Technique& technique) {
   const GlApi& gl = ctx_->gl();
   const RaycastSetup setup = makeRaycastSetup(p);
-  std::shared_ptr<ShadowState> st = shadowParameters(p, setup);
+  stats.plan = makeRenderPlan(p, Backend::Gpu, ShadowMode::Discrete);
+  std::shared_ptr<ShadowState> st = gpuShadowParameters(p, setup, stats.plan);
   technique = st->technique;
   checkGpuLimits(p, gl);
   checkMemory(estimateRenderMemory(p.scene, p.volume.dims, false, true), p.scene.sourceName);
@@ -611,7 +609,7 @@ FrameBlock GpuRenderer::beginFrame(const PreparedScene& p, double azimuthOffsetD
   }
   gl.ActiveTexture(GL_TEXTURE0);
   // Step 2: the technique's passes.
-  if (shadowPassesToo) shadowPasses(*st, block, fault, stats);
+  if (shadowPassesToo) shadowPasses(*st, stats.plan, block, fault, stats);
   return block;
 }
 
@@ -648,6 +646,14 @@ void GpuRenderer::renderFrame(const PreparedScene& p, double azimuthOffsetDeg, I
   }
   ctx_->check("reading back the frame");
   stats.readbackMs = msSince(t1);
+  if (PlanStage* s = stats.plan.stage("gpu_pass:raycast")) s->measuredMs = stats.renderMs;
+  // The light-space and compute passes are timed together: the time goes to the last of them.
+  for (const char* name : {"gpu_pass:shadow_volume", "gpu_pass:deep_shadow_map",
+                           "gpu_pass:shadow_map", "gpu_pass:mesh_light"})
+    if (PlanStage* s = stats.plan.stage(name); s && s->runs) {
+      s->measuredMs = stats.shadowMs;
+      break;
+    }
 }
 
 GpuShadowData GpuRenderer::lastShadowData() const {

@@ -32,6 +32,7 @@ struct GpuFrameStats {
   double renderMs = 0;    // the raycast pass (to glFinish)
   double readbackMs = 0;  // render targets into the Image
   std::string shadowBuiltWhat;
+  RenderPlan plan;  // the GPU plan the frame executed, its passes' times recorded
 };
 
 // The per-sample trace of one pixel from the trace variant (parity localization).
@@ -90,8 +91,8 @@ class GpuRenderer {
                         bool shadowPassesToo, GpuFrameStats& stats, Technique& technique);
   FrameBlock frameBlock(const PreparedScene& prepared, const RaycastSetup& setup,
                         const ShadowState& shadow, double azimuthOffsetDeg) const;
-  void shadowPasses(const ShadowState& shadow, const FrameBlock& block, ShaderFault fault,
-                    GpuFrameStats& stats);
+  void shadowPasses(const ShadowState& shadow, const RenderPlan& plan, const FrameBlock& block,
+                    ShaderFault fault, GpuFrameStats& stats);
   void raycastPass(const FrameBlock& block, Technique technique, bool trace, ShaderFault fault);
   GLuint makeTexture(GLenum target);
   void ensureTargets(int width, int height);

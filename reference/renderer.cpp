@@ -152,13 +152,13 @@ Image renderFrame(const PreparedScene& p, const RenderOptions& options, RenderSt
 }
 
 std::shared_ptr<const ShadowState> ShadowCache::get(const PreparedScene& p,
-                                                    const RaycastSetup& setup, ShadowMode mode,
-                                                    bool forceRebuild, bool& built,
-                                                    const ProgressFn& progress) {
-  std::string key = shadowCacheKey(p.scene, mode);
+                                                    const RaycastSetup& setup,
+                                                    const RenderPlan& plan, bool forceRebuild,
+                                                    bool& built, const ProgressFn& progress) {
+  std::string key = shadowCacheKey(p.scene, plan.mode);
   built = forceRebuild || !state_ || key != key_;
   if (built) {
-    state_ = buildShadowState(p, setup, mode, progress);
+    state_ = buildShadowState(p, setup, plan, progress);
     key_ = std::move(key);
   }
   return state_;
@@ -180,14 +180,15 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
                       options.azimuthOffsetDeg);
   });
   const RaycastSetup setup = makeRaycastSetup(p);
+  RenderPlan plan = makeRenderPlan(p, Backend::Cpu, options.mode);
 
-  // Shadow data: reused from the cache when nothing it depends on changed.
+  // Shadow data as the plan names it: reused from the cache when nothing it depends on changed.
   std::shared_ptr<const ShadowState> shadow;
   if (options.cache) {
-    shadow = options.cache->get(p, setup, options.mode, options.recomputeShadows, stats.shadowBuilt,
+    shadow = options.cache->get(p, setup, plan, options.recomputeShadows, stats.shadowBuilt,
                                 options.shadowProgress);
   } else {
-    shadow = buildShadowState(p, setup, options.mode, options.shadowProgress);
+    shadow = buildShadowState(p, setup, plan, options.shadowProgress);
     stats.shadowBuilt = true;
   }
   stats.shadowBuildMs = stats.shadowBuilt ? shadow->buildMs : 0.0;
@@ -365,6 +366,8 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   stats.exactErrorMean = stats.rays ? e.colourSum / double(stats.rays) : 0.0;
   stats.shadowErrorMax = e.shadowMax;
   stats.shadowErrorMean = stats.rays ? e.shadowSum / double(stats.rays) : 0.0;
+  recordMeasurements(plan, p, stats);
+  stats.plan = std::move(plan);
   requireFinite(img, "the CPU reference");
 }
 

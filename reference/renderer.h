@@ -10,6 +10,7 @@
 #include "empty_space.h"
 #include "mesh_scene.h"
 #include "raycaster.h"
+#include "render_plan.h"
 #include "scene.h"
 #include "shadow_technique.h"
 #include "transfer_function.h"
@@ -68,6 +69,8 @@ struct RenderStats {
   std::string shadowBuiltWhat;    // "shadow map", "deep shadow map + shadow volume", ...
   // Exact modes: the a-posteriori error estimates over the pixels (max and mean).
   double exactErrorMax = 0, exactErrorMean = 0, shadowErrorMax = 0, shadowErrorMean = 0;
+  // The plan the frame executed, with its measured times and counters.
+  RenderPlan plan;
   // Fetched samples per second (what the CPU actually evaluated).
   double samplesPerSecond() const {
     return renderMs > 0 ? double(samplesEvaluated) / (renderMs * 1e-3) : 0.0;
@@ -86,7 +89,7 @@ struct RenderStats {
 class ShadowCache {
  public:
   std::shared_ptr<const ShadowState> get(const PreparedScene& prepared, const RaycastSetup& setup,
-                                         ShadowMode mode, bool forceRebuild, bool& built,
+                                         const RenderPlan& plan, bool forceRebuild, bool& built,
                                          const ProgressFn& progress = {});
 
  private:

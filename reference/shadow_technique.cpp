@@ -3,6 +3,7 @@
 #include <chrono>
 
 #include "error.h"
+#include "render_plan.h"
 #include "renderer.h"
 
 namespace vs {
@@ -91,17 +92,16 @@ LightSpace sceneLightSpace(const PreparedScene& p, const RaycastSetup& s, bool f
   return makeLightSpace(s.light, boundsMin, boundsMax, forMaps);
 }
 
-std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const RaycastSetup& s,
-                                              ShadowMode mode, const ProgressFn& progress) {
-  auto t0 = std::chrono::steady_clock::now();
+std::shared_ptr<ShadowState> shadowParameters(const PreparedScene& p, const RaycastSetup& s,
+                                              const RenderPlan& plan) {
   auto st = std::make_shared<ShadowState>();
   const TechniqueDesc& td = p.scene.technique;
   const double voxel = p.volume.minSpacing();
-  st->technique = namingFile(p.scene.sourceName, [&] { return parseTechniqueName(td.name); });
-  st->mode = mode;
+  st->technique = plan.technique;
+  st->mode = plan.mode;
   st->meshes = p.meshes.get();
   st->lightSpace = namingFile(p.scene.sourceName, [&] {
-    return sceneLightSpace(p, s, usesMap(st->technique) && mode == ShadowMode::Discrete);
+    return sceneLightSpace(p, s, usesMap(st->technique) && plan.mode == ShadowMode::Discrete);
   });
   // A twentieth of a voxel clears the float error of a mesh hit point (about 1e-7 of the
   // scene's size) without missing a real occluder.
@@ -118,35 +118,44 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
   st->deep.maxSegmentSamples = td.maxSegmentSamples;
   st->pcf = td.pcf;
   st->biasWorld = Real(td.biasVoxels * voxel);
-  if (usesExactShadows(mode) || st->technique == Technique::None) return st;
+  return st;
+}
 
-  const ivec3 mapRes(td.mapResolution, td.mapResolution, 1);
-  if (st->meshes) {
+std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const RaycastSetup& s,
+                                              ShadowMode mode, const ProgressFn& progress) {
+  return buildShadowState(p, s, makeRenderPlan(p, Backend::Cpu, mode), progress);
+}
+
+std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const RaycastSetup& s,
+                                              const RenderPlan& plan, const ProgressFn& progress) {
+  auto t0 = std::chrono::steady_clock::now();
+  std::shared_ptr<ShadowState> st = shadowParameters(p, s, plan);
+  const ivec3 mapRes = plan.mapResolution;
+  if (plan.meshDepthMap) {
     st->meshMap = buildMeshDepthMap(*st->meshes, st->lightSpace, mapRes);
     st->builtWhat = "mesh depth map";
   }
   auto also = [&](const char* what) {
     st->builtWhat += st->builtWhat.empty() ? what : std::string(" + ") + what;
   };
-  if (st->technique == Technique::ShadowMap) {
+  if (plan.shadowMap) {
     st->map = buildShadowMap(s, st->lightSpace, st->feeler, mapRes);
     // Meshes are occluders at their own depth.
-    if (st->meshes)
+    if (plan.meshDepthMap)
       for (size_t k = 0; k < st->map.depth.size(); ++k)
         st->map.depth[k] = std::min(st->map.depth[k], st->meshMap.depth[k]);
     also("shadow map");
   }
-  if (st->technique == Technique::DeepShadowMap ||
-      st->technique == Technique::DeepShadowMapCached) {
+  if (plan.deepShadowMap) {
     st->deepMap = buildDeepShadowMap(s, st->lightSpace, st->feeler, st->deep, mapRes,
-                                     st->meshes ? &st->meshMap.depth : nullptr);
+                                     plan.meshDepthMap ? &st->meshMap.depth : nullptr);
     also("deep shadow map");
   }
-  if (isCached(st->technique)) {
-    ivec3 res = td.shadowVolumeResolution ? *td.shadowVolumeResolution : p.volume.dims;
+  if (plan.shadowVolume) {
     const ShadowState& ref = *st;
     st->volume = buildShadowVolume(
-        s, res, [&](vec3 q) { return uncachedShadow(ref, s, q); }, progress);
+        s, plan.shadowVolumeResolution, [&](vec3 q) { return uncachedShadow(ref, s, q); },
+        progress);
     st->volumeTexture = st->volume.texture();
     also("shadow volume");
   }

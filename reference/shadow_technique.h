@@ -68,10 +68,22 @@ struct ShadowState {
 std::string shadowCacheKey(const Scene& scene, ShadowMode mode);
 
 struct PreparedScene;
+struct RenderPlan;
 // The light's frame of a scene: over the volume box and every mesh, so meshes cast into the maps.
 // With `forMaps`, a point light inside that bounding sphere is an InputError.
 LightSpace sceneLightSpace(const PreparedScene& prepared, const RaycastSetup& setup, bool forMaps);
 
+// The technique's parameters (light space, feeler, exact and deep-map settings, bias) with no
+// data built: what the GPU path uploads, and the first half of buildShadowState. The light
+// space checks a point light against the maps' frame when `plan` keeps a map.
+std::shared_ptr<ShadowState> shadowParameters(const PreparedScene& prepared,
+                                              const RaycastSetup& setup, const RenderPlan& plan);
+// The parameters and the data `plan` names (mesh depth map, shadow map, deep shadow map,
+// shadow volume), nothing else.
+std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& prepared,
+                                              const RaycastSetup& setup, const RenderPlan& plan,
+                                              const ProgressFn& progress = {});
+// The same under the CPU plan of `mode` (makeRenderPlan).
 std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& prepared,
                                               const RaycastSetup& setup, ShadowMode mode,
                                               const ProgressFn& progress = {});

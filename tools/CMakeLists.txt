@@ -4,5 +4,5 @@ add_library(volshadow_stress STATIC stress/stress.cpp stress/stress_cases.cpp
 target_include_directories(volshadow_stress PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/stress)
 target_link_libraries(volshadow_stress PUBLIC volshadow_reference)
 
-add_executable(volshadow volshadow.cpp gpu_commands.cpp)
+add_executable(volshadow volshadow.cpp gpu_commands.cpp plan_command.cpp)
 target_link_libraries(volshadow PRIVATE volshadow_reference volshadow_stress volshadow_gpu CLI11::CLI11)

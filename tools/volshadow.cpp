@@ -21,6 +21,7 @@
 #include "gpu_renderer.h"
 #include "image_io.h"
 #include "memory_budget.h"
+#include "plan_command.h"
 #include "renderer.h"
 #include "scene.h"
 #include "stress.h"
@@ -183,6 +184,7 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
       st.shadowBuilt = true;
       st.shadowBuildMs = gs.shadowMs;
       st.shadowBuiltWhat = gs.shadowBuiltWhat;
+      st.plan = std::move(gs.plan);
     } else {
       vs::renderFrameInto(prepared, opt, image, st);
     }
@@ -220,7 +222,8 @@ int cmdRender(const std::string& scene, const std::vector<std::string>& outputs,
                 {"per_frame", (renderMs + shadowMs) / flags.frames},
                 {"write", writeMs},
                 {"total", msSince(t0)}}},
-              {"stats", statsJson(prepared, st)}};
+              {"stats", statsJson(prepared, st)},
+              {"plan", st.plan.toJson()}};
     if (flags.mode != "discrete")
       j["exact_error"] = {{"requested", prepared.scene.render.exactError},
                           {"colour_max", st.exactErrorMax},
@@ -530,6 +533,9 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"r32f", "r16f"}))
       ->capture_default_str();
 
+  PlanCommand planCommand;
+  addPlanCommand(app, planCommand);
+
   GpuCommandFlags gpuFlags;
   std::string benchScene = "builtin:engine";
   auto* parity = app.add_subcommand(
@@ -646,6 +652,7 @@ int main(int argc, char** argv) {
       vs::setMemoryLimitBytes(vs::parseMemorySize(memoryLimit, "<command line>", "--memory-limit"));
     if (render->parsed()) return cmdRender(scene, outputs, sets, flags);
     if (info->parsed()) return cmdInfo(scene, sets);
+    if (planCommand.app->parsed()) return runPlanCommand(planCommand);
     if (app.got_subcommand("scenes")) return cmdScenes();
     if (decompose->parsed())
       return cmdDecompose(scene, decomposeTechnique, sets, decomposeError, decomposeOut, threads,
@@ -664,8 +671,12 @@ int main(int argc, char** argv) {
   } catch (const vs::InputError& e) {
     // An error below the scene loader that names no file is the scene's.
     const bool ownScene = render->parsed() || info->parsed() || parity->parsed();
+    const bool onPlanScene = planCommand.app->parsed();
     const bool onBenchScene = bench->parsed() || benchTech->parsed() || benchGpu->parsed();
-    const std::string file = ownScene ? scene : onBenchScene ? benchScene : "<input>";
+    const std::string file = ownScene       ? scene
+                             : onPlanScene  ? planCommand.scene
+                             : onBenchScene ? benchScene
+                                            : "<input>";
     std::fprintf(stderr, "volshadow: error: %s\n", vs::withFile(e, file).what());
     return vs::exit_code::kBadInput;
   } catch (const std::exception& e) {

@@ -1,0 +1,267 @@
+#include "render_plan.h"
+
+#include <fmt/format.h>
+
+#include "error.h"
+#include "memory_budget.h"
+#include "renderer.h"
+
+namespace vs {
+namespace {
+
+// Buffer sizes, as reference/memory_budget.cpp counts them.
+constexpr uint64_t kFloatBytes = 4;
+constexpr uint64_t kTableEntryBytes = 16;  // RGBA32F
+constexpr uint64_t kDeepVertexBytes = 8;   // (distance, alpha) floats
+constexpr uint64_t kDeepCountBytes = 2;    // uint16 vertex count per texel
+constexpr uint64_t kRgba32fBytes = 16;
+constexpr int kGpuDeepTargets = 4;        // RGBA32F layers of two vertices each
+constexpr uint64_t kGpuFrameTargets = 3;  // RGBA32F colour targets per pixel
+
+uint64_t cells(ivec3 r) { return uint64_t(r.x) * uint64_t(r.y) * uint64_t(r.z); }
+
+std::string dimsText(ivec3 d) { return fmt::format("{}x{}x{}", d.x, d.y, d.z); }
+
+PlanStage runs(std::string name, std::string reason, uint64_t bytes = 0) {
+  PlanStage s;
+  s.name = std::move(name);
+  s.runs = true;
+  s.reason = std::move(reason);
+  s.memoryBytes = bytes;
+  return s;
+}
+
+PlanStage leftOut(std::string name, std::string reason) {
+  PlanStage s;
+  s.name = std::move(name);
+  s.reason = std::move(reason);
+  return s;
+}
+
+// What the technique keeps, from its name and the mode: the one place this is decided.
+void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
+  const TechniqueDesc& td = p.scene.technique;
+  const Technique t = plan.technique;
+  plan.mapResolution = ivec3(td.mapResolution, td.mapResolution, 1);
+  plan.shadowVolumeResolution =
+      td.shadowVolumeResolution ? *td.shadowVolumeResolution : p.volume.dims;
+  if (usesExactShadows(plan.mode) || t == Technique::None) return;
+  plan.meshDepthMap = p.meshes != nullptr;
+  plan.shadowMap = t == Technique::ShadowMap;
+  plan.deepShadowMap = t == Technique::DeepShadowMap || t == Technique::DeepShadowMapCached;
+  plan.shadowVolume = isCached(t);
+}
+
+std::string whyNoTechniqueData(const RenderPlan& plan) {
+  if (plan.technique == Technique::None) return "technique none: every shadow factor is 1";
+  if (usesExactShadows(plan.mode))
+    return std::string(shadowModeName(plan.mode)) +
+           " mode: the technique's exact factor is integrated at each sample, no data kept";
+  return "";
+}
+
+void addVolumeStages(RenderPlan& plan, const PreparedScene& p) {
+  const Volume& v = p.volume;
+  PlanStage vol = runs("volume", "every sample reads it", cells(v.dims) * kFloatBytes);
+  const std::string source = p.scene.volume.source.builtin.empty()
+                                 ? p.scene.volume.source.file
+                                 : "builtin:" + p.scene.volume.source.builtin;
+  vol.detail = {{"dims", {v.dims.x, v.dims.y, v.dims.z}},
+                {"window", {p.window.x, p.window.y}},
+                {"source", source}};
+  plan.stages.push_back(std::move(vol));
+  PlanStage table = runs("transfer_table", "every sample's colour and alpha",
+                         uint64_t(p.table.size()) * kTableEntryBytes);
+  table.detail = {{"entries", p.table.size()}, {"at", "j / (N - 1)"}};
+  plan.stages.push_back(std::move(table));
+  if (p.skip.valid()) {
+    PlanStage g = runs("empty_space_grid", "primary rays jump blocks whose alpha is 0",
+                       uint64_t(p.skip.empty.size()));
+    g.detail = {{"block_size", p.skip.blockSize},
+                {"blocks", p.skip.empty.size()},
+                {"empty_blocks", p.skip.emptyCount()}};
+    plan.stages.push_back(std::move(g));
+  } else {
+    plan.stages.push_back(leftOut("empty_space_grid", "render.empty_space_skipping is false"));
+  }
+  if (p.meshes) {
+    PlanStage m = runs("meshes", "the scene lists meshes: Embree BVH for primary and light rays");
+    m.detail = {{"meshes", p.scene.meshes.size()}, {"triangles", p.meshes->triangleCount()}};
+    plan.stages.push_back(std::move(m));
+  } else {
+    plan.stages.push_back(leftOut("meshes", "the scene lists no meshes: no Embree device, no BVH"));
+  }
+}
+
+void addTechniqueStages(RenderPlan& plan, const PreparedScene& p) {
+  const uint64_t texels = uint64_t(plan.mapResolution.x) * uint64_t(plan.mapResolution.y);
+  const std::string none = whyNoTechniqueData(plan);
+  PlanStage ls =
+      runs("light_space", "the light's frame: the light_distance channel and the technique's maps");
+  ls.detail = {{"fits", p.meshes ? "volume box and meshes" : "volume box"}};
+  plan.stages.push_back(std::move(ls));
+  auto mapStage = [&](const char* name, bool on, const std::string& reasonOn,
+                      const std::string& reasonOff, uint64_t bytes) {
+    if (!on) return plan.stages.push_back(leftOut(name, none.empty() ? reasonOff : none));
+    PlanStage s = runs(name, reasonOn, bytes);
+    s.detail = {{"resolution", {plan.mapResolution.x, plan.mapResolution.y}}};
+    plan.stages.push_back(std::move(s));
+  };
+  mapStage("mesh_depth_map", plan.meshDepthMap, "meshes cast shadows into the technique",
+           "the scene lists no meshes", texels * kFloatBytes);
+  mapStage("shadow_map", plan.shadowMap, "technique shadow-map",
+           "the technique keeps no shadow map", texels * kFloatBytes);
+  const uint64_t layers = uint64_t(p.scene.technique.layers);
+  mapStage("deep_shadow_map", plan.deepShadowMap, "the technique keeps a deep shadow map",
+           "the technique keeps no deep shadow map",
+           texels * (layers * kDeepVertexBytes + kDeepCountBytes));
+  if (plan.deepShadowMap) plan.stage("deep_shadow_map")->detail["layers"] = layers;
+  if (plan.shadowVolume) {
+    const ivec3 r = plan.shadowVolumeResolution;
+    PlanStage s =
+        runs("shadow_volume", "the technique caches its factor per cell", cells(r) * kFloatBytes);
+    s.detail = {{"resolution", {r.x, r.y, r.z}}, {"cells", cells(r)}};
+    plan.stages.push_back(std::move(s));
+  } else {
+    plan.stages.push_back(
+        leftOut("shadow_volume", none.empty() ? "the technique caches no shadow volume" : none));
+  }
+}
+
+void addPrimaryMarch(RenderPlan& plan, const PreparedScene& p) {
+  const ShadingDesc& sh = p.scene.shading;
+  plan.gradient = sh.enabled;
+  std::string what =
+      plan.mode == ShadowMode::Exact ? "the continuous integral" : "the discrete march";
+  PlanStage m = runs("primary_march", what + " of every pixel's ray");
+  nlohmann::json needs = nlohmann::json::array({"field value", "transfer table"});
+  if (plan.gradient) needs.push_back("gradient (4x4x4 texels)");
+  if (plan.technique != Technique::None) needs.push_back("shadow factor");
+  m.detail = {{"gradient", plan.gradient},
+              {"shading", sh.enabled ? "phong" : "off (albedo only)"},
+              {"empty_space_skipping", p.skip.valid()},
+              {"sample_needs", needs},
+              {"pixels", uint64_t(p.scene.render.width) * uint64_t(p.scene.render.height)}};
+  plan.stages.push_back(std::move(m));
+}
+
+// The GPU path's passes and textures, in the order gpu_renderer.cpp runs them.
+void addGpuPasses(RenderPlan& plan, const PreparedScene& p) {
+  const uint64_t pixels = uint64_t(p.scene.render.width) * uint64_t(p.scene.render.height);
+  const uint64_t texels = uint64_t(plan.mapResolution.x) * uint64_t(plan.mapResolution.y);
+  auto pass = [&](const char* name, bool on, const std::string& why, uint64_t bytes) {
+    plan.stages.push_back(on ? runs(std::string("gpu_pass:") + name, why, bytes)
+                             : leftOut(std::string("gpu_pass:") + name, why));
+  };
+  pass("upload", true, "volume (R32F 3D), transfer table (RGBA32F 1D), empty-space grid (R8UI 3D)",
+       cells(p.volume.dims) * kFloatBytes);
+  pass("mesh_light", plan.meshDepthMap,
+       plan.meshDepthMap ? "the meshes' light-space depth map" : "no mesh depth map in the plan",
+       texels * kFloatBytes);
+  pass("shadow_map", plan.shadowMap,
+       plan.shadowMap ? "light-space pass into an R32F target" : "no shadow map in the plan",
+       texels * kFloatBytes);
+  pass("deep_shadow_map", plan.deepShadowMap,
+       plan.deepShadowMap ? "light-space pass into 4 RGBA32F layers and a count"
+                          : "no deep shadow map in the plan",
+       texels * (uint64_t(kGpuDeepTargets) * kRgba32fBytes + kFloatBytes));
+  pass("shadow_volume", plan.shadowVolume,
+       plan.shadowVolume ? "compute pass over every cell" : "no shadow volume in the plan",
+       cells(plan.shadowVolumeResolution) * kFloatBytes);
+  pass("mesh_camera", p.meshes != nullptr,
+       p.meshes ? "the triangle each pixel's ray ends at" : "the scene lists no meshes",
+       pixels * kFloatBytes);
+  pass("raycast", true, std::string("shader variant raycast/") + p.scene.technique.name,
+       pixels * kGpuFrameTargets * kRgba32fBytes);
+}
+
+}  // namespace
+
+Backend parseBackend(const std::string& name) {
+  if (name == "cpu") return Backend::Cpu;
+  if (name == "gpu") return Backend::Gpu;
+  throw InputError("<command line>", "--backend", "unknown backend '" + name + "'");
+}
+
+const char* backendName(Backend b) { return b == Backend::Gpu ? "gpu" : "cpu"; }
+
+const PlanStage* RenderPlan::stage(const std::string& name) const {
+  for (const PlanStage& s : stages)
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
+PlanStage* RenderPlan::stage(const std::string& name) {
+  return const_cast<PlanStage*>(static_cast<const RenderPlan*>(this)->stage(name));
+}
+
+uint64_t RenderPlan::memoryBytes() const {
+  uint64_t sum = 0;
+  for (const PlanStage& s : stages)
+    if (s.runs) sum += s.memoryBytes;
+  return sum;
+}
+
+nlohmann::json RenderPlan::toJson() const {
+  nlohmann::json st = nlohmann::json::array();
+  for (const PlanStage& s : stages) {
+    nlohmann::json j = {{"stage", s.name},
+                        {"runs", s.runs},
+                        {"reason", s.reason},
+                        {"memory_bytes", s.memoryBytes},
+                        {"detail", s.detail}};
+    if (s.measuredMs >= 0) j["measured_ms"] = s.measuredMs;
+    if (!s.counters.empty()) j["counters"] = s.counters;
+    st.push_back(std::move(j));
+  }
+  return {{"backend", backendName(backend)},
+          {"mode", shadowModeName(mode)},
+          {"technique", techniqueName},
+          {"memory_bytes", memoryBytes()},
+          {"stages", st}};
+}
+
+RenderPlan makeRenderPlan(const PreparedScene& p, Backend backend, ShadowMode mode) {
+  RenderPlan plan;
+  plan.backend = backend;
+  plan.mode = mode;
+  plan.techniqueName = p.scene.technique.name;
+  plan.technique =
+      namingFile(p.scene.sourceName, [&] { return parseTechniqueName(p.scene.technique.name); });
+  if (backend == Backend::Gpu && mode != ShadowMode::Discrete)
+    throw InputError("<command line>", "--mode", "the GPU backend renders --mode discrete");
+  decideTechniqueData(plan, p);
+  addVolumeStages(plan, p);
+  addTechniqueStages(plan, p);
+  addPrimaryMarch(plan, p);
+  if (backend == Backend::Gpu) addGpuPasses(plan, p);
+  return plan;
+}
+
+void recordMeasurements(RenderPlan& plan, const PreparedScene& p, const RenderStats& st) {
+  auto set = [&](const char* name, double ms) {
+    if (PlanStage* s = plan.stage(name); s && s->runs) s->measuredMs = ms;
+  };
+  set("volume", p.loadMs);
+  set("empty_space_grid", p.buildMs);  // window, table and grid together
+  set("meshes", p.meshBuildMs);
+  for (const char* name : {"mesh_depth_map", "shadow_map", "deep_shadow_map", "shadow_volume"})
+    if (PlanStage* s = plan.stage(name); s && s->runs)
+      s->counters["built_this_frame"] = st.shadowBuilt;
+  // The technique's data is built in one go: its time goes to the last stage it built.
+  for (const char* name : {"shadow_volume", "deep_shadow_map", "shadow_map", "mesh_depth_map"})
+    if (PlanStage* s = plan.stage(name); s && s->runs) {
+      s->measuredMs = st.shadowBuildMs;
+      break;
+    }
+  if (PlanStage* m = plan.stage("primary_march")) {
+    m->measuredMs = st.renderMs;
+    m->counters = {{"rays", st.rays},
+                   {"samples_evaluated", st.samplesEvaluated},
+                   {"samples_skipped", st.samplesSkipped},
+                   {"samples_shaded", st.samplesShaded},
+                   {"mesh_hits", st.meshHits}};
+  }
+}
+
+}  // namespace vs

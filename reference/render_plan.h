@@ -1,0 +1,59 @@
+// @brief The render plan: one object, built from the prepared scene, the backend and the mode,
+// that decides every stage of a frame (runs or left out, and why), with each stage's estimated
+// memory and, after a render, its measured time and counters. The CPU renderer builds the
+// technique's data the plan names and nothing else; the GPU renderer takes its technique
+// parameters and passes from it. Data flows scene -> plan -> passes -> image.
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "shadow_technique.h"
+
+namespace vs {
+
+struct PreparedScene;
+struct RenderStats;
+
+enum class Backend { Cpu, Gpu };
+Backend parseBackend(const std::string& name);  // "cpu", "gpu"
+const char* backendName(Backend backend);
+
+// One stage of the frame.
+struct PlanStage {
+  std::string name;          // "volume", "transfer_table", "shadow_volume", "gpu_pass:raycast", ...
+  bool runs = false;         // false: left out
+  std::string reason;        // why it runs, or why it is left out
+  uint64_t memoryBytes = 0;  // estimated, 0 when left out
+  nlohmann::json detail = nlohmann::json::object();    // resolution, counts
+  double measuredMs = -1;                              // after a render; -1: not measured
+  nlohmann::json counters = nlohmann::json::object();  // after a render
+};
+
+struct RenderPlan {
+  Backend backend = Backend::Cpu;
+  ShadowMode mode = ShadowMode::Discrete;
+  Technique technique = Technique::None;
+  std::string techniqueName = "none";
+  // The technique's data, each built only when true (mesh depth map: meshes cast into it).
+  bool meshDepthMap = false, shadowMap = false, deepShadowMap = false, shadowVolume = false;
+  ivec3 mapResolution{0};           // of the maps (z = 1)
+  ivec3 shadowVolumeResolution{0};  // of the shadow volume
+  bool gradient = false;            // the primary march's samples need a gradient (shading)
+  std::vector<PlanStage> stages;    // in execution order
+
+  const PlanStage* stage(const std::string& name) const;  // null when absent
+  PlanStage* stage(const std::string& name);
+  uint64_t memoryBytes() const;  // over the stages that run
+  nlohmann::json toJson() const;
+};
+
+// Decides every stage. Throws InputError (naming the scene file) for an unknown technique.
+RenderPlan makeRenderPlan(const PreparedScene& prepared, Backend backend, ShadowMode mode);
+
+// The CPU frame's measured times and counters into the stages that ran.
+void recordMeasurements(RenderPlan& plan, const PreparedScene& prepared, const RenderStats& stats);
+
+}  // namespace vs
