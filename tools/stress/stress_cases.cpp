@@ -194,7 +194,7 @@ struct ModelQuadrature {
   double sigma(glm::dvec3 pWorld) const {
     const auto& t = p.table.entries;
     const int n = int(t.size());
-    double u = field(pWorld) * n - 0.5, b = std::floor(u), w = u - b;
+    double u = field(pWorld) * (n - 1), b = std::floor(u), w = u - b;  // entries at j / (n - 1)
     const int j0 = std::clamp(int(b), 0, n - 1), j1 = std::clamp(int(b) + 1, 0, n - 1);
     const double a = double(t[j0].a) + w * (double(t[j1].a) - double(t[j0].a));
     const double ref = p.scene.render.referenceStepVoxels * p.volume.minSpacing();
