@@ -22,7 +22,8 @@ if(VOLSHADOW_MPI)
   target_compile_definitions(volshadow_sweep PUBLIC VOLSHADOW_MPI=1)
 endif()
 
-add_executable(volshadow volshadow.cpp gpu_commands.cpp dsm_error_command.cpp double_twin.cpp)
+add_executable(volshadow volshadow.cpp gpu_commands.cpp dsm_error_command.cpp double_twin.cpp
+  plan_command.cpp)
 # dsm-error runs its plot script from the source tree.
 target_compile_definitions(volshadow PRIVATE VOLSHADOW_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(volshadow PRIVATE volshadow_reference volshadow_stress volshadow_gpu
