@@ -4,7 +4,7 @@
 # source-string number the program assembler puts in its `#line 1 N` directive.
 set(content "// Generated from shaders/*.glsl by gpu/embed_shaders.cmake: do not edit.\n")
 string(APPEND content "#include \"shader_sources.h\"\n\nnamespace vs::gpu {\n\n")
-string(APPEND content "const std::vector<ShaderFile>& shaderFiles() {\n")
+string(APPEND content "const std::vector<ShaderFile>& embeddedShaderFiles() {\n")
 string(APPEND content "  static const std::vector<ShaderFile> files = {\n")
 foreach(src IN LISTS SOURCES)
   get_filename_component(name "${src}" NAME)

@@ -2,13 +2,27 @@
 
 #include <cctype>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <regex>
+#include <sstream>
 
+#include "error.h"
 #include "scene.h"
 #include "shader_interface.h"
 
 namespace vs::gpu {
 namespace {
+
+// The texts read by useShaderDirectory, and the file table pointing into them.
+struct ShaderOverride {
+  std::vector<std::string> texts;
+  std::vector<ShaderFile> files;
+};
+ShaderOverride& shaderOverride() {
+  static ShaderOverride o;
+  return o;
+}
 
 // The files a stage reads, in order. The technique and pass files are all included: the
 // defines of the preamble select what each pass compiles.
@@ -108,6 +122,26 @@ std::string preamble(const ProgramVariant& v, ShaderStage stage) {
 }
 
 }  // namespace
+
+const std::vector<ShaderFile>& shaderFiles() {
+  const ShaderOverride& o = shaderOverride();
+  return o.files.empty() ? embeddedShaderFiles() : o.files;
+}
+
+void useShaderDirectory(const std::string& dir) {
+  ShaderOverride o;
+  for (const ShaderFile& f : embeddedShaderFiles()) {
+    const std::string path = (std::filesystem::path(dir) / f.name).string();
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(path, "--shader-dir", "cannot read the shader file");
+    std::ostringstream text;
+    text << in.rdbuf();
+    o.texts.push_back(text.str());
+  }
+  for (size_t i = 0; i < o.texts.size(); ++i)
+    o.files.push_back({embeddedShaderFiles()[i].name, o.texts[i].c_str()});
+  shaderOverride() = std::move(o);
+}
 
 std::string techniqueName(Technique t) {
   for (const std::string& name : knownTechniques())

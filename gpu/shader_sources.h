@@ -17,7 +17,14 @@ struct ShaderFile {
   const char* text;
 };
 // Generated at build time from shaders/*.glsl (gpu/embed_shaders.cmake).
+const std::vector<ShaderFile>& embeddedShaderFiles();
+// The shader files every program is assembled from: the embedded ones, or those of the folder
+// given to useShaderDirectory (the mutation harness runs parity on edited copies this way,
+// without a rebuild).
 const std::vector<ShaderFile>& shaderFiles();
+// Reads every embedded file's name from `dir` instead (all must be there); an unreadable file is
+// an InputError naming it and the `--shader-dir` flag. Call before the first program is built.
+void useShaderDirectory(const std::string& dir);
 
 enum class ShaderStage { Vertex, Fragment, Compute };
 // The passes of a frame: the meshes' camera and light-space passes, light-space map passes, the

@@ -5,7 +5,8 @@ target_link_libraries(volshadow_tests PRIVATE volshadow_reference volshadow_gpu 
   GTest::gtest_main)
 target_compile_definitions(volshadow_tests PRIVATE
   VOLSHADOW_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output"
-  VOLSHADOW_CLI="$<TARGET_FILE:volshadow>")
+  VOLSHADOW_CLI="$<TARGET_FILE:volshadow>"
+  VOLSHADOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 include(GoogleTest)
 gtest_discover_tests(volshadow_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 

@@ -27,9 +27,9 @@ struct CliRun {
   int exitCode;
   std::string output;
 };
-// `env` is prefixed to the command line ("NAME=value ").
-inline CliRun runCli(const std::string& args, const std::string& env = "") {
-  std::string cmd = env + std::string(VOLSHADOW_CLI) + " " + args + " 2>&1";
+// Runs a shell command line; its exit code and stdout + stderr together.
+inline CliRun runCommand(const std::string& commandLine) {
+  std::string cmd = commandLine + " 2>&1";
   FILE* pipe = popen(cmd.c_str(), "r");
   std::string out;
   char buf[4096];
@@ -37,6 +37,10 @@ inline CliRun runCli(const std::string& args, const std::string& env = "") {
   while ((n = fread(buf, 1, sizeof buf, pipe)) > 0) out.append(buf, n);
   int status = pclose(pipe);
   return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+// `env` is prefixed to the command line ("NAME=value ").
+inline CliRun runCli(const std::string& args, const std::string& env = "") {
+  return runCommand(env + std::string(VOLSHADOW_CLI) + " " + args);
 }
 
 inline RawGrid makeGrid(ivec3 dims, const std::function<float(int, int, int)>& f) {

@@ -15,6 +15,7 @@
 #include "image_io.h"
 #include "parity.h"
 #include "scene.h"
+#include "shader_sources.h"
 
 namespace {
 
@@ -82,6 +83,7 @@ int cmdParity(const std::string& scene, const std::vector<std::string>& sets,
       parity[o.key.substr(7)] = v;
     }
     tol = vs::gpu::parseParityTolerance(parity, "<command line>", tol);
+    if (!flags.shaderDir.empty()) vs::gpu::useShaderDirectory(flags.shaderDir);
     ensureDir(flags.outDir);
     for (const auto& s : sets) vs::parseOverride(s);
   } catch (const vs::InputError& e) {

@@ -11,6 +11,7 @@ struct GpuCommandFlags {
   std::string technique = "all";
   std::string outDir = ".build/parity";
   std::string gl = "osmesa";
+  std::string shaderDir;  // parity: read shaders/*.glsl from here instead of the embedded copies
   int localize = 3;
   int frames = 3;
   bool asJson = false;

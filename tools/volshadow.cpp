@@ -547,6 +547,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 100))
       ->capture_default_str();
   parity->add_flag("--json", gpuFlags.asJson, "print the reports as JSON");
+  parity->add_option("--shader-dir", gpuFlags.shaderDir,
+                     "read the shader files from this folder instead of the built-in copies "
+                     "(tools/mutate runs edited copies this way)");
 
   auto* benchGpu = app.add_subcommand(
       "bench-gpu", "per technique: GPU and CPU ms/frame, shadow data rebuilt every frame");
