@@ -111,5 +111,22 @@ TEST(MutationHarness, AMutantTheSuiteNeverRunsSurvivesAndIsListedUnexplained) {
   EXPECT_NE(text.str().find("UNEXPLAINED"), std::string::npos) << text.str();
 }
 
+TEST(MutationHarness, AResumedCampaignKeepsTheMutantsItFinished) {
+  const std::string one =
+      "--filter box.vert.glsl --filter AOR --filter 'clipFromWorld /' --all --scenes synthetic "
+      "--techniques none";
+  nlohmann::json first = runMutate(one);
+  // The second run's mutants of that line include the first one: its record is reused as is.
+  nlohmann::json resumed = runMutate(
+      "--filter box.vert.glsl --filter 'clipFromWorld' --all --scenes synthetic --techniques "
+      "none --resume");
+  EXPECT_GT(resumed["mutants"].size(), 1u);
+  ASSERT_EQ(first["mutants"].size(), 1u);
+  bool reused = false;
+  for (const auto& m : resumed["mutants"])
+    if (m["id"] == first["mutants"][0]["id"]) reused = m == first["mutants"][0];
+  EXPECT_TRUE(reused) << resumed.dump(2);
+}
+
 }  // namespace
 }  // namespace vs
