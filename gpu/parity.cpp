@@ -49,7 +49,8 @@ ParityTolerance parseParityTolerance(const nlohmann::json& obj, const std::strin
                                                   {"max_share_over", &t.maxShareOver},
                                                   {"max_abs", &t.maxAbs},
                                                   {"max_mean_abs", &t.maxMeanAbs},
-                                                  {"max_discrete_share", &t.maxDiscreteShare}};
+                                                  {"max_discrete_share", &t.maxDiscreteShare},
+                                                  {"noise_ulps_per_sample", &t.noiseUlpsPerSample}};
   for (auto it = obj.begin(); it != obj.end(); ++it) {
     double* target = nullptr;
     for (const auto& [k, p] : keys)
@@ -57,7 +58,7 @@ ParityTolerance parseParityTolerance(const nlohmann::json& obj, const std::strin
     if (!target)
       throw InputError(file, "parity." + it.key(),
                        "unknown key (abs_error, max_share_over, max_abs, max_mean_abs, "
-                       "max_discrete_share)");
+                       "max_discrete_share, noise_ulps_per_sample)");
     if (!it.value().is_number() || !(it.value().get<double>() >= 0.0))
       throw InputError(file, "parity." + it.key(), "expected a number >= 0");
     *target = it.value().get<double>();
@@ -141,9 +142,10 @@ nlohmann::json ParityReport::toJson() const {
             {"shadow_test", discrete.shadow},
             {"layers", discrete.layers},
             {"mesh_triangle", discrete.mesh},
-            {"mesh_map_texel", discrete.meshMap},
+            {"shadow_data", discrete.shadowData},
             {"any", discrete.any}}},
           {"worst_non_discrete", {{"abs", worstAbs}, {"pixel", {worstX, worstY}}}},
+          {"noise", {{"ulps_per_sample", worstUlpsPerSample}, {"pixel", {noiseX, noiseY}}}},
           {"localized", loc}};
 }
 
@@ -154,28 +156,72 @@ static bool meshDepthEventDiffers(float a, float b) {
   return a != kNoHit && std::abs(a - b) > 1e-3f * std::max(1.0f, std::abs(a));
 }
 
-std::vector<uint8_t> meshMapEventPixels(const PreparedScene& p, const ShadowState& st,
-                                        const GpuShadowData& gpu) {
-  if (!st.meshes || gpu.meshDepth.size() != st.meshMap.depth.size()) return {};
-  // Step 1: the texels whose outcome differs.
+// A deep-shadow texel's outcome: its vertex count, or a vertex at another light distance (the
+// distances are sample positions, so a different one is a segment break placed elsewhere by the
+// slope-window test). Equal outcomes leave only the vertices' alphas, float noise.
+static bool deepTexelEventDiffers(const DeepShadowMap& cpu, const GpuShadowData& gpu, size_t k) {
+  const size_t texels = gpu.deepCount.size();
+  const int count = cpu.count[k];
+  if (float(count) != gpu.deepCount[k]) return true;
+  for (int v = 0; v < count; ++v) {
+    const glm::vec4& pair = gpu.deepLayers[size_t(v / 2) * texels + k];
+    const float gpuDistance = v % 2 == 0 ? pair.x : pair.z;
+    if (cpu.vertices[k * size_t(cpu.layers) + size_t(v)].x != gpuDistance) return true;
+  }
+  return false;
+}
+
+// An opaque shadow volume's cell is a threshold test (0 or 1 where no mesh blends in): any
+// difference is an outcome, not noise.
+static bool opaqueCellEventDiffers(float a, float b) { return a != b; }
+
+ShadowDataEvents shadowDataEventPixels(const PreparedScene& p, const ShadowState& st,
+                                       const GpuShadowData& gpu) {
+  // Step 1: the texels and cells whose outcome differs.
   const ivec3 res = st.meshMap.res;
-  std::vector<uint8_t> texel(st.meshMap.depth.size(), 0);
+  std::vector<uint8_t> meshTexel;
   size_t differing = 0;
-  for (size_t k = 0; k < texel.size(); ++k)
-    if (meshDepthEventDiffers(st.meshMap.depth[k], gpu.meshDepth[k])) texel[k] = 1, ++differing;
-  if (differing == 0) return {};
+  if (st.meshes && gpu.meshDepth.size() == st.meshMap.depth.size()) {
+    meshTexel.assign(st.meshMap.depth.size(), 0);
+    for (size_t k = 0; k < meshTexel.size(); ++k)
+      if (meshDepthEventDiffers(st.meshMap.depth[k], gpu.meshDepth[k]))
+        meshTexel[k] = 1, ++differing;
+  }
+  std::vector<uint8_t> deepTexel;
+  if (usesMap(st.technique) && !gpu.deepCount.empty() &&
+      st.deepMap.count.size() == gpu.deepCount.size()) {
+    deepTexel.assign(gpu.deepCount.size(), 0);
+    for (size_t k = 0; k < deepTexel.size(); ++k)
+      if (deepTexelEventDiffers(st.deepMap, gpu, k)) deepTexel[k] = 1, ++differing;
+  }
+  // A shadow map's lookup is a depth test per PCF texel: any texel not bitwise equal can tip it.
+  bool mapTexels = false;
+  if (st.technique == Technique::ShadowMap && gpu.shadowMap.size() == st.map.depth.size())
+    for (size_t k = 0; k < gpu.shadowMap.size() && !mapTexels; ++k)
+      mapTexels = std::memcmp(&st.map.depth[k], &gpu.shadowMap[k], sizeof(float)) != 0;
+  const bool opaqueCells = st.technique == Technique::RaysOpaqueCached &&
+                           gpu.shadowVolume.size() == st.volume.factor.size();
+  size_t opaqueCellEvents = 0;
+  if (opaqueCells)
+    for (size_t k = 0; k < gpu.shadowVolume.size(); ++k)
+      opaqueCellEvents += opaqueCellEventDiffers(st.volume.factor[k], gpu.shadowVolume[k]);
+  if (differing == 0 && opaqueCellEvents == 0 && !mapTexels) return {};  // nothing can differ
   const RaycastSetup s = makeRaycastSetup(p);
   const LightSpace& ls = st.lightSpace;
-  ShadowMap gpuMesh{res, gpu.meshDepth}, gpuMap{res, gpu.shadowMap};
-  auto texelOf = [&](vec3 q) {
-    vec2 xy = ls.mapFromWorld(q, res);
-    int i = std::clamp(int(std::floor(xy.x)), 0, res.x - 1);
-    int j = std::clamp(int(std::floor(xy.y)), 0, res.y - 1);
-    return size_t(j) * size_t(res.x) + size_t(i);
+  ShadowMap gpuMesh{st.meshMap.res, gpu.meshDepth}, gpuMap{st.map.res, gpu.shadowMap};
+  auto texelOf = [&](vec3 q, ivec3 r) {
+    vec2 xy = ls.mapFromWorld(q, r);
+    int i = std::clamp(int(std::floor(xy.x)), 0, r.x - 1);
+    int j = std::clamp(int(std::floor(xy.y)), 0, r.y - 1);
+    return size_t(j) * size_t(r.x) + size_t(i);
+  };
+  auto meshDiffers = [&](vec3 q, Real bias) {
+    return !meshTexel.empty() && meshTexel[texelOf(q, res)] != 0 &&
+           meshShadowLookup(st.meshMap, ls, bias, q) != meshShadowLookup(gpuMesh, ls, bias, q);
   };
   // Step 2: whether the uncached factor at a point can differ because of those texels: the mesh
-  // test with the CPU's map against the GPU's, and for a deep shadow map also the polyline of a
-  // texel whose ray stopped at a different mesh depth; the shadow map compares its lookups.
+  // test with the CPU's map against the GPU's; for a deep shadow map also its texel's outcome;
+  // the shadow map compares its lookups (PCF included).
   auto uncachedDiffers = [&](vec3 q) {
     switch (st.technique) {
       case Technique::ShadowMap:
@@ -183,11 +229,10 @@ std::vector<uint8_t> meshMapEventPixels(const PreparedScene& p, const ShadowStat
                shadowMapLookup(gpuMap, ls, st.pcf, st.biasWorld, q);
       case Technique::DeepShadowMap:
       case Technique::DeepShadowMapCached:
-        return texel[texelOf(q)] != 0 || meshShadowLookup(st.meshMap, ls, st.biasWorld, q) !=
-                                             meshShadowLookup(gpuMesh, ls, st.biasWorld, q);
+        return (!deepTexel.empty() && deepTexel[texelOf(q, st.deepMap.res)] != 0) ||
+               meshDiffers(q, st.biasWorld);
       default:
-        return meshShadowLookup(st.meshMap, ls, st.feeler.offsetWorld, q) !=
-               meshShadowLookup(gpuMesh, ls, st.feeler.offsetWorld, q);
+        return meshDiffers(q, st.feeler.offsetWorld);
     }
   };
   // Cached techniques: the cells whose stored factor can differ, then the 8 cells a lookup
@@ -198,9 +243,12 @@ std::vector<uint8_t> meshMapEventPixels(const PreparedScene& p, const ShadowStat
     cell.assign(size_t(cres.x) * cres.y * cres.z, 0);
     tbb::parallel_for(0, cres.z, [&](int z) {
       for (int y = 0; y < cres.y; ++y)
-        for (int x = 0; x < cres.x; ++x)
-          cell[(size_t(z) * cres.y + y) * cres.x + x] =
-              uncachedDiffers(shadowCellWorld(s, cres, x, y, z));
+        for (int x = 0; x < cres.x; ++x) {
+          const size_t k = (size_t(z) * cres.y + y) * cres.x + x;
+          cell[k] =
+              uncachedDiffers(shadowCellWorld(s, cres, x, y, z)) ||
+              (opaqueCells && opaqueCellEventDiffers(st.volume.factor[k], gpu.shadowVolume[k]));
+        }
     });
   }
   auto queryDiffers = [&](vec3 q) {
@@ -231,7 +279,7 @@ std::vector<uint8_t> meshMapEventPixels(const PreparedScene& p, const ShadowStat
         camera.generateRay(x, y, o, d);
         Real tStop = kNoStop;
         MeshHit hit;
-        if (p.meshes->intersect(o, d, Real(0), kNoStop, hit)) {
+        if (p.meshes && p.meshes->intersect(o, d, Real(0), kNoStop, hit)) {
           tStop = hit.t;
           watching(o + hit.t * d, nullptr);
         }
@@ -244,11 +292,11 @@ std::vector<uint8_t> meshMapEventPixels(const PreparedScene& p, const ShadowStat
       }
     });
   });
-  return mask;
+  return {std::move(mask), std::move(cell)};
 }
 
 ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityTolerance& tol,
-                           Technique technique, const std::vector<uint8_t>& meshMapEvents) {
+                           Technique technique, const std::vector<uint8_t>& shadowDataEvents) {
   if (cpu.width != gpu.width || cpu.height != gpu.height || cpu.channels != gpu.channels)
     throw GpuError("the GPU image's size or channels differ from the reference's");
   ParityReport r;
@@ -269,14 +317,14 @@ ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityToler
                     std::abs(cpu.at(x, y, shadowC) - gpu.at(x, y, shadowC)) > 1e-6f;
       bool layers = cpu.at(x, y, layersC) != gpu.at(x, y, layersC);
       bool mesh = cpu.at(x, y, meshC) != gpu.at(x, y, meshC);
-      bool meshMap = !meshMapEvents.empty() && meshMapEvents[size_t(y) * cpu.width + x];
+      bool shadowData = !shadowDataEvents.empty() && shadowDataEvents[size_t(y) * cpu.width + x];
       r.discrete.hit += hit;
       r.discrete.mesh += mesh;
-      r.discrete.meshMap += meshMap;
+      r.discrete.shadowData += shadowData;
       r.discrete.samples += samples;
       r.discrete.shadow += shadow;
       r.discrete.layers += layers;
-      if (hit || samples || shadow || layers || mesh || meshMap) {
+      if (hit || samples || shadow || layers || mesh || shadowData) {
         ++r.discrete.any;
         r.discreteMask[size_t(y) * cpu.width + x] = 1;
       }
@@ -295,10 +343,17 @@ ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityToler
         sumSq += d * d;
         s.maxAbs = std::max(s.maxAbs, d);
         if (d > tol.absError) ++s.over;
-        if (isUnitChannel(s.name) && !r.discreteMask[size_t(y) * cpu.width + x] && d > r.worstAbs) {
+        if (!isUnitChannel(s.name) || r.discreteMask[size_t(y) * cpu.width + x]) continue;
+        if (d > r.worstAbs) {
           r.worstAbs = d;
           r.worstX = x;
           r.worstY = y;
+        }
+        const double ulps = d / (kFloatUlp * std::max(1.0, double(cpu.at(x, y, samplesC))));
+        if (ulps > r.worstUlpsPerSample) {
+          r.worstUlpsPerSample = ulps;
+          r.noiseX = x;
+          r.noiseY = y;
         }
       }
     s.meanAbs = sum / double(pixels);
@@ -326,6 +381,13 @@ ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityToler
     std::snprintf(buf, sizeof buf,
                   "pixel (%d, %d) differs by %.3g off any discrete event (allowed %.3g)", r.worstX,
                   r.worstY, r.worstAbs, tol.maxAbs);
+    r.failures.push_back(buf);
+  }
+  if (r.worstUlpsPerSample > tol.noiseUlpsPerSample) {
+    std::snprintf(buf, sizeof buf,
+                  "pixel (%d, %d) off any discrete event differs by %.3g ulps per sample, beyond "
+                  "the float-noise envelope (allowed %.3g)",
+                  r.noiseX, r.noiseY, r.worstUlpsPerSample, tol.noiseUlpsPerSample);
     r.failures.push_back(buf);
   }
   double discreteShare = double(r.discrete.any) / double(pixels);
@@ -478,7 +540,7 @@ Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu) {
     return l;
   };
   // Float noise: a few ulp of a value in [0,1] (1e-5) and of a world distance (relative 2e-6);
-  // the accumulated colour carries the noise of every sample before it (1e-4).
+  // the accumulated colour the noise envelope (below).
   if (cpu.hit != gpu.hit || cpu.sampleCount != gpu.sampleCount ||
       differs(cpu.tEntry, gpu.tEntry, 2e-6f)) {
     std::snprintf(buf, sizeof buf, "cpu hit %d tEntry %.9g n %d, gpu hit %d tEntry %.9g n %d",
@@ -517,7 +579,9 @@ Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu) {
       std::snprintf(buf, sizeof buf, "shadow factor: cpu %.9g, gpu %.9g", a.shadow, b.shadow);
       return found(a.i, "shadow lookup", buf);
     }
-    if (differs4(a.dst, b.dst, 1e-4f))
+    // The accumulated colour carries the noise of every sample before it: the envelope.
+    const float dstNoise = float(kParityNoiseUlpsPerSample * kFloatUlp * double(a.i + 1));
+    if (glm::any(glm::greaterThan(glm::abs(a.dst - b.dst), glm::vec4(dstNoise))))
       return found(a.i, "compositing", "dst: " + pair4(a.dst, b.dst));
   }
   if (cpu.samples.size() != gpu.samples.size()) {
@@ -538,7 +602,8 @@ Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu) {
   return l;
 }
 
-std::vector<ShadowDataDiff> compareShadowData(const ShadowState& cpu, const GpuShadowData& gpu) {
+std::vector<ShadowDataDiff> compareShadowData(const ShadowState& cpu, const GpuShadowData& gpu,
+                                              const std::vector<uint8_t>& cellEvents) {
   std::vector<ShadowDataDiff> out;
   auto bitsDiffer = [](float a, float b) { return std::memcmp(&a, &b, sizeof a) != 0; };
   // A depth map texel by texel: bitwise, the discrete outcome, the values where it agrees.
@@ -565,18 +630,14 @@ std::vector<ShadowDataDiff> compareShadowData(const ShadowState& cpu, const GpuS
     ShadowDataDiff d{"deep shadow map"};
     for (size_t k = 0; k < texels; ++k) {
       ++d.texels;
-      int count = cpu.deepMap.count[k];
-      bool differs = float(count) != gpu.deepCount[k], event = differs;
-      for (int v = 0; v < count && !event; ++v) {
+      const bool event = deepTexelEventDiffers(cpu.deepMap, gpu, k);
+      bool differs = event;
+      for (int v = 0; v < cpu.deepMap.count[k] && !event; ++v) {
         glm::vec2 a = cpu.deepMap.vertices[k * size_t(cpu.deepMap.layers) + size_t(v)];
         const glm::vec4& pair = gpu.deepLayers[size_t(v / 2) * texels + k];
         glm::vec2 b = v % 2 == 0 ? glm::vec2(pair.x, pair.y) : glm::vec2(pair.z, pair.w);
-        differs = differs || bitsDiffer(a.x, b.x) || bitsDiffer(a.y, b.y);
-        // Vertex distances are sample positions: a different one is a different segment break.
-        if (a.x != b.x)
-          event = true;
-        else
-          d.maxAbs = std::max(d.maxAbs, double(std::abs(a.y - b.y)));
+        differs = differs || bitsDiffer(a.y, b.y);
+        d.maxAbs = std::max(d.maxAbs, double(std::abs(a.y - b.y)));
       }
       d.eventDiffers += event;
       d.differing += differs;
@@ -589,7 +650,10 @@ std::vector<ShadowDataDiff> compareShadowData(const ShadowState& cpu, const GpuS
       float a = cpu.volume.factor[k], b = gpu.shadowVolume[k];
       ++d.texels;
       d.differing += bitsDiffer(a, b);
-      d.maxAbs = std::max(d.maxAbs, double(std::abs(a - b)));
+      if (k < cellEvents.size() && cellEvents[k])
+        d.eventDiffers += a != b;
+      else
+        d.maxAbs = std::max(d.maxAbs, double(std::abs(a - b)));
     }
     out.push_back(d);
   }
@@ -629,10 +693,10 @@ ParityRun runParity(const PreparedScene& p, GpuRenderer& gpu, const ParityTolera
   // discrete events, then discrete-event pixels by their colour difference.
   const Technique technique = cpuShadow->technique;
   const GpuShadowData gpuData = gpu.lastShadowData();
-  std::vector<uint8_t> meshMapEvents;
-  arena.execute([&] { meshMapEvents = meshMapEventPixels(p, *cpuShadow, gpuData); });
-  run.report = compareImages(run.cpu, run.gpu, tol, technique, meshMapEvents);
-  run.report.shadowData = compareShadowData(*cpuShadow, gpuData);
+  ShadowDataEvents events;
+  arena.execute([&] { events = shadowDataEventPixels(p, *cpuShadow, gpuData); });
+  run.report = compareImages(run.cpu, run.gpu, tol, technique, events.pixel);
+  run.report.shadowData = compareShadowData(*cpuShadow, gpuData, events.cell);
   std::vector<std::pair<int, int>> picks;
   std::vector<std::string> why;
   if (run.report.worstAbs > 0) {
@@ -675,6 +739,14 @@ ParityRun runParity(const PreparedScene& p, GpuRenderer& gpu, const ParityTolera
     l.px = x;
     l.py = y;
     l.why = why[k];
+    // Off the discrete events the two marches run the same arithmetic on the same inputs, so
+    // traces that part beyond float noise at any stage are a wrong shader, whatever the size
+    // of the colour difference it leaves.
+    if (l.found && !run.report.discreteMask[size_t(y) * size_t(run.cpu.width) + size_t(x)])
+      run.report.failures.push_back("pixel (" + std::to_string(x) + ", " + std::to_string(y) +
+                                    ") off the discrete events: the traces part at sample " +
+                                    std::to_string(l.sample) + ", stage " + l.stage + ": " +
+                                    l.detail);
     run.report.localized.push_back(l);
   }
   return run;

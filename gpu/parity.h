@@ -16,6 +16,19 @@
 
 namespace vs::gpu {
 
+// The noise envelope's default: off the discrete events the two sides run the same operations
+// on the same inputs, and only the transcendentals (exp2, log2, pow: llvmpipe's polynomials
+// against glibc) differ, by a few ulp per call. A pixel's colour difference then grows with
+// the samples it composites (each contributes one opacity correction and its shadow factor):
+// measured on every technique of synthetic, cloud and engine at 32x32 and default settings, the
+// worst pixel is 0.03 to 0.1 ulps per sample (README, "Parity"); the README's 256x256 figures
+// (1.6e-6 at about 100 samples) put it near 0.25. The envelope allows kParityNoiseMargin times
+// that: a planted error of 1e-4 in one pixel is caught up to about 1,700 samples.
+constexpr double kParityNoiseMeasuredUlps = 0.25;
+constexpr double kParityNoiseMargin = 4.0;
+constexpr double kParityNoiseUlpsPerSample = kParityNoiseMeasuredUlps * kParityNoiseMargin;
+constexpr double kFloatUlp = 1.0 / 16777216.0;  // 2^-24: half an ulp of 1, a float's unit roundoff
+
 // Tolerances: data beside the scene (its `parity` object) or the built-in table.
 struct ParityTolerance {
   double absError = 1e-3;           // `abs_error`: a value differing by more is over tolerance
@@ -23,6 +36,9 @@ struct ParityTolerance {
   double maxAbs = 1.0 / 255.0;      // `max_abs`: no pixel over this unless a discrete event
   double maxMeanAbs = 1e-4;         // `max_mean_abs`: mean abs difference of a channel
   double maxDiscreteShare = 0.001;  // `max_discrete_share`: discrete-event pixels (0.1%)
+  // `noise_ulps_per_sample`: off the discrete events, a pixel may differ by at most this many
+  // float ulps (2^-24) per sample its march evaluated (the noise envelope, README "Parity").
+  double noiseUlpsPerSample = kParityNoiseUlpsPerSample;
 };
 // Reads a `parity` object strictly over `base` (unknown keys are errors naming `file`).
 ParityTolerance parseParityTolerance(const nlohmann::json& obj, const std::string& file,
@@ -39,13 +55,13 @@ struct ChannelStats {
 };
 
 struct DiscreteCounts {
-  size_t hit = 0;      // first hit (depth channel) differs
-  size_t samples = 0;  // termination step (samples channel) differs
-  size_t shadow = 0;   // an opaque technique's 0/1 (or PCF count) shadow test differs
-  size_t layers = 0;   // deep shadow map layers differ
-  size_t mesh = 0;     // the mesh triangle a ray ends at differs (rasterizer vs Embree at edges)
-  size_t meshMap = 0;  // a shadow query read a mesh depth texel whose hit differs (see below)
-  size_t any = 0;      // pixels with at least one of these
+  size_t hit = 0;         // first hit (depth channel) differs
+  size_t samples = 0;     // termination step (samples channel) differs
+  size_t shadow = 0;      // an opaque technique's 0/1 (or PCF count) shadow test differs
+  size_t layers = 0;      // deep shadow map layers differ
+  size_t mesh = 0;        // the mesh triangle a ray ends at differs (rasterizer vs Embree at edges)
+  size_t shadowData = 0;  // a shadow query read a texel or cell whose outcome differs (below)
+  size_t any = 0;         // pixels with at least one of these
 };
 
 // One sample of a pixel's march, as the CPU or the GPU trace records it.
@@ -89,7 +105,10 @@ struct ShadowDataDiff {
   size_t eventDiffers = 0;  // a discrete outcome differs: hit / no hit, a polyline vertex
   double maxAbs = 0;        // largest difference of the values where both agree on the event
 };
-std::vector<ShadowDataDiff> compareShadowData(const ShadowState& cpu, const GpuShadowData& gpu);
+// `cellEvents` (per shadow-volume cell, may be empty): the cells whose outcome differs
+// (ShadowDataEvents::cell), counted as events rather than in the values' difference.
+std::vector<ShadowDataDiff> compareShadowData(const ShadowState& cpu, const GpuShadowData& gpu,
+                                              const std::vector<uint8_t>& cellEvents = {});
 
 struct ParityReport {
   int width = 0, height = 0;
@@ -98,6 +117,10 @@ struct ParityReport {
   std::vector<uint8_t> discreteMask;  // per pixel, 1: a discrete event differs
   double worstAbs = 0;                // largest colour difference off the discrete pixels
   int worstX = -1, worstY = -1;
+  // Off the discrete events: the largest difference in ulps (2^-24) per evaluated sample, and
+  // its pixel (the noise envelope's measure).
+  double worstUlpsPerSample = 0;
+  int noiseX = -1, noiseY = -1;
   std::vector<std::string> failures;  // empty: within tolerance
   std::vector<Localization> localized;
   std::vector<ShadowDataDiff> shadowData;
@@ -105,19 +128,25 @@ struct ParityReport {
   nlohmann::json toJson() const;
 };
 
-// Pixels whose march (or mesh hit) asked for a shadow that depends on a mesh-depth-map texel
-// whose outcome (hit or not, which surface) differs between the CPU's Embree rays and the GPU's
-// rasterization: at a mesh's silhouette in light space the rasterizer's subpixel snapping
-// (1/256 texel in llvmpipe) and Embree's exact test can disagree. A query counts when its mesh
-// test (or shadow-map lookup) gives another answer with the GPU's map, or for a deep shadow map
-// when its texel's ray stopped elsewhere, or for a cached technique when one of the 8 cells it
-// blends was such a query. Empty when no texel differs.
-std::vector<uint8_t> meshMapEventPixels(const PreparedScene& p, const ShadowState& cpu,
-                                        const GpuShadowData& gpu);
+// Pixels whose march (or mesh hit) asked for a shadow that depends on shadow data whose
+// discrete outcome differs between the CPU and the GPU: a mesh-depth-map texel (hit or not,
+// which surface: at a mesh's light-space silhouette the rasterizer's 1/256-texel vertex snapping
+// and Embree's exact test can disagree), a deep-shadow texel (its vertex count, or a vertex at
+// another sample: the slope-window test tipped by float noise), a shadow-map depth test (PCF
+// included), or an opaque shadow volume's cell (its threshold test). A query counts when its
+// answer can change with the GPU's data; for a cached technique, when one of the 8 cells it
+// blends was built from such a query or is such a cell. Empty when nothing differs.
+struct ShadowDataEvents {
+  std::vector<uint8_t> pixel;  // per pixel, 1: a query depends on a differing outcome
+  std::vector<uint8_t> cell;   // per shadow-volume cell (cached techniques), 1: its outcome
+};
+ShadowDataEvents shadowDataEventPixels(const PreparedScene& p, const ShadowState& cpu,
+                                       const GpuShadowData& gpu);
 
-// `meshMapEvents` (per pixel, may be empty) adds meshMapEventPixels() to the discrete events.
+// `shadowDataEvents` (per pixel, may be empty) adds shadowDataEventPixels() to the discrete
+// events.
 ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityTolerance& tol,
-                           Technique technique, const std::vector<uint8_t>& meshMapEvents = {});
+                           Technique technique, const std::vector<uint8_t>& shadowDataEvents = {});
 // Per pixel: black (equal) -> red -> yellow -> white at `scale` of colour difference;
 // discrete-event pixels magenta.
 Image differenceHeatMap(const Image& cpu, const Image& gpu, const ParityReport& report,

@@ -83,6 +83,8 @@ const char* faultDefine(ShaderFault f) {
       return "VS_FAULT_PCF_SHIFTED";
     case ShaderFault::FrameBlockSwapped:
       return "VS_FAULT_FRAME_BLOCK_SWAPPED";
+    case ShaderFault::PixelLocalError:
+      return "VS_FAULT_PIXEL_LOCAL_ERROR";
   }
   return nullptr;
 }
@@ -211,6 +213,7 @@ std::vector<ProgramVariant> allVariants() {
   out.push_back(
       {ShaderPass::Raycast, Technique::DeepShadowMap, true, ShaderFault::DeepShadowLayerOffByOne});
   out.push_back({ShaderPass::Raycast, Technique::ShadowMap, true, ShaderFault::PcfShifted});
+  out.push_back({ShaderPass::Raycast, Technique::None, true, ShaderFault::PixelLocalError});
   return out;
 }
 

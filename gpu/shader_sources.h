@@ -38,7 +38,8 @@ enum class ShaderFault {
   NoOpacityCorrection,      // alpha used as is, not corrected for the step
   DeepShadowLayerOffByOne,  // the lookup reads the polyline one vertex late
   PcfShifted,               // the PCF kernel one texel off in x
-  FrameBlockSwapped         // the GLSL block with its first two members swapped (link check)
+  FrameBlockSwapped,        // the GLSL block with its first two members swapped (link check)
+  PixelLocalError           // 1e-4 added to one pixel's red at its first sample (compositing)
 };
 
 struct ProgramVariant {

@@ -99,6 +99,11 @@ float shadowAt(vec3 pWorld, inout int layers) {
 #endif
 }
 
+#ifdef VS_FAULT_PIXEL_LOCAL_ERROR
+const float kPlantedPixelError = 1e-4;
+bool gFaultPixel = false;  // the pixel at the viewport's centre
+#endif
+
 // The state of one ray between samples, and its PixelResult fields.
 struct RayMarch {
   vec3 originWorld, dirWorld;
@@ -190,6 +195,10 @@ bool marchStep(inout RayMarch r) {
                           shadowFactor);
   // Step 6: front-to-back compositing and early ray termination.
   compositeFrontToBack(r.dst, color, alpha);
+#ifdef VS_FAULT_PIXEL_LOCAL_ERROR
+  // The planted error of the oracle's tests: one pixel's red, 1e-4 more at its first sample.
+  if (first && gFaultPixel) r.dst.r += kPlantedPixelError;
+#endif
   VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, shadowFactor, first ? float(layers) : -1.0, r.dst);
   if (r.dst.a >= terminationOpacity) r.n = r.i;
   return r.i < r.n;
@@ -210,6 +219,9 @@ void main() {
   int py = viewport.y - 1 - int(gl_FragCoord.y);  // GL rows count from the bottom
   vec3 originWorld, dirWorld;
   generateRay(px, py, originWorld, dirWorld);
+#ifdef VS_FAULT_PIXEL_LOCAL_ERROR
+  gFaultPixel = px == viewport.x / 2 && py == viewport.y / 2;
+#endif
   // Step 1 (renderer.cpp, shadeMesh): the mesh this pixel's ray ends at, Phong-shaded with the
   // technique's shadow factor at the hit.
   float tStop = kFar;

@@ -112,6 +112,22 @@ TEST(ParityOracle, CatchesAPcfKernelShiftedByATexelAtTheShadowLookup) {
                ShaderFault::PcfShifted, "shadow lookup");
 }
 
+TEST(ParityOracle, CatchesAPlantedPixelLocalErrorOf1e4AtTheCompositing) {
+  // One pixel 1e-4 off: under every per-image threshold (abs_error 1e-3, max_abs 1/255, the
+  // mean), so only the noise envelope and the traces can see it.
+  PreparedScene p = ciScene("synthetic", "none");
+  expectCaught(p, ShaderFault::PixelLocalError, "compositing");
+  gpu::GpuRenderer gpu;
+  gpu::ParityRun run =
+      gpu::runParity(p, gpu, gpu::ParityTolerance{}, 0, ShaderFault::PixelLocalError);
+  EXPECT_LT(run.report.worstAbs, gpu::ParityTolerance{}.absError);
+  EXPECT_GT(run.report.worstUlpsPerSample, gpu::ParityTolerance{}.noiseUlpsPerSample);
+  EXPECT_EQ(run.report.noiseX, 48);
+  EXPECT_EQ(run.report.noiseY, 48);
+  for (const auto& ch : run.report.channels) EXPECT_EQ(ch.over, 0u) << ch.name;
+  EXPECT_FALSE(run.report.pass());
+}
+
 TEST(ParityOracle, NamesAMarchCutShortByTheDriversLoopLimit) {
   // llvmpipe ends a shader invocation's loops after 65535 iterations in all; feelers 0.05
   // voxel apart through builtin:balls need more, so its marches stop with samples left.

@@ -149,10 +149,10 @@ int cmdParity(const std::string& scene, const std::vector<std::string>& sets,
                   c.meanAbs, c.rmse, std::isinf(c.psnr) ? 999.0 : c.psnr, c.over, c.differing);
     std::printf(
         "  discrete-event pixels: %zu (%.4f%%): first hit %zu, samples %zu, shadow test %zu, "
-        "layers %zu, mesh triangle %zu, mesh map texel %zu\n",
+        "layers %zu, mesh triangle %zu, shadow data %zu\n",
         r.discrete.any, 100.0 * double(r.discrete.any) / double(pixels), r.discrete.hit,
         r.discrete.samples, r.discrete.shadow, r.discrete.layers, r.discrete.mesh,
-        r.discrete.meshMap);
+        r.discrete.shadowData);
     for (const auto& d : r.shadowData)
       std::printf(
           "  %s: %zu texels, %zu not bitwise equal, %zu with a different outcome "
@@ -160,6 +160,8 @@ int cmdParity(const std::string& scene, const std::vector<std::string>& sets,
           d.what.c_str(), d.texels, d.differing, d.eventDiffers, d.maxAbs);
     std::printf("  worst pixel off the discrete events: (%d, %d) by %.3g\n", r.worstX, r.worstY,
                 r.worstAbs);
+    std::printf("  noise envelope: worst (%d, %d) at %.3g ulps per sample (allowed %.3g)\n",
+                r.noiseX, r.noiseY, r.worstUlpsPerSample, tol.noiseUlpsPerSample);
     for (const auto& l : r.localized) {
       std::string where = l.found ? "first difference at sample " + std::to_string(l.sample) +
                                         ", stage " + l.stage + ": "
