@@ -29,6 +29,12 @@ bool isUnitChannel(const std::string& c) {
   return c == "R" || c == "G" || c == "B" || c == "A" || c == "opacity" || c == "shadow";
 }
 
+// Techniques whose shadow factor is a transmittance along a sampled light path.
+bool transmittanceShadow(Technique t) {
+  return t == Technique::Rays || t == Technique::RaysCached || t == Technique::DeepShadowMap ||
+         t == Technique::DeepShadowMapCached;
+}
+
 // Techniques whose shadow factor is a count of binary tests (0/1, or k/pcf^2).
 bool thresholdShadow(Technique t) {
   return t == Technique::RaysOpaque || t == Technique::ShadowMap;
@@ -295,8 +301,21 @@ ShadowDataEvents shadowDataEventPixels(const PreparedScene& p, const ShadowState
   return {std::move(mask), std::move(cell)};
 }
 
+double envelopeSamples(double primarySamples, double lightDistanceWorld, const EnvelopeCounts& c) {
+  return std::max(primarySamples, 0.0) +
+         std::max(lightDistanceWorld, 0.0) * c.lightSamplesPerWorld + c.pixelSamples;
+}
+
+EnvelopeCounts envelopeCountsFor(const PreparedScene& p, const ShadowState& st) {
+  EnvelopeCounts c;
+  if (transmittanceShadow(st.technique)) c.lightSamplesPerWorld = 1.0 / double(st.feeler.stepWorld);
+  if (p.meshes) c.pixelSamples += 1.0 + p.scene.shading.shininess;
+  return c;
+}
+
 ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityTolerance& tol,
-                           Technique technique, const std::vector<uint8_t>& shadowDataEvents) {
+                           Technique technique, const std::vector<uint8_t>& shadowDataEvents,
+                           const EnvelopeCounts& counts) {
   if (cpu.width != gpu.width || cpu.height != gpu.height || cpu.channels != gpu.channels)
     throw GpuError("the GPU image's size or channels differ from the reference's");
   ParityReport r;
@@ -305,7 +324,7 @@ ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityToler
   const size_t pixels = size_t(cpu.width) * cpu.height;
   const int depthC = cpu.channelIndex("depth"), samplesC = cpu.channelIndex("samples"),
             shadowC = cpu.channelIndex("shadow"), layersC = cpu.channelIndex("layers"),
-            meshC = cpu.channelIndex("mesh_triangle");
+            meshC = cpu.channelIndex("mesh_triangle"), lightC = cpu.channelIndex("light_distance");
   // Step 1: the discrete events, per pixel.
   r.discreteMask.assign(pixels, 0);
   for (int y = 0; y < cpu.height; ++y)
@@ -349,7 +368,8 @@ ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityToler
           r.worstX = x;
           r.worstY = y;
         }
-        const double ulps = d / (kFloatUlp * std::max(1.0, double(cpu.at(x, y, samplesC))));
+        const double ulps =
+            d / (kFloatUlp * envelopeSamples(cpu.at(x, y, samplesC), cpu.at(x, y, lightC), counts));
         if (ulps > r.worstUlpsPerSample) {
           r.worstUlpsPerSample = ulps;
           r.noiseX = x;
@@ -549,6 +569,7 @@ Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu) {
     return found(-1, "entry point", buf);
   }
   const size_t n = std::min(cpu.samples.size(), gpu.samples.size());
+  double carried = 0;  // sum of the opacity and shadow differences up to the sample
   for (size_t k = 0; k < n; ++k) {
     const SampleTrace &a = cpu.samples[k], &b = gpu.samples[k];
     if (a.i != b.i) {
@@ -579,8 +600,13 @@ Localization compareTraces(const PixelTrace& cpu, const PixelTrace& gpu) {
       std::snprintf(buf, sizeof buf, "shadow factor: cpu %.9g, gpu %.9g", a.shadow, b.shadow);
       return found(a.i, "shadow lookup", buf);
     }
-    // The accumulated colour carries the noise of every sample before it: the envelope.
-    const float dstNoise = float(kParityNoiseUlpsPerSample * kFloatUlp * double(a.i + 1));
+    // The accumulated colour carries the noise of every sample before it: the envelope's
+    // rounding, plus the opacity and shadow differences seen so far (each already judged
+    // noise above), which reach the colour with a weight of at most 1.
+    carried += double(std::abs(a.alpha - b.alpha)) + double(std::abs(a.shadow - b.shadow));
+    const float dstNoise = float(kParityNoiseUlpsPerSample * kFloatUlp *
+                                     envelopeSamples(a.i + 1, 0, EnvelopeCounts{}) +
+                                 carried);
     if (glm::any(glm::greaterThan(glm::abs(a.dst - b.dst), glm::vec4(dstNoise))))
       return found(a.i, "compositing", "dst: " + pair4(a.dst, b.dst));
   }
@@ -695,7 +721,8 @@ ParityRun runParity(const PreparedScene& p, GpuRenderer& gpu, const ParityTolera
   const GpuShadowData gpuData = gpu.lastShadowData();
   ShadowDataEvents events;
   arena.execute([&] { events = shadowDataEventPixels(p, *cpuShadow, gpuData); });
-  run.report = compareImages(run.cpu, run.gpu, tol, technique, events.pixel);
+  run.report = compareImages(run.cpu, run.gpu, tol, technique, events.pixel,
+                             envelopeCountsFor(p, *cpuShadow));
   run.report.shadowData = compareShadowData(*cpuShadow, gpuData, events.cell);
   std::vector<std::pair<int, int>> picks;
   std::vector<std::string> why;

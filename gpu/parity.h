@@ -16,17 +16,24 @@
 
 namespace vs::gpu {
 
-// The noise envelope's default: off the discrete events the two sides run the same operations
-// on the same inputs, and only the transcendentals (exp2, log2, pow: llvmpipe's polynomials
-// against glibc) differ, by a few ulp per call. A pixel's colour difference then grows with
-// the samples it composites (each contributes one opacity correction and its shadow factor):
-// measured on every technique of synthetic, cloud and engine at 32x32 and default settings, the
-// worst pixel is 0.03 to 0.1 ulps per sample (README, "Parity"); the README's 256x256 figures
-// (1.6e-6 at about 100 samples) put it near 0.25. The envelope allows kParityNoiseMargin times
-// that: a planted error of 1e-4 in one pixel is caught up to about 1,700 samples.
-constexpr double kParityNoiseMeasuredUlps = 0.25;
-constexpr double kParityNoiseMargin = 4.0;
-constexpr double kParityNoiseUlpsPerSample = kParityNoiseMeasuredUlps * kParityNoiseMargin;
+// The noise envelope: off the discrete events the two sides run the same operations on the same
+// inputs, and only the transcendentals (exp2, log2, pow: llvmpipe's polynomials against glibc)
+// differ, by a few ulp per call. A pixel's difference then grows with the samples behind it:
+// the primary march's (each composites one opacity-corrected sample) and, for the techniques
+// whose shadow factor is a transmittance (rays, rays-cached, the deep shadow maps), the light
+// path's (feeler or texel-ray samples, each another opacity correction), counted as the first
+// contributing sample's light distance over the feeler step; and the work outside the march, a
+// mesh hit's Phong shading (pow(x, shininess) multiplies x's relative error by the exponent, so
+// it counts as 1 + shininess samples) and the final composite (kEnvelopeFixedSamples).
+// Measured with this count on every technique of every built-in at 16x16 (the mutation suite's
+// settings) the worst pixel is 0.25 ulps per sample, and 0.31 on `mixed` at 128x128 (a mesh
+// pixel: README, "Parity"). The envelope allows kParityNoiseUlpsPerSample, about three times
+// the worst measured: a planted error of 1e-4 in one pixel is caught up to 1,600 samples.
+constexpr double kEnvelopeFixedSamples = 2;
+constexpr double kParityNoiseMeasuredUlps = 0.31;
+constexpr double kParityNoiseUlpsPerSample = 1.0;
+static_assert(kParityNoiseUlpsPerSample >= 3 * kParityNoiseMeasuredUlps,
+              "the envelope keeps a margin over the measured noise");
 constexpr double kFloatUlp = 1.0 / 16777216.0;  // 2^-24: half an ulp of 1, a float's unit roundoff
 
 // Tolerances: data beside the scene (its `parity` object) or the built-in table.
@@ -145,8 +152,18 @@ ShadowDataEvents shadowDataEventPixels(const PreparedScene& p, const ShadowState
 
 // `shadowDataEvents` (per pixel, may be empty) adds shadowDataEventPixels() to the discrete
 // events.
+// What the noise envelope counts besides the primary samples (kEnvelopeFixedSamples above).
+struct EnvelopeCounts {
+  double lightSamplesPerWorld = 0;  // feeler samples per world unit of light distance (0: the
+                                    // shadow factor is not a sampled transmittance)
+  double pixelSamples = kEnvelopeFixedSamples;  // per pixel: the composite, a mesh's shading
+};
+EnvelopeCounts envelopeCountsFor(const PreparedScene& p, const ShadowState& st);
 ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityTolerance& tol,
-                           Technique technique, const std::vector<uint8_t>& shadowDataEvents = {});
+                           Technique technique, const std::vector<uint8_t>& shadowDataEvents = {},
+                           const EnvelopeCounts& counts = {});
+// Samples behind a pixel's value, the noise envelope's count.
+double envelopeSamples(double primarySamples, double lightDistanceWorld, const EnvelopeCounts& c);
 // Per pixel: black (equal) -> red -> yellow -> white at `scale` of colour difference;
 // discrete-event pixels magenta.
 Image differenceHeatMap(const Image& cpu, const Image& gpu, const ParityReport& report,
