@@ -6,7 +6,8 @@ target_link_libraries(volshadow_tests PRIVATE volshadow_reference volshadow_gpu 
 target_compile_definitions(volshadow_tests PRIVATE
   VOLSHADOW_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output"
   VOLSHADOW_CLI="$<TARGET_FILE:volshadow>"
-  VOLSHADOW_DOUBLE_CLI="$<$<TARGET_EXISTS:volshadow_double>:$<TARGET_FILE:volshadow_double>>")
+  VOLSHADOW_DOUBLE_CLI="$<$<TARGET_EXISTS:volshadow_double>:$<TARGET_FILE:volshadow_double>>"
+  VOLSHADOW_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 if(VOLSHADOW_MPI)
   # The sweep's MPI test launches two ranks.
   target_compile_definitions(volshadow_tests PRIVATE VOLSHADOW_MPIEXEC="${MPIEXEC_EXECUTABLE}")
