@@ -72,28 +72,18 @@ ParityTolerance parseParityTolerance(const nlohmann::json& obj, const std::strin
   return t;
 }
 
-// `mixed`: one mesh-depth texel at the torus's light-space silhouette can differ (llvmpipe snaps
-// vertices to 1/256 pixel, Embree tests exactly); through a cached technique's trilinear
-// shadow-volume cells it reaches 0.10-0.11% of the pixels at 256x256 (64^3 cells, maps 512^2,
-// measured), each flagged as a `mesh map texel` event. Off the events the colour difference
-// stays below 6e-5, as elsewhere.
-static ParityTolerance mixedTolerance() {
-  ParityTolerance t;
-  t.maxDiscreteShare = 0.002;
-  return t;
-}
-
 ParityTolerance parityToleranceFor(const std::string& scene) {
   if (scene.rfind("builtin:", 0) == 0) {
-    // The built-in scenes' tolerances. All hold to the defaults: measured at 96x96 and
-    // 256x256 with every technique, the largest colour difference is below 3e-5 and no
-    // discrete event differs (README, "The GPU path"). A row is where one would be loosened,
-    // with the measurement that justifies it.
+    // The built-in scenes' tolerances. All hold to the defaults (README, "Parity", for the
+    // measurements). `mixed` needed a larger share of discrete-event pixels while the pixels
+    // reached by one mesh-depth texel's outcome counted there; that outcome now counts once,
+    // as a texel of the shadow data. A row is where one would be loosened, with the
+    // measurement that justifies it.
     static const std::map<std::string, ParityTolerance> table = {{"synthetic", ParityTolerance{}},
                                                                  {"balls", ParityTolerance{}},
                                                                  {"engine", ParityTolerance{}},
                                                                  {"cloud", ParityTolerance{}},
-                                                                 {"mixed", mixedTolerance()}};
+                                                                 {"mixed", ParityTolerance{}}};
     auto it = table.find(scene.substr(8));
     if (it == table.end()) throw InputError(scene, "", "no parity tolerance for this scene");
     return it->second;
@@ -149,6 +139,7 @@ nlohmann::json ParityReport::toJson() const {
             {"layers", discrete.layers},
             {"mesh_triangle", discrete.mesh},
             {"shadow_data", discrete.shadowData},
+            {"primary", discrete.primary},
             {"any", discrete.any}}},
           {"worst_non_discrete", {{"abs", worstAbs}, {"pixel", {worstX, worstY}}}},
           {"noise", {{"ulps_per_sample", worstUlpsPerSample}, {"pixel", {noiseX, noiseY}}}},
@@ -343,6 +334,7 @@ ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityToler
       r.discrete.samples += samples;
       r.discrete.shadow += shadow;
       r.discrete.layers += layers;
+      r.discrete.primary += hit || samples || shadow || layers || mesh;
       if (hit || samples || shadow || layers || mesh || shadowData) {
         ++r.discrete.any;
         r.discreteMask[size_t(y) * cpu.width + x] = 1;
@@ -410,13 +402,29 @@ ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityToler
                   r.noiseX, r.noiseY, r.worstUlpsPerSample, tol.noiseUlpsPerSample);
     r.failures.push_back(buf);
   }
-  double discreteShare = double(r.discrete.any) / double(pixels);
+  // Each discrete outcome is counted once, where it arises: the primary march's per pixel here,
+  // the shadow data's per texel (checkShadowDataEvents); a texel's outcome that reaches many
+  // pixels through a map's or a shadow volume's interpolation is still one event.
+  double discreteShare = double(r.discrete.primary) / double(pixels);
   if (discreteShare > tol.maxDiscreteShare) {
-    std::snprintf(buf, sizeof buf, "%.4f%% discrete-event pixels (allowed %.4f%%)",
+    std::snprintf(buf, sizeof buf,
+                  "%.4f%% pixels with a discrete event of their march (allowed %.4f%%)",
                   100 * discreteShare, 100 * tol.maxDiscreteShare);
     r.failures.push_back(buf);
   }
   return r;
+}
+
+void checkShadowDataEvents(ParityReport& r, const ParityTolerance& tol) {
+  for (const ShadowDataDiff& d : r.shadowData) {
+    const double share = d.texels ? double(d.eventDiffers) / double(d.texels) : 0.0;
+    if (share <= tol.maxDiscreteShare) continue;
+    char buf[256];
+    std::snprintf(buf, sizeof buf,
+                  "%s: %.4f%% of its texels with a different outcome (allowed %.4f%%)",
+                  d.what.c_str(), 100 * share, 100 * tol.maxDiscreteShare);
+    r.failures.push_back(buf);
+  }
 }
 
 Image differenceHeatMap(const Image& cpu, const Image& gpu, const ParityReport& report,
@@ -724,6 +732,7 @@ ParityRun runParity(const PreparedScene& p, GpuRenderer& gpu, const ParityTolera
   run.report = compareImages(run.cpu, run.gpu, tol, technique, events.pixel,
                              envelopeCountsFor(p, *cpuShadow));
   run.report.shadowData = compareShadowData(*cpuShadow, gpuData, events.cell);
+  checkShadowDataEvents(run.report, tol);
   std::vector<std::pair<int, int>> picks;
   std::vector<std::string> why;
   if (run.report.worstAbs > 0) {

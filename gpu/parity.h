@@ -68,6 +68,7 @@ struct DiscreteCounts {
   size_t layers = 0;      // deep shadow map layers differ
   size_t mesh = 0;        // the mesh triangle a ray ends at differs (rasterizer vs Embree at edges)
   size_t shadowData = 0;  // a shadow query read a texel or cell whose outcome differs (below)
+  size_t primary = 0;     // pixels with an event of their own march (all but shadowData)
   size_t any = 0;         // pixels with at least one of these
 };
 
@@ -134,6 +135,9 @@ struct ParityReport {
   bool pass() const { return failures.empty(); }
   nlohmann::json toJson() const;
 };
+// Adds a failure for shadow data (a map, a shadow volume) whose share of texels with a
+// different discrete outcome is over `max_discrete_share`.
+void checkShadowDataEvents(ParityReport& r, const ParityTolerance& tol);
 
 // Pixels whose march (or mesh hit) asked for a shadow that depends on shadow data whose
 // discrete outcome differs between the CPU and the GPU: a mesh-depth-map texel (hit or not,
