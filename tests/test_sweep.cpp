@@ -351,10 +351,13 @@ TEST_F(Sweep, JobsOneByOneAndMergeGiveTheRowsOfOneRun) {
 TEST_F(Sweep, AnMpiRunOnTwoRanksGivesTheRowsOfOneProcess) {
   const std::string whole = dir + "/whole", mpi = dir + "/mpi";
   ASSERT_EQ(sweep("--no-plot", whole).exitCode, 0);
-  const std::string cmd = std::string(VOLSHADOW_MPIEXEC) +
-                          " --allow-run-as-root --oversubscribe -np 2 " + VOLSHADOW_CLI + " " +
-                          tinySweep(dir) + " --no-plot --out " + mpi + " > " + dir +
-                          "/mpi.log 2>&1";
+  // Under the sanitizer pass the ranks skip LeakSanitizer: OpenMPI's MCA plugins are unloaded at
+  // exit and leave leak reports with unknown modules that no suppression can match (the sweep's
+  // own paths are leak-checked by the single-process tests above).
+  const std::string cmd =
+      "ASAN_OPTIONS=\"$ASAN_OPTIONS:detect_leaks=0\" " + std::string(VOLSHADOW_MPIEXEC) +
+      " --allow-run-as-root --oversubscribe -np 2 " + VOLSHADOW_CLI + " " + tinySweep(dir) +
+      " --no-plot --out " + mpi + " > " + dir + "/mpi.log 2>&1";
   ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd << "\n" << readFile(dir + "/mpi.log");
   EXPECT_EQ(withoutTimings(readCsv(mpi + "/sweep.csv")),
             withoutTimings(readCsv(whole + "/sweep.csv")));
