@@ -112,22 +112,40 @@ inline bool hasStepShadow(Technique t) {
          t == Technique::ShadowMap;
 }
 
-// Exact modes: the technique's exact shadow factor at a point with its error estimate, to
-// absolute error `error` (the continuous quantity each technique approximates: no maps, no
-// caches; meshes by an occlusion ray).
-inline Estimate exactShadow(const ShadowState& st, const RaycastSetup& s, glm::dvec3 pWorld,
-                            double error) {
-  switch (st.technique) {
+// The continuous quantity a technique approximates: no shadow, the opaque 0/1 test of the
+// light path against tau, or the light path's transmittance. Exhaustive: a new technique must
+// name its form here.
+enum class ExactForm { None, Opaque, Transmittance };
+constexpr ExactForm exactFormOf(Technique t) {
+  switch (t) {
     case Technique::None:
-      return {1.0, 0.0};
+      return ExactForm::None;
     case Technique::RaysOpaque:
     case Technique::RaysOpaqueCached:
     case Technique::ShadowMap:
+      return ExactForm::Opaque;
+    case Technique::Rays:
+    case Technique::RaysCached:
+    case Technique::DeepShadowMap:
+    case Technique::DeepShadowMapCached:
+      return ExactForm::Transmittance;
+  }
+  return ExactForm::Transmittance;  // unreachable: the switch names every technique
+}
+
+// Exact modes: the technique's exact shadow factor at a point with its error estimate, to
+// absolute error `error` (its exact form: no maps, no caches; meshes by an occlusion ray).
+inline Estimate exactShadow(const ShadowState& st, const RaycastSetup& s, glm::dvec3 pWorld,
+                            double error) {
+  switch (exactFormOf(st.technique)) {
+    case ExactForm::None:
+      return {1.0, 0.0};
+    case ExactForm::Opaque:
       // A 0/1 outcome found exactly: no error beyond the crossing's rounding.
       return {exactShadowOpaque(s, st.lightSpace, st.exact, vec3(pWorld)) *
                   double(meshShadowExact(st, vec3(pWorld))),
               0.0};
-    default:
+    case ExactForm::Transmittance:
       break;
   }
   const double mesh = double(meshShadowExact(st, vec3(pWorld)));

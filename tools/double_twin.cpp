@@ -22,6 +22,7 @@ namespace fs = std::filesystem;
 class TempDir {
  public:
   TempDir() {
+    // mkdtemp replaces the trailing six X with a unique name and creates the folder.
     std::string pattern = (fs::temp_directory_path() / "volshadow-twin-XXXXXX").string();
     if (!::mkdtemp(pattern.data()))
       throw std::runtime_error("cannot create a temporary directory under " +

@@ -126,22 +126,8 @@ std::string formatValue(const json& v) {
 }  // namespace
 
 ExactForm exactForm(const std::string& technique) {
-  // Mirrors exactShadow() in reference/shadow_technique.h; a name it does not list is refused,
-  // never given another form.
-  switch (parseTechniqueName(technique)) {
-    case Technique::None:
-      return ExactForm::None;
-    case Technique::RaysOpaque:
-    case Technique::RaysOpaqueCached:
-    case Technique::ShadowMap:
-      return ExactForm::Opaque;
-    case Technique::Rays:
-    case Technique::RaysCached:
-    case Technique::DeepShadowMap:
-    case Technique::DeepShadowMapCached:
-      return ExactForm::Transmittance;
-  }
-  throw InputError(kCommandLine, "--technique", "no exact form for technique '" + technique + "'");
+  // The technique table's own answer (reference/shadow_technique.h), never a copy of it.
+  return exactFormOf(parseTechniqueName(technique));
 }
 
 const char* exactFormName(ExactForm form) {

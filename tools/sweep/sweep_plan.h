@@ -9,6 +9,7 @@
 
 #include "renderer.h"
 #include "scene.h"
+#include "shadow_technique.h"
 
 namespace vs::sweep {
 
@@ -32,8 +33,8 @@ struct Options {
   bool plot = true;  // pareto.png through matplotlib
 };
 
-// Which exact quantity a technique approximates (reference/shadow_technique.h, exactShadow).
-enum class ExactForm { None, Opaque, Transmittance };
+// Which exact quantity a technique approximates (reference/shadow_technique.h, exactFormOf).
+using vs::ExactForm;
 ExactForm exactForm(const std::string& technique);
 const char* exactFormName(ExactForm form);
 
