@@ -353,8 +353,11 @@ ParityReport compareImages(const Image& cpu, const Image& gpu, const ParityToler
         sum += d;
         sumSq += d * d;
         s.maxAbs = std::max(s.maxAbs, d);
-        if (d > tol.absError) ++s.over;
-        if (!isUnitChannel(s.name) || r.discreteMask[size_t(y) * cpu.width + x]) continue;
+        // The coarse net counts the pixels no discrete event explains: an event's pixels are
+        // bounded by its own share (max_discrete_share), once where it arises.
+        const bool event = r.discreteMask[size_t(y) * cpu.width + x];
+        if (d > tol.absError && !event) ++s.over;
+        if (!isUnitChannel(s.name) || event) continue;
         if (d > r.worstAbs) {
           r.worstAbs = d;
           r.worstX = x;

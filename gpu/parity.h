@@ -57,8 +57,8 @@ ParityTolerance parityToleranceFor(const std::string& sceneNameOrPath);
 struct ChannelStats {
   std::string name;
   double maxAbs = 0, meanAbs = 0, rmse = 0, psnr = 0;  // psnr in dB for peak 1; inf: identical
-  size_t over = 0;                                     // pixels with abs error > absError
-  size_t differing = 0;                                // pixels not bitwise equal
+  size_t over = 0;       // pixels off the discrete events with abs error > absError
+  size_t differing = 0;  // pixels not bitwise equal
 };
 
 struct DiscreteCounts {

@@ -1,5 +1,5 @@
-// The GPU path against the CPU reference, pixel by pixel: every technique on the built-in
-// synthetic, engine, cloud and mixed scenes at 96x96 within the scene's parity tolerance; and the
+// The GPU path against the CPU reference, pixel by pixel: every technique on every built-in at
+// its default settings, at 64x64 and 96x96, within the scene's parity tolerance; and the
 // oracle can fail: deliberately wrong shader variants are caught, with the stage named.
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -14,6 +14,13 @@ namespace vs::test {
 namespace {
 
 using gpu::ShaderFault;
+
+// The built-in at its default settings (maps, shadow volumes, steps) at `size` x `size`.
+PreparedScene defaultScene(const std::string& scene, const std::string& technique, int size) {
+  return prepareScene(loadScene("builtin:" + scene, {{"render.width", std::to_string(size)},
+                                                     {"render.height", std::to_string(size)},
+                                                     {"technique.name", technique}}));
+}
 
 // CI-sized: 96x96 pixels, 128^2 maps, 48^3 shadow volumes (llvmpipe on two cores).
 PreparedScene ciScene(const std::string& scene, const std::string& technique,
@@ -40,17 +47,20 @@ PreparedScene ciScene(const std::string& scene, const std::string& technique,
 
 struct Case {
   std::string scene, technique;
+  int size = 0;
 };
-void PrintTo(const Case& c, std::ostream* os) { *os << c.scene << " " << c.technique; }
+void PrintTo(const Case& c, std::ostream* os) {
+  *os << c.scene << " " << c.technique << " " << c.size;
+}
 
 class GpuParity : public ::testing::TestWithParam<Case> {};
 
 TEST_P(GpuParity, EveryChannelWithinTheSceneTolerance) {
   const Case& c = GetParam();
-  PreparedScene p = ciScene(c.scene, c.technique);
+  PreparedScene p = defaultScene(c.scene, c.technique, c.size);
   gpu::GpuRenderer gpu;
   gpu::ParityRun run = gpu::runParity(p, gpu, gpu::parityToleranceFor("builtin:" + c.scene), 1);
-  EXPECT_TRUE(withinTolerance(run, c.scene + "_" + c.technique));
+  EXPECT_TRUE(withinTolerance(run, c.scene + "_" + c.technique + "_" + std::to_string(c.size)));
   // The discrete events stay rare and the colour error near float rounding; a pixel whose ray
   // ends on a different mesh triangle (a tie on a shared edge: the rasterizer's rule against
   // Embree's) sees another facet's normal, so with such pixels only the error off the discrete
@@ -65,21 +75,32 @@ TEST_P(GpuParity, EveryChannelWithinTheSceneTolerance) {
   }
 }
 
+// Every built-in with every technique at its default settings, at two of the sizes of
+// tools/parity-sizes (which adds 128 and 256: README, "Parity at every size"). `mixed` adds
+// meshes (the camera and light-space mesh passes, mesh shadows in every technique); `balls` the
+// longest feeler paths (on llvmpipe they need the feeler loops' eight samples an iteration,
+// shaders/shadow_rays.glsl, to stay inside the driver's loop limit).
+// `balls`' two feeler-cached techniques are left to tools/parity-sizes: a feeler per cell of a
+// 128^3 shadow volume through its 256^3 volume costs minutes on each side whatever the image
+// size (at 96x96, measured under load 25: 196 s CPU and 605 s llvmpipe for rays-opaque-cached,
+// 246 s and 845 s for rays-cached; both within tolerance).
+constexpr int kTestedSizes[] = {64, 96};
+bool tooDearForTheSuite(const std::string& scene, const std::string& technique) {
+  return scene == "balls" && (technique == "rays-cached" || technique == "rays-opaque-cached");
+}
 std::vector<Case> allCases() {
   std::vector<Case> out;
-  // `mixed` adds meshes: the camera and light-space mesh passes, mesh shadows in every technique.
-  for (const char* scene : {"synthetic", "engine", "cloud", "mixed"})
-    for (const std::string& t : knownTechniques()) out.push_back({scene, t});
-  // The longest feeler paths: on llvmpipe they need the feeler loops' eight samples an
-  // iteration (shaders/shadow_rays.glsl) to stay inside the driver's loop limit.
-  out.push_back({"balls", "rays-opaque"});
-  out.push_back({"balls", "rays"});
+  for (int size : kTestedSizes)
+    for (const char* scene : {"synthetic", "engine", "cloud", "mixed", "balls"})
+      for (const std::string& t : knownTechniques())
+        if (!tooDearForTheSuite(scene, t)) out.push_back({scene, t, size});
   return out;
 }
 
 INSTANTIATE_TEST_SUITE_P(BuiltinScenes, GpuParity, ::testing::ValuesIn(allCases()),
                          [](const ::testing::TestParamInfo<Case>& info) {
-                           std::string n = info.param.scene + "_" + info.param.technique;
+                           std::string n = info.param.scene + "_" + info.param.technique + "_" +
+                                           std::to_string(info.param.size);
                            for (char& ch : n)
                              if (ch == '-') ch = '_';
                            return n;
