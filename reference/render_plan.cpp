@@ -52,7 +52,8 @@ void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
   plan.shadowVolume = isCached(t);
 }
 
-std::string whyNoTechniqueData(const RenderPlan& plan) {
+std::string whyNoTechniqueData(const RenderPlan& plan, const Scene& scene) {
+  if (plan.shadowLeftOut) return whyShadowScalesNothing(scene);
   if (plan.technique == Technique::None) return "technique none: every shadow factor is 1";
   if (usesExactShadows(plan.mode))
     return std::string(shadowModeName(plan.mode)) +
@@ -95,7 +96,7 @@ void addVolumeStages(RenderPlan& plan, const PreparedScene& p) {
 
 void addTechniqueStages(RenderPlan& plan, const PreparedScene& p) {
   const uint64_t texels = uint64_t(plan.mapResolution.x) * uint64_t(plan.mapResolution.y);
-  const std::string none = whyNoTechniqueData(plan);
+  const std::string none = whyNoTechniqueData(plan, p.scene);
   PlanStage ls =
       runs("light_space", "the light's frame: the light_distance channel and the technique's maps");
   ls.detail = {{"fits", p.meshes ? "volume box and meshes" : "volume box"}};
@@ -126,6 +127,20 @@ void addTechniqueStages(RenderPlan& plan, const PreparedScene& p) {
     plan.stages.push_back(
         leftOut("shadow_volume", none.empty() ? "the technique caches no shadow volume" : none));
   }
+}
+
+// Whether each shaded sample (and each mesh hit) asks the technique for its factor.
+void addShadowFactor(RenderPlan& plan, const PreparedScene& p) {
+  if (plan.technique != Technique::None) {
+    plan.stages.push_back(runs("shadow_factor",
+                               "each shaded sample and mesh hit asks the "
+                               "technique for S (the shadow channel: the first's)"));
+    return;
+  }
+  plan.stages.push_back(leftOut(
+      "shadow_factor",
+      (plan.shadowLeftOut ? whyShadowScalesNothing(p.scene) : std::string("technique none")) +
+          ": S is 1, the shadow channel holds 1"));
 }
 
 void addPrimaryMarch(RenderPlan& plan, const PreparedScene& p) {
@@ -221,6 +236,14 @@ nlohmann::json RenderPlan::toJson() const {
           {"stages", st}};
 }
 
+std::string whyShadowScalesNothing(const Scene& scene) {
+  // Phong (reference/common.h shadePhong): ambient + S * (diffuse + specular) * radiance.
+  const ShadingDesc& sh = scene.shading;
+  if (!sh.enabled) return "shading is off: S scales nothing";
+  if (sh.diffuse == 0 && sh.specular == 0) return "diffuse and specular are 0: S scales nothing";
+  return "";
+}
+
 RenderPlan makeRenderPlan(const PreparedScene& p, Backend backend, ShadowMode mode) {
   RenderPlan plan;
   plan.backend = backend;
@@ -230,9 +253,15 @@ RenderPlan makeRenderPlan(const PreparedScene& p, Backend backend, ShadowMode mo
       namingFile(p.scene.sourceName, [&] { return parseTechniqueName(p.scene.technique.name); });
   if (backend == Backend::Gpu && mode != ShadowMode::Discrete)
     throw InputError("<command line>", "--mode", "the GPU backend renders --mode discrete");
+  if (p.scene.render.leaveOut && plan.technique != Technique::None &&
+      !whyShadowScalesNothing(p.scene).empty()) {
+    plan.shadowLeftOut = true;
+    plan.technique = Technique::None;
+  }
   decideTechniqueData(plan, p);
   addVolumeStages(plan, p);
   addTechniqueStages(plan, p);
+  addShadowFactor(plan, p);
   addPrimaryMarch(plan, p);
   if (backend == Backend::Gpu) addGpuPasses(plan, p);
   return plan;
@@ -261,6 +290,11 @@ void recordMeasurements(RenderPlan& plan, const PreparedScene& p, const RenderSt
                    {"samples_skipped", st.samplesSkipped},
                    {"samples_shaded", st.samplesShaded},
                    {"mesh_hits", st.meshHits}};
+    // Each shaded sample and each mesh hit calls the technique's lookup once (marchStep,
+    // shadeMesh); the continuous march counts no shaded samples.
+    if (plan.mode != ShadowMode::Exact)
+      m->counters["shadow_lookups"] =
+          plan.technique == Technique::None ? 0 : st.samplesShaded + st.meshHits;
   }
 }
 

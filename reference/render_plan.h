@@ -15,6 +15,7 @@
 namespace vs {
 
 struct PreparedScene;
+struct Scene;
 struct RenderStats;
 
 enum class Backend { Cpu, Gpu };
@@ -35,8 +36,12 @@ struct PlanStage {
 struct RenderPlan {
   Backend backend = Backend::Cpu;
   ShadowMode mode = ShadowMode::Discrete;
+  // The technique the frame executes: the scene's, or none when the shadow is left out.
   Technique technique = Technique::None;
-  std::string techniqueName = "none";
+  std::string techniqueName = "none";  // the scene's
+  // The scene names a technique but nothing its factor scales is lit: no data, no lookups, and
+  // every sample's S is 1 (the `shadow` channel holds 1, `layers` 0).
+  bool shadowLeftOut = false;
   // The technique's data, each built only when true (mesh depth map: meshes cast into it).
   bool meshDepthMap = false, shadowMap = false, deepShadowMap = false, shadowVolume = false;
   ivec3 mapResolution{0};           // of the maps (z = 1)
@@ -49,6 +54,10 @@ struct RenderPlan {
   uint64_t memoryBytes() const;  // over the stages that run
   nlohmann::json toJson() const;
 };
+
+// Why nothing the shadow factor scales is lit, or "" when something is: the one place this is
+// decided (a shading model that lights more than Phong's diffuse and specular extends it here).
+std::string whyShadowScalesNothing(const Scene& scene);
 
 // Decides every stage. Throws InputError (naming the scene file) for an unknown technique.
 RenderPlan makeRenderPlan(const PreparedScene& prepared, Backend backend, ShadowMode mode);

@@ -155,7 +155,8 @@ std::shared_ptr<const ShadowState> ShadowCache::get(const PreparedScene& p,
                                                     const RaycastSetup& setup,
                                                     const RenderPlan& plan, bool forceRebuild,
                                                     bool& built, const ProgressFn& progress) {
-  std::string key = shadowCacheKey(p.scene, plan.mode);
+  // Data built for the scene's technique, or none when the plan left the shadow out.
+  std::string key = shadowCacheKey(p.scene, plan.mode) + (plan.shadowLeftOut ? " left out" : "");
   built = forceRebuild || !state_ || key != key_;
   if (built) {
     state_ = buildShadowState(p, setup, plan, progress);

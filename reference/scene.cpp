@@ -283,6 +283,7 @@ RenderDesc parseRender(Reader r) {
   d.exactError = r.number("exact_error", d.exactError, kMinExactError, kMaxExactError);
   d.background = r.vector<4>("background", d.background, 0, 1);
   d.emptySpaceSkipping = r.boolean("empty_space_skipping", d.emptySpaceSkipping);
+  d.leaveOut = r.boolean("leave_out", d.leaveOut);
   d.tileSize = r.integer("tile_size", d.tileSize, 1, 1024);
   r.finish();
   return d;
@@ -679,6 +680,7 @@ json sceneToJson(const Scene& s) {
                  {"exact_error", s.render.exactError},
                  {"background", toJson(s.render.background)},
                  {"empty_space_skipping", s.render.emptySpaceSkipping},
+                 {"leave_out", s.render.leaveOut},
                  {"tile_size", s.render.tileSize}};
   json meshes = json::array();
   for (const auto& m : s.meshes) {
