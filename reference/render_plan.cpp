@@ -38,6 +38,23 @@ PlanStage leftOut(std::string name, std::string reason) {
   return s;
 }
 
+// Why the technique's light rays fetch every sample, or "" when its feelers jump empty blocks.
+// Only a transmittance feeler can: a sample of alpha 0 adds no optical depth. The opaque
+// feelers, the shadow map and the deep shadow map test intensity against tau, and a block of
+// alpha 0 may hold intensity >= tau.
+std::string whyFeelersMarchAll(const RenderPlan& plan, const PreparedScene& p) {
+  const Technique t = plan.technique;
+  if (t == Technique::None) return "no light rays";
+  if (plan.backend == Backend::Gpu)
+    return "the GPU's feelers fetch every sample (shaders/shadow_rays.glsl): the same S";
+  if (t != Technique::Rays && t != Technique::RaysCached)
+    return "the technique's light rays test intensity against tau, which a block of alpha 0 "
+           "may reach";
+  if (!p.skip.valid()) return "render.empty_space_skipping is false";
+  if (!p.scene.render.leaveOut) return "render.leave_out is false";
+  return "";
+}
+
 // What the technique keeps, from its name and the mode: the one place this is decided.
 void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
   const TechniqueDesc& td = p.scene.technique;
@@ -50,6 +67,7 @@ void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
   plan.shadowMap = t == Technique::ShadowMap;
   plan.deepShadowMap = t == Technique::DeepShadowMap || t == Technique::DeepShadowMapCached;
   plan.shadowVolume = isCached(t);
+  plan.feelerSkip = whyFeelersMarchAll(plan, p).empty();
 }
 
 std::string whyNoTechniqueData(const RenderPlan& plan, const Scene& scene) {
@@ -141,6 +159,19 @@ void addShadowFactor(RenderPlan& plan, const PreparedScene& p) {
       "shadow_factor",
       (plan.shadowLeftOut ? whyShadowScalesNothing(p.scene) : std::string("technique none")) +
           ": S is 1, the shadow channel holds 1"));
+}
+
+void addFeelerSkip(RenderPlan& plan, const PreparedScene& p) {
+  if (!plan.feelerSkip) {
+    const std::string none = whyNoTechniqueData(plan, p.scene);
+    plan.stages.push_back(
+        leftOut("feeler_empty_space", none.empty() ? whyFeelersMarchAll(plan, p) : none));
+    return;
+  }
+  plan.stages.push_back(runs("feeler_empty_space",
+                             plan.shadowVolume
+                                 ? "the shadow volume's cell feelers jump blocks whose alpha is 0"
+                                 : "every sample's feeler jumps blocks whose alpha is 0"));
 }
 
 void addPrimaryMarch(RenderPlan& plan, const PreparedScene& p) {
@@ -261,6 +292,7 @@ RenderPlan makeRenderPlan(const PreparedScene& p, Backend backend, ShadowMode mo
   decideTechniqueData(plan, p);
   addVolumeStages(plan, p);
   addTechniqueStages(plan, p);
+  addFeelerSkip(plan, p);
   addShadowFactor(plan, p);
   addPrimaryMarch(plan, p);
   if (backend == Backend::Gpu) addGpuPasses(plan, p);
@@ -283,6 +315,9 @@ void recordMeasurements(RenderPlan& plan, const PreparedScene& p, const RenderSt
       s->measuredMs = st.shadowBuildMs;
       break;
     }
+  if (PlanStage* f = plan.stage("feeler_empty_space"); f && f->runs)
+    f->counters = {{"positions_skipped_in_build", st.shadowBuilt ? st.feelerSkippedInBuild : 0},
+                   {"positions_skipped_in_frame", st.feelerSkippedInFrame}};
   if (PlanStage* m = plan.stage("primary_march")) {
     m->measuredMs = st.renderMs;
     m->counters = {{"rays", st.rays},

@@ -44,6 +44,8 @@ struct RenderPlan {
   bool shadowLeftOut = false;
   // The technique's data, each built only when true (mesh depth map: meshes cast into it).
   bool meshDepthMap = false, shadowMap = false, deepShadowMap = false, shadowVolume = false;
+  // Transmittance feelers (rays, and rays-cached's cells) jump the empty-space grid's blocks.
+  bool feelerSkip = false;
   ivec3 mapResolution{0};           // of the maps (z = 1)
   ivec3 shadowVolumeResolution{0};  // of the shadow volume
   bool gradient = false;            // the primary march's samples need a gradient (shading)

@@ -194,6 +194,8 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   }
   stats.shadowBuildMs = stats.shadowBuilt ? shadow->buildMs : 0.0;
   stats.shadowBuiltWhat = shadow->builtWhat;
+  stats.feelerSkippedInBuild = shadow->feelerSkippedInBuild;
+  const uint64_t feelerSkippedBefore = shadow->feelerSkippedTotal();
 
   const int tile = rd.tileSize;
   const int tilesX = (rd.width + tile - 1) / tile, tilesY = (rd.height + tile - 1) / tile;
@@ -345,6 +347,7 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
       },
       shadowError);
   stats.renderMs = msSince(t0);
+  stats.feelerSkippedInFrame = shadow->feelerSkippedTotal() - feelerSkippedBefore;
   stats.rays = uint64_t(rd.width) * uint64_t(rd.height);
   RayCounters total;
   counters.combine_each([&](const RayCounters& c) {

@@ -15,17 +15,27 @@
 // mirrors this.
 #pragma once
 
+#include <tbb/enumerable_thread_specific.h>
+
 #include "common.h"
 #include "light_space.h"
 #include "raycaster.h"
 
 namespace vs {
 
+// Feeler sample positions jumped in empty blocks, per thread (summed after a frame: an
+// integer sum, the same in any order).
+using FeelerSkipCounter = tbb::enumerable_thread_specific<uint64_t>;
+
 struct FeelerSetup {
   Real offsetWorld = 1;  // distance from the sample to the first feeler sample
   Real stepWorld = 1;    // dt_s
   Real stepRatio = 1;    // dt_s / dt_ref
   Real tau = 0.5;        // shadow threshold on intensity
+  // Transmittance feelers jump the blocks whose alpha is 0 (as primary rays do) when set: the
+  // render plan's `feeler_empty_space`. Null: every sample is fetched.
+  const EmptySpaceGrid* skip = nullptr;
+  FeelerSkipCounter* skipped = nullptr;  // where the jumped positions are counted (may be null)
 };
 
 VS_INLINE Real feelerFirst(const FeelerSetup& f, Real startWorld) {
@@ -35,6 +45,10 @@ VS_INLINE Real feelerFirst(const FeelerSetup& f, Real startWorld) {
 VS_INLINE int feelerSampleCount(const FeelerSetup& f, Real firstWorld, Real lengthWorld) {
   if (lengthWorld < firstWorld) return 0;
   return int(std::floor((lengthWorld - firstWorld) / f.stepWorld + kSampleCountEpsilon)) + 1;
+}
+
+VS_INLINE void countFeelerSkips(const FeelerSetup& f, uint64_t jumped) {
+  if (f.skipped && jumped) f.skipped->local() += jumped;
 }
 
 VS_INLINE Real shadowRayOpaque(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
@@ -62,13 +76,32 @@ VS_INLINE Real shadowRayTransmittance(const RaycastSetup& s, const LightSpace& l
   const Real first = feelerFirst(f, startWorld);
   const int n = feelerSampleCount(f, first, lengthWorld);
   // Step 2: accumulate optical depth; stop when nothing is left (an opaque sample or the floor).
+  // A sample in an empty block has alpha 0 and adds nothing: the jump over the rest of the
+  // block changes no bit of S.
   Real depthLog2 = Real(0);
+  uint64_t jumped = 0;
+  const vec3 uO = s.texFromWorld(pWorld) * s.dimsReal - Real(0.5);
+  const vec3 uD = dirWorld * s.invExtentWorld * s.dimsReal;
   for (int j = 1; j <= n && depthLog2 < kOpaqueDepthLog2; ++j) {
-    vec3 qWorld = pWorld + (first + Real(j - 1) * f.stepWorld) * dirWorld;
-    Real a = sampleTransfer(s.transfer, sampleVolume(s.volume, s.texFromWorld(qWorld))).a;
-    if (a >= Real(1)) return Real(0);
+    const Real t = first + Real(j - 1) * f.stepWorld;
+    vec3 texCoord = s.texFromWorld(pWorld + t * dirWorld);
+    if (f.skip) {
+      ivec3 b = f.skip->blockOf(texCoord * s.dimsReal - Real(0.5));
+      if (f.skip->isEmpty(b)) {
+        // Sample j' sits at first + (j' - 1) dt: the first one past the block's exit.
+        int next = std::max(
+            j + 1, 1 + firstSampleAfter(blockExit(*f.skip, b, uO, uD), first, f.stepWorld));
+        next = std::min(next, n + 1);
+        jumped += uint64_t(next - j);
+        j = next - 1;
+        continue;
+      }
+    }
+    Real a = sampleTransfer(s.transfer, sampleVolume(s.volume, texCoord)).a;
+    if (a >= Real(1)) return countFeelerSkips(f, jumped), Real(0);
     if (a > Real(0)) depthLog2 = depthLog2 + opticalDepthLog2(a, f.stepRatio);
   }
+  countFeelerSkips(f, jumped);
   // Step 3: the transmittance of the whole path.
   return transmittanceOfDepth(depthLog2);
 }

@@ -83,6 +83,10 @@ Real uncachedShadow(const ShadowState& st, const RaycastSetup& s, vec3 pWorld, i
   return Real(1);
 }
 
+uint64_t ShadowState::feelerSkippedTotal() const {
+  return feelerSkips ? feelerSkips->combine([](uint64_t a, uint64_t b) { return a + b; }) : 0;
+}
+
 LightSpace sceneLightSpace(const PreparedScene& p, const RaycastSetup& s, bool forMaps) {
   vec3 boundsMin = s.boxMinWorld, boundsMax = s.boxMaxWorld;
   if (p.meshes) {
@@ -119,6 +123,12 @@ std::shared_ptr<ShadowState> shadowParameters(const PreparedScene& p, const Rayc
   st->deep.compression = parseDeepCompression(td.compression);
   st->pcf = td.pcf;
   st->biasWorld = Real(td.biasVoxels * voxel);
+  if (plan.feelerSkip) {
+    st->feelerGrid = std::make_shared<const EmptySpaceGrid>(p.skip);
+    st->feelerSkips = std::make_shared<FeelerSkipCounter>(uint64_t(0));
+    st->feeler.skip = st->feelerGrid.get();
+    st->feeler.skipped = st->feelerSkips.get();
+  }
   return st;
 }
 
@@ -160,6 +170,7 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
     st->volumeTexture = st->volume.texture();
     also("shadow volume");
   }
+  st->feelerSkippedInBuild = st->feelerSkippedTotal();
   st->buildMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   return st;

@@ -59,6 +59,13 @@ struct ShadowState {
   const MeshScene* meshes = nullptr;
   ShadowMap meshMap;
   Real meshNearWorld = 0;
+  // Transmittance feelers' empty blocks (a copy of the scene's grid, so a cached state never
+  // points into a prepared scene) and their jump counter; null unless the plan's
+  // feeler_empty_space runs.
+  std::shared_ptr<const EmptySpaceGrid> feelerGrid;
+  std::shared_ptr<FeelerSkipCounter> feelerSkips;
+  uint64_t feelerSkippedInBuild = 0;  // positions jumped while building the data below
+  uint64_t feelerSkippedTotal() const;
   double buildMs = 0;     // time spent building the data above
   std::string builtWhat;  // "shadow map", "deep shadow map", "shadow volume", ...
 };

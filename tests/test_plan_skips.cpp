@@ -2,6 +2,7 @@
 // frame's counters, and changes no output byte against `render.leave_out=false`, which runs
 // every stage the scene names.
 #include <cstring>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
 
@@ -11,12 +12,41 @@
 namespace vs::test {
 namespace {
 
-PreparedScene small(const std::string& name, const std::string& technique,
-                    std::vector<std::pair<std::string, std::string>> extra = {}) {
-  std::vector<std::pair<std::string, std::string>> sets = {
-      {"render.width", "16"}, {"render.height", "16"}, {"technique.name", "\"" + technique + "\""}};
-  sets.insert(sets.end(), extra.begin(), extra.end());
-  return prepareScene(loadScene("builtin:" + name, sets));
+// Intensity 0 outside a ball of radius 0.3 of the box, rising to 1 at its centre: the corner
+// blocks are empty under a ramp from alpha 0.
+float ballField(ivec3 dims, int x, int y, int z) {
+  const glm::dvec3 c = glm::dvec3(dims) * 0.5;
+  const double r = glm::length((glm::dvec3(x, y, z) + 0.5 - c) / glm::dvec3(dims));
+  return float(std::max(0.0, 1.0 - r / 0.3));
+}
+
+constexpr int kBallVoxels = 32;
+constexpr double kWideView = 48.0;  // world units: rays through the empty corners too
+
+// A shaded ball under a ramp from alpha 0, lit from the default direction (from +z: the
+// camera's side), optionally with a wall behind it that the ball shadows.
+constexpr double kWallDepth = -20.0, kWallScale = 40.0;  // world units; the box spans +-16
+constexpr double kStandUpDeg = 90.0;                     // the builtin plane's normal +y to +z
+
+PreparedScene litBall(const std::string& technique, const std::function<void(Scene&)>& edit = {},
+                      bool wall = false) {
+  const ivec3 dims(kBallVoxels);
+  RawGrid grid = makeGrid(dims, [&](int x, int y, int z) { return ballField(dims, x, y, z); });
+  Scene s = headOnScene(0.0, 16);
+  s.camera.orthoWidth = kWideView;
+  s.shading.enabled = true;
+  s.transfer.keys = {{0.0, {1, 1, 1, 0.0}}, {1.0, {1, 1, 1, 0.8}}};
+  s.technique.name = technique;
+  if (wall) {
+    MeshDesc m;
+    m.builtin = "plane";
+    m.rotateDeg = glm::dvec3(kStandUpDeg, 0, 0);
+    m.translate = glm::dvec3(0, 0, kWallDepth);
+    m.scale = glm::dvec3(kWallScale);
+    s.meshes.push_back(m);
+  }
+  if (edit) edit(s);
+  return prepareScene(s, grid);
 }
 
 struct Frame {
@@ -68,7 +98,7 @@ const std::set<std::string> kShadowChannels = {"shadow", "layers"};
 
 TEST(PlanSkips, ShadingOffLeavesOutEveryTechniquesDataAndLookups) {
   for (const char* technique : {"rays", "rays-cached", "shadow-map", "deep-shadow-map"}) {
-    PreparedScene p = small("synthetic", technique, {{"shading.enabled", "false"}});
+    PreparedScene p = litBall(technique, [](Scene& s) { s.shading.enabled = false; });
     Frame on = renderWith(p, true), off = renderWith(p, false);
     EXPECT_TRUE(on.stats.plan.shadowLeftOut) << technique;
     EXPECT_EQ(on.stats.shadowBuiltWhat, "") << technique;
@@ -83,8 +113,8 @@ TEST(PlanSkips, ShadingOffLeavesOutEveryTechniquesDataAndLookups) {
 }
 
 TEST(PlanSkips, ZeroDiffuseAndSpecularLeaveOutTheShadowAndChangeNoColour) {
-  PreparedScene p =
-      small("mixed", "deep-shadow-map", {{"shading.diffuse", "0"}, {"shading.specular", "0"}});
+  PreparedScene p = litBall(
+      "deep-shadow-map", [](Scene& s) { s.shading.diffuse = s.shading.specular = 0; }, true);
   Frame on = renderWith(p, true), off = renderWith(p, false);
   EXPECT_TRUE(on.stats.plan.shadowLeftOut);
   EXPECT_FALSE(on.stats.plan.stage("deep_shadow_map")->runs);
@@ -94,13 +124,14 @@ TEST(PlanSkips, ZeroDiffuseAndSpecularLeaveOutTheShadowAndChangeNoColour) {
   EXPECT_EQ(shadowLookups(on.stats), 0u);
   EXPECT_GT(shadowLookups(off.stats), 0u);
   EXPECT_TRUE(sameChannels(on.image, off.image, kShadowChannels));
+  EXPECT_GT(on.stats.meshHits, 0u);
   // The control: the shadow channel is what the skip changes, so it must differ somewhere
-  // (mixed's plane lies in the volume's shadow), or the exclusion above hides nothing.
+  // (the ball shadows itself and the wall), or the exclusion above hides nothing.
   EXPECT_NE(channel(on.image, "shadow"), channel(off.image, "shadow"));
 }
 
 TEST(PlanSkips, ALitSceneKeepsItsShadowWork) {
-  PreparedScene p = small("synthetic", "rays-cached");
+  PreparedScene p = litBall("rays-cached");
   Frame on = renderWith(p, true);
   EXPECT_FALSE(on.stats.plan.shadowLeftOut);
   EXPECT_TRUE(on.stats.plan.stage("shadow_factor")->runs);
@@ -113,9 +144,7 @@ TEST(PlanSkips, ALitSceneKeepsItsShadowWork) {
 }
 
 TEST(PlanSkips, ExactShadowsModeLeavesOutTheExactFactorWithTheSameColours) {
-  PreparedScene p =
-      small("synthetic", "rays",
-            {{"render.width", "8"}, {"render.height", "8"}, {"shading.enabled", "false"}});
+  PreparedScene p = litBall("rays", [](Scene& s) { s.shading.enabled = false; });
   Frame on = renderWith(p, true, ShadowMode::ExactShadows),
         off = renderWith(p, false, ShadowMode::ExactShadows);
   EXPECT_TRUE(on.stats.plan.shadowLeftOut);
@@ -124,6 +153,81 @@ TEST(PlanSkips, ExactShadowsModeLeavesOutTheExactFactorWithTheSameColours) {
   std::set<std::string> except = kShadowChannels;
   except.insert("shadow_error");
   EXPECT_TRUE(sameChannels(on.image, off.image, except));
+}
+
+TEST(PlanSkips, ExactModeLeavesOutTheOpaqueFactorWithTheSameColours) {
+  // Phong still on: the continuous march would split its steps at the 0/1 factor's jumps.
+  PreparedScene p = litBall("rays-opaque", [](Scene& s) {
+    s.shading.diffuse = s.shading.specular = 0;
+    s.render.width = s.render.height = 8;
+  });
+  Frame on = renderWith(p, true, ShadowMode::Exact), off = renderWith(p, false, ShadowMode::Exact);
+  EXPECT_TRUE(on.stats.plan.shadowLeftOut);
+  std::set<std::string> except = kShadowChannels;
+  except.insert("shadow_error");
+  EXPECT_TRUE(sameChannels(on.image, off.image, except));
+}
+
+const nlohmann::json& feelerCounters(const RenderStats& st) {
+  return st.plan.stage("feeler_empty_space")->counters;
+}
+
+TEST(PlanSkips, TransmittanceFeelersJumpEmptyBlocksWithTheSameBits) {
+  PreparedScene p = litBall("rays");
+  ASSERT_GT(p.skip.emptyCount(), 0u);
+  Frame on = renderWith(p, true), off = renderWith(p, false);
+  ASSERT_TRUE(on.stats.plan.stage("feeler_empty_space")->runs);
+  EXPECT_FALSE(off.stats.plan.stage("feeler_empty_space")->runs);
+  EXPECT_GT(feelerCounters(on.stats)["positions_skipped_in_frame"].get<uint64_t>(), 0u);
+  EXPECT_TRUE(imagesIdentical(on.image, off.image, "feelers_jump_empty_blocks"));
+}
+
+TEST(PlanSkips, ShadowVolumeCellFeelersJumpEmptyBlocksWithTheSameBits) {
+  PreparedScene p = litBall("rays-cached");
+  Frame on = renderWith(p, true), off = renderWith(p, false);
+  ASSERT_TRUE(on.stats.plan.stage("feeler_empty_space")->runs);
+  EXPECT_GT(feelerCounters(on.stats)["positions_skipped_in_build"].get<uint64_t>(), 0u);
+  // The frame's samples read the cached volume: no feeler runs in the march.
+  EXPECT_EQ(feelerCounters(on.stats)["positions_skipped_in_frame"].get<uint64_t>(), 0u);
+  EXPECT_TRUE(imagesIdentical(on.image, off.image, "cell_feelers_jump_empty_blocks"));
+}
+
+TEST(PlanSkips, FeelerJumpsGiveEveryPointsTransmittanceBitwise) {
+  PreparedScene p = litBall("rays");
+  const RaycastSetup setup = makeRaycastSetup(p);
+  RenderPlan plan = makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete);
+  std::shared_ptr<ShadowState> st = buildShadowState(p, setup, plan);
+  ASSERT_NE(st->feeler.skip, nullptr);
+  FeelerSetup full = st->feeler;
+  full.skip = nullptr;
+  // The control: a grid that calls every block empty jumps real material, and must change S.
+  EmptySpaceGrid allEmpty = p.skip;
+  std::fill(allEmpty.empty.begin(), allEmpty.empty.end(), uint8_t(1));
+  FeelerSetup wrong = full;
+  wrong.skip = &allEmpty;
+  constexpr int kPointsPerAxis = 12;
+  int changedByWrongGrid = 0;
+  for (int z = 0; z < kPointsPerAxis; ++z)
+    for (int y = 0; y < kPointsPerAxis; ++y)
+      for (int x = 0; x < kPointsPerAxis; ++x) {
+        const vec3 f = (vec3(Real(x), Real(y), Real(z)) + Real(0.5)) / Real(kPointsPerAxis);
+        const vec3 q = setup.boxMinWorld + f * (setup.boxMaxWorld - setup.boxMinWorld);
+        const Real fullS = shadowRayTransmittance(setup, st->lightSpace, full, q);
+        ASSERT_EQ(shadowRayTransmittance(setup, st->lightSpace, st->feeler, q), fullS)
+            << x << "," << y << "," << z;
+        changedByWrongGrid += shadowRayTransmittance(setup, st->lightSpace, wrong, q) != fullS;
+      }
+  EXPECT_GT(st->feelerSkippedTotal(), 0u);
+  EXPECT_GT(changedByWrongGrid, 0);
+}
+
+TEST(PlanSkips, OpaqueLightRaysAndTheGpuFetchEverySample) {
+  for (const char* technique : {"rays-opaque", "shadow-map", "deep-shadow-map"}) {
+    RenderPlan plan = makeRenderPlan(litBall(technique), Backend::Cpu, ShadowMode::Discrete);
+    EXPECT_FALSE(plan.feelerSkip) << technique;
+    EXPECT_NE(plan.stage("feeler_empty_space")->reason.find("tau"), std::string::npos);
+  }
+  EXPECT_FALSE(makeRenderPlan(litBall("rays"), Backend::Gpu, ShadowMode::Discrete).feelerSkip);
 }
 
 }  // namespace
