@@ -217,7 +217,9 @@ void addGpuPasses(RenderPlan& plan, const PreparedScene& p) {
   pass("mesh_camera", p.meshes != nullptr,
        p.meshes ? "the triangle each pixel's ray ends at" : "the scene lists no meshes",
        pixels * kFloatBytes);
-  pass("raycast", true, std::string("shader variant raycast/") + p.scene.technique.name,
+  pass("raycast", true,
+       std::string("shader variant raycast/") +
+           (plan.shadowLeftOut ? std::string("none") : p.scene.technique.name),
        pixels * kGpuFrameTargets * kRgba32fBytes);
 }
 

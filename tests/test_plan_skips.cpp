@@ -230,5 +230,18 @@ TEST(PlanSkips, OpaqueLightRaysAndTheGpuFetchEverySample) {
   EXPECT_FALSE(makeRenderPlan(litBall("rays"), Backend::Gpu, ShadowMode::Discrete).feelerSkip);
 }
 
+TEST(PlanSkips, TheGpuPlanRunsNoShadowPassWhenNothingItScalesIsLit) {
+  RenderPlan plan =
+      makeRenderPlan(litBall(
+                         "deep-shadow-map", [](Scene& s) { s.shading.enabled = false; }, true),
+                     Backend::Gpu, ShadowMode::Discrete);
+  EXPECT_TRUE(plan.shadowLeftOut);
+  EXPECT_EQ(plan.technique, Technique::None);  // what the GPU renderer compiles and uploads
+  for (const char* pass : {"gpu_pass:mesh_light", "gpu_pass:deep_shadow_map"})
+    EXPECT_FALSE(plan.stage(pass)->runs) << pass;
+  EXPECT_TRUE(plan.stage("gpu_pass:mesh_camera")->runs);
+  EXPECT_NE(plan.stage("gpu_pass:raycast")->reason.find("raycast/none"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace vs::test
