@@ -38,6 +38,23 @@ PlanStage leftOut(std::string name, std::string reason) {
   return s;
 }
 
+// Why the technique's light rays fetch every sample, or "" when its feelers jump empty blocks.
+// Only a transmittance feeler can: a sample of alpha 0 adds no optical depth. The opaque
+// feelers, the shadow map and the deep shadow map test intensity against tau, and a block of
+// alpha 0 may hold intensity >= tau.
+std::string whyFeelersMarchAll(const RenderPlan& plan, const PreparedScene& p) {
+  const Technique t = plan.technique;
+  if (t == Technique::None) return "no light rays";
+  if (plan.backend == Backend::Gpu)
+    return "the GPU's feelers fetch every sample (shaders/shadow_rays.glsl): the same S";
+  if (t != Technique::Rays && t != Technique::RaysCached)
+    return "the technique's light rays test intensity against tau, which a block of alpha 0 "
+           "may reach";
+  if (!p.skip.valid()) return "render.empty_space_skipping is false";
+  if (!p.scene.render.leaveOut) return "render.leave_out is false";
+  return "";
+}
+
 // What the technique keeps, from its name and the mode: the one place this is decided.
 void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
   const TechniqueDesc& td = p.scene.technique;
@@ -50,9 +67,11 @@ void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
   plan.shadowMap = t == Technique::ShadowMap;
   plan.deepShadowMap = t == Technique::DeepShadowMap || t == Technique::DeepShadowMapCached;
   plan.shadowVolume = isCached(t);
+  plan.feelerSkip = whyFeelersMarchAll(plan, p).empty();
 }
 
-std::string whyNoTechniqueData(const RenderPlan& plan) {
+std::string whyNoTechniqueData(const RenderPlan& plan, const Scene& scene) {
+  if (plan.shadowLeftOut) return whyShadowScalesNothing(scene);
   if (plan.technique == Technique::None) return "technique none: every shadow factor is 1";
   if (usesExactShadows(plan.mode))
     return std::string(shadowModeName(plan.mode)) +
@@ -95,7 +114,7 @@ void addVolumeStages(RenderPlan& plan, const PreparedScene& p) {
 
 void addTechniqueStages(RenderPlan& plan, const PreparedScene& p) {
   const uint64_t texels = uint64_t(plan.mapResolution.x) * uint64_t(plan.mapResolution.y);
-  const std::string none = whyNoTechniqueData(plan);
+  const std::string none = whyNoTechniqueData(plan, p.scene);
   PlanStage ls =
       runs("light_space", "the light's frame: the light_distance channel and the technique's maps");
   ls.detail = {{"fits", p.meshes ? "volume box and meshes" : "volume box"}};
@@ -126,6 +145,33 @@ void addTechniqueStages(RenderPlan& plan, const PreparedScene& p) {
     plan.stages.push_back(
         leftOut("shadow_volume", none.empty() ? "the technique caches no shadow volume" : none));
   }
+}
+
+// Whether each shaded sample (and each mesh hit) asks the technique for its factor.
+void addShadowFactor(RenderPlan& plan, const PreparedScene& p) {
+  if (plan.technique != Technique::None) {
+    plan.stages.push_back(runs("shadow_factor",
+                               "each shaded sample and mesh hit asks the "
+                               "technique for S (the shadow channel: the first's)"));
+    return;
+  }
+  plan.stages.push_back(leftOut(
+      "shadow_factor",
+      (plan.shadowLeftOut ? whyShadowScalesNothing(p.scene) : std::string("technique none")) +
+          ": S is 1, the shadow channel holds 1"));
+}
+
+void addFeelerSkip(RenderPlan& plan, const PreparedScene& p) {
+  if (!plan.feelerSkip) {
+    const std::string none = whyNoTechniqueData(plan, p.scene);
+    plan.stages.push_back(
+        leftOut("feeler_empty_space", none.empty() ? whyFeelersMarchAll(plan, p) : none));
+    return;
+  }
+  plan.stages.push_back(runs("feeler_empty_space",
+                             plan.shadowVolume
+                                 ? "the shadow volume's cell feelers jump blocks whose alpha is 0"
+                                 : "every sample's feeler jumps blocks whose alpha is 0"));
 }
 
 void addPrimaryMarch(RenderPlan& plan, const PreparedScene& p) {
@@ -171,7 +217,9 @@ void addGpuPasses(RenderPlan& plan, const PreparedScene& p) {
   pass("mesh_camera", p.meshes != nullptr,
        p.meshes ? "the triangle each pixel's ray ends at" : "the scene lists no meshes",
        pixels * kFloatBytes);
-  pass("raycast", true, std::string("shader variant raycast/") + p.scene.technique.name,
+  pass("raycast", true,
+       std::string("shader variant raycast/") +
+           (plan.shadowLeftOut ? std::string("none") : p.scene.technique.name),
        pixels * kGpuFrameTargets * kRgba32fBytes);
 }
 
@@ -221,6 +269,14 @@ nlohmann::json RenderPlan::toJson() const {
           {"stages", st}};
 }
 
+std::string whyShadowScalesNothing(const Scene& scene) {
+  // Phong (reference/common.h shadePhong): ambient + S * (diffuse + specular) * radiance.
+  const ShadingDesc& sh = scene.shading;
+  if (!sh.enabled) return "shading is off: S scales nothing";
+  if (sh.diffuse == 0 && sh.specular == 0) return "diffuse and specular are 0: S scales nothing";
+  return "";
+}
+
 RenderPlan makeRenderPlan(const PreparedScene& p, Backend backend, ShadowMode mode) {
   RenderPlan plan;
   plan.backend = backend;
@@ -230,9 +286,16 @@ RenderPlan makeRenderPlan(const PreparedScene& p, Backend backend, ShadowMode mo
       namingFile(p.scene.sourceName, [&] { return parseTechniqueName(p.scene.technique.name); });
   if (backend == Backend::Gpu && mode != ShadowMode::Discrete)
     throw InputError("<command line>", "--mode", "the GPU backend renders --mode discrete");
+  if (p.scene.render.leaveOut && plan.technique != Technique::None &&
+      !whyShadowScalesNothing(p.scene).empty()) {
+    plan.shadowLeftOut = true;
+    plan.technique = Technique::None;
+  }
   decideTechniqueData(plan, p);
   addVolumeStages(plan, p);
   addTechniqueStages(plan, p);
+  addFeelerSkip(plan, p);
+  addShadowFactor(plan, p);
   addPrimaryMarch(plan, p);
   if (backend == Backend::Gpu) addGpuPasses(plan, p);
   return plan;
@@ -254,6 +317,9 @@ void recordMeasurements(RenderPlan& plan, const PreparedScene& p, const RenderSt
       s->measuredMs = st.shadowBuildMs;
       break;
     }
+  if (PlanStage* f = plan.stage("feeler_empty_space"); f && f->runs)
+    f->counters = {{"positions_skipped_in_build", st.shadowBuilt ? st.feelerSkippedInBuild : 0},
+                   {"positions_skipped_in_frame", st.feelerSkippedInFrame}};
   if (PlanStage* m = plan.stage("primary_march")) {
     m->measuredMs = st.renderMs;
     m->counters = {{"rays", st.rays},
@@ -261,6 +327,11 @@ void recordMeasurements(RenderPlan& plan, const PreparedScene& p, const RenderSt
                    {"samples_skipped", st.samplesSkipped},
                    {"samples_shaded", st.samplesShaded},
                    {"mesh_hits", st.meshHits}};
+    // Each shaded sample and each mesh hit calls the technique's lookup once (marchStep,
+    // shadeMesh); the continuous march counts no shaded samples.
+    if (plan.mode != ShadowMode::Exact)
+      m->counters["shadow_lookups"] =
+          plan.technique == Technique::None ? 0 : st.samplesShaded + st.meshHits;
   }
 }
 

@@ -1,0 +1,247 @@
+// What the render plan leaves out (issue 14): each skip is decided in the plan, counted in the
+// frame's counters, and changes no output byte against `render.leave_out=false`, which runs
+// every stage the scene names.
+#include <cstring>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "render_plan.h"
+#include "test_util.h"
+
+namespace vs::test {
+namespace {
+
+// Intensity 0 outside a ball of radius 0.3 of the box, rising to 1 at its centre: the corner
+// blocks are empty under a ramp from alpha 0.
+float ballField(ivec3 dims, int x, int y, int z) {
+  const glm::dvec3 c = glm::dvec3(dims) * 0.5;
+  const double r = glm::length((glm::dvec3(x, y, z) + 0.5 - c) / glm::dvec3(dims));
+  return float(std::max(0.0, 1.0 - r / 0.3));
+}
+
+constexpr int kBallVoxels = 32;
+constexpr double kWideView = 48.0;  // world units: rays through the empty corners too
+
+// A shaded ball under a ramp from alpha 0, lit from the default direction (from +z: the
+// camera's side), optionally with a wall behind it that the ball shadows.
+constexpr double kWallDepth = -20.0, kWallScale = 40.0;  // world units; the box spans +-16
+constexpr double kStandUpDeg = 90.0;                     // the builtin plane's normal +y to +z
+
+PreparedScene litBall(const std::string& technique, const std::function<void(Scene&)>& edit = {},
+                      bool wall = false) {
+  const ivec3 dims(kBallVoxels);
+  RawGrid grid = makeGrid(dims, [&](int x, int y, int z) { return ballField(dims, x, y, z); });
+  Scene s = headOnScene(0.0, 16);
+  s.camera.orthoWidth = kWideView;
+  s.shading.enabled = true;
+  s.transfer.keys = {{0.0, {1, 1, 1, 0.0}}, {1.0, {1, 1, 1, 0.8}}};
+  s.technique.name = technique;
+  if (wall) {
+    MeshDesc m;
+    m.builtin = "plane";
+    m.rotateDeg = glm::dvec3(kStandUpDeg, 0, 0);
+    m.translate = glm::dvec3(0, 0, kWallDepth);
+    m.scale = glm::dvec3(kWallScale);
+    s.meshes.push_back(m);
+  }
+  if (edit) edit(s);
+  return prepareScene(s, grid);
+}
+
+struct Frame {
+  Image image;
+  RenderStats stats;
+};
+
+Frame renderWith(PreparedScene p, bool leaveOut, ShadowMode mode = ShadowMode::Discrete) {
+  p.scene.render.leaveOut = leaveOut;
+  Frame f;
+  f.image = renderPrepared(p, mode, 0, &f.stats);
+  return f;
+}
+
+uint64_t shadowLookups(const RenderStats& st) {
+  return st.plan.stage("primary_march")->counters["shadow_lookups"].get<uint64_t>();
+}
+
+// Every value of every channel but `except`, bitwise; the channel lists must match.
+::testing::AssertionResult sameChannels(const Image& a, const Image& b,
+                                        const std::set<std::string>& except) {
+  if (a.channels != b.channels || a.width != b.width || a.height != b.height)
+    return ::testing::AssertionFailure() << "the images' shapes or channel lists differ";
+  const size_t n = a.channels.size(), pixels = size_t(a.width) * a.height;
+  for (size_t c = 0; c < n; ++c) {
+    if (except.count(a.channels[c])) continue;
+    for (size_t i = 0; i < pixels; ++i)
+      if (std::memcmp(&a.pixels[i * n + c], &b.pixels[i * n + c], sizeof(float)) != 0)
+        return ::testing::AssertionFailure()
+               << "channel " << a.channels[c] << " differs at pixel " << i << ": "
+               << a.pixels[i * n + c] << " vs " << b.pixels[i * n + c];
+  }
+  return ::testing::AssertionSuccess();
+}
+
+// Values of one channel over the pixels.
+std::vector<float> channel(const Image& img, const std::string& name) {
+  const int c = img.channelIndex(name);
+  EXPECT_GE(c, 0) << name;
+  std::vector<float> v;
+  for (size_t i = 0; i < size_t(img.width) * img.height; ++i)
+    v.push_back(img.pixels[i * img.channels.size() + size_t(c)]);
+  return v;
+}
+
+// The channels a left-out shadow may change: S of the first sample (1 when left out) and the
+// deep shadow map's layer count there (0). Everything else must be bitwise identical.
+const std::set<std::string> kShadowChannels = {"shadow", "layers"};
+
+TEST(PlanSkips, ShadingOffLeavesOutEveryTechniquesDataAndLookups) {
+  for (const char* technique : {"rays", "rays-cached", "shadow-map", "deep-shadow-map"}) {
+    PreparedScene p = litBall(technique, [](Scene& s) { s.shading.enabled = false; });
+    Frame on = renderWith(p, true), off = renderWith(p, false);
+    EXPECT_TRUE(on.stats.plan.shadowLeftOut) << technique;
+    EXPECT_EQ(on.stats.shadowBuiltWhat, "") << technique;
+    EXPECT_FALSE(on.stats.plan.stage("shadow_factor")->runs) << technique;
+    EXPECT_EQ(shadowLookups(on.stats), 0u) << technique;
+    // The same frame with every stage run does the work the skip saves.
+    EXPECT_EQ(off.stats.shadowBuiltWhat.empty(), std::string(technique) == "rays") << technique;
+    EXPECT_GT(shadowLookups(off.stats), 0u) << technique;
+    EXPECT_TRUE(sameChannels(on.image, off.image, kShadowChannels)) << technique;
+    for (float s : channel(on.image, "shadow")) ASSERT_EQ(s, 1.0f) << technique;
+  }
+}
+
+TEST(PlanSkips, ZeroDiffuseAndSpecularLeaveOutTheShadowAndChangeNoColour) {
+  PreparedScene p = litBall(
+      "deep-shadow-map", [](Scene& s) { s.shading.diffuse = s.shading.specular = 0; }, true);
+  Frame on = renderWith(p, true), off = renderWith(p, false);
+  EXPECT_TRUE(on.stats.plan.shadowLeftOut);
+  EXPECT_FALSE(on.stats.plan.stage("deep_shadow_map")->runs);
+  EXPECT_FALSE(on.stats.plan.stage("mesh_depth_map")->runs);
+  EXPECT_NE(on.stats.plan.stage("deep_shadow_map")->reason.find("diffuse and specular"),
+            std::string::npos);
+  EXPECT_EQ(shadowLookups(on.stats), 0u);
+  EXPECT_GT(shadowLookups(off.stats), 0u);
+  EXPECT_TRUE(sameChannels(on.image, off.image, kShadowChannels));
+  EXPECT_GT(on.stats.meshHits, 0u);
+  // The control: the shadow channel is what the skip changes, so it must differ somewhere
+  // (the ball shadows itself and the wall), or the exclusion above hides nothing.
+  EXPECT_NE(channel(on.image, "shadow"), channel(off.image, "shadow"));
+}
+
+TEST(PlanSkips, ALitSceneKeepsItsShadowWork) {
+  PreparedScene p = litBall("rays-cached");
+  Frame on = renderWith(p, true);
+  EXPECT_FALSE(on.stats.plan.shadowLeftOut);
+  EXPECT_TRUE(on.stats.plan.stage("shadow_factor")->runs);
+  EXPECT_GT(shadowLookups(on.stats), 0u);
+  EXPECT_EQ(whyShadowScalesNothing(p.scene), "");
+  p.scene.shading.specular = 0;  // diffuse alone is still scaled by S
+  EXPECT_EQ(whyShadowScalesNothing(p.scene), "");
+  p.scene.shading.enabled = false;
+  EXPECT_NE(whyShadowScalesNothing(p.scene), "");
+}
+
+TEST(PlanSkips, ExactShadowsModeLeavesOutTheExactFactorWithTheSameColours) {
+  PreparedScene p = litBall("rays", [](Scene& s) { s.shading.enabled = false; });
+  Frame on = renderWith(p, true, ShadowMode::ExactShadows),
+        off = renderWith(p, false, ShadowMode::ExactShadows);
+  EXPECT_TRUE(on.stats.plan.shadowLeftOut);
+  EXPECT_EQ(shadowLookups(on.stats), 0u);
+  // shadow_error: the first sample's factor is exactly 1, with no error.
+  std::set<std::string> except = kShadowChannels;
+  except.insert("shadow_error");
+  EXPECT_TRUE(sameChannels(on.image, off.image, except));
+}
+
+TEST(PlanSkips, ExactModeLeavesOutTheOpaqueFactorWithTheSameColours) {
+  // Phong still on: the continuous march would split its steps at the 0/1 factor's jumps.
+  PreparedScene p = litBall("rays-opaque", [](Scene& s) {
+    s.shading.diffuse = s.shading.specular = 0;
+    s.render.width = s.render.height = 8;
+  });
+  Frame on = renderWith(p, true, ShadowMode::Exact), off = renderWith(p, false, ShadowMode::Exact);
+  EXPECT_TRUE(on.stats.plan.shadowLeftOut);
+  std::set<std::string> except = kShadowChannels;
+  except.insert("shadow_error");
+  EXPECT_TRUE(sameChannels(on.image, off.image, except));
+}
+
+const nlohmann::json& feelerCounters(const RenderStats& st) {
+  return st.plan.stage("feeler_empty_space")->counters;
+}
+
+TEST(PlanSkips, TransmittanceFeelersJumpEmptyBlocksWithTheSameBits) {
+  PreparedScene p = litBall("rays");
+  ASSERT_GT(p.skip.emptyCount(), 0u);
+  Frame on = renderWith(p, true), off = renderWith(p, false);
+  ASSERT_TRUE(on.stats.plan.stage("feeler_empty_space")->runs);
+  EXPECT_FALSE(off.stats.plan.stage("feeler_empty_space")->runs);
+  EXPECT_GT(feelerCounters(on.stats)["positions_skipped_in_frame"].get<uint64_t>(), 0u);
+  EXPECT_TRUE(imagesIdentical(on.image, off.image, "feelers_jump_empty_blocks"));
+}
+
+TEST(PlanSkips, ShadowVolumeCellFeelersJumpEmptyBlocksWithTheSameBits) {
+  PreparedScene p = litBall("rays-cached");
+  Frame on = renderWith(p, true), off = renderWith(p, false);
+  ASSERT_TRUE(on.stats.plan.stage("feeler_empty_space")->runs);
+  EXPECT_GT(feelerCounters(on.stats)["positions_skipped_in_build"].get<uint64_t>(), 0u);
+  // The frame's samples read the cached volume: no feeler runs in the march.
+  EXPECT_EQ(feelerCounters(on.stats)["positions_skipped_in_frame"].get<uint64_t>(), 0u);
+  EXPECT_TRUE(imagesIdentical(on.image, off.image, "cell_feelers_jump_empty_blocks"));
+}
+
+TEST(PlanSkips, FeelerJumpsGiveEveryPointsTransmittanceBitwise) {
+  PreparedScene p = litBall("rays");
+  const RaycastSetup setup = makeRaycastSetup(p);
+  RenderPlan plan = makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete);
+  std::shared_ptr<ShadowState> st = buildShadowState(p, setup, plan);
+  ASSERT_NE(st->feeler.skip, nullptr);
+  FeelerSetup full = st->feeler;
+  full.skip = nullptr;
+  // The control: a grid that calls every block empty jumps real material, and must change S.
+  EmptySpaceGrid allEmpty = p.skip;
+  std::fill(allEmpty.empty.begin(), allEmpty.empty.end(), uint8_t(1));
+  FeelerSetup wrong = full;
+  wrong.skip = &allEmpty;
+  constexpr int kPointsPerAxis = 12;
+  int changedByWrongGrid = 0;
+  for (int z = 0; z < kPointsPerAxis; ++z)
+    for (int y = 0; y < kPointsPerAxis; ++y)
+      for (int x = 0; x < kPointsPerAxis; ++x) {
+        const vec3 f = (vec3(Real(x), Real(y), Real(z)) + Real(0.5)) / Real(kPointsPerAxis);
+        const vec3 q = setup.boxMinWorld + f * (setup.boxMaxWorld - setup.boxMinWorld);
+        const Real fullS = shadowRayTransmittance(setup, st->lightSpace, full, q);
+        ASSERT_EQ(shadowRayTransmittance(setup, st->lightSpace, st->feeler, q), fullS)
+            << x << "," << y << "," << z;
+        changedByWrongGrid += shadowRayTransmittance(setup, st->lightSpace, wrong, q) != fullS;
+      }
+  EXPECT_GT(st->feelerSkippedTotal(), 0u);
+  EXPECT_GT(changedByWrongGrid, 0);
+}
+
+TEST(PlanSkips, OpaqueLightRaysAndTheGpuFetchEverySample) {
+  for (const char* technique : {"rays-opaque", "shadow-map", "deep-shadow-map"}) {
+    RenderPlan plan = makeRenderPlan(litBall(technique), Backend::Cpu, ShadowMode::Discrete);
+    EXPECT_FALSE(plan.feelerSkip) << technique;
+    EXPECT_NE(plan.stage("feeler_empty_space")->reason.find("tau"), std::string::npos);
+  }
+  EXPECT_FALSE(makeRenderPlan(litBall("rays"), Backend::Gpu, ShadowMode::Discrete).feelerSkip);
+}
+
+TEST(PlanSkips, TheGpuPlanRunsNoShadowPassWhenNothingItScalesIsLit) {
+  RenderPlan plan =
+      makeRenderPlan(litBall(
+                         "deep-shadow-map", [](Scene& s) { s.shading.enabled = false; }, true),
+                     Backend::Gpu, ShadowMode::Discrete);
+  EXPECT_TRUE(plan.shadowLeftOut);
+  EXPECT_EQ(plan.technique, Technique::None);  // what the GPU renderer compiles and uploads
+  for (const char* pass : {"gpu_pass:mesh_light", "gpu_pass:deep_shadow_map"})
+    EXPECT_FALSE(plan.stage(pass)->runs) << pass;
+  EXPECT_TRUE(plan.stage("gpu_pass:mesh_camera")->runs);
+  EXPECT_NE(plan.stage("gpu_pass:raycast")->reason.find("raycast/none"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace vs::test
