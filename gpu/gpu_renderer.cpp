@@ -523,15 +523,14 @@ namespace {
 std::shared_ptr<ShadowState> gpuShadowParameters(const PreparedScene& p, const RaycastSetup& s,
                                                  const RenderPlan& plan) {
   std::shared_ptr<ShadowState> st = shadowParameters(p, s, plan);
-  if (usesMap(st->technique) && st->deep.layers > kMaxGpuDeepLayers &&
-      st->technique != Technique::ShadowMap)
+  const bool deepMap = techniqueInfo(st->technique).map == MapData::DeepShadowMap;
+  if (deepMap && st->deep.layers > kMaxGpuDeepLayers)
     throw InputError(p.scene.sourceName, "technique.layers",
                      "the GPU path holds at most " + std::to_string(kMaxGpuDeepLayers) +
                          " deep shadow map layers (4 RGBA32F targets), got " +
                          std::to_string(st->deep.layers));
   // The GPU map pass runs the paper's greedy build only.
-  if (usesMap(st->technique) && st->technique != Technique::ShadowMap &&
-      st->deep.compression != DeepCompression::Greedy)
+  if (deepMap && st->deep.compression != DeepCompression::Greedy)
     throw InputError(p.scene.sourceName, "technique.compression",
                      std::string("the GPU path builds only the greedy deep shadow map, got '") +
                          deepCompressionName(st->deep.compression) +
@@ -562,7 +561,7 @@ void checkGpuLimits(const PreparedScene& p, const GlApi& gl) {
   over("render.height", "an image height", p.scene.render.height, limit2d);
   const TechniqueDesc& td = p.scene.technique;
   const Technique t = parseTechniqueName(td.name);
-  if (usesMap(t) || (p.meshes && t != Technique::None))
+  if (usesMap(t) || (p.meshes && techniqueInfo(t).lookup != ShadowLookup::One))
     over("technique.resolution", "a map resolution", td.mapResolution, limit2d);
   if (isCached(t)) {
     const ivec3 r = td.shadowVolumeResolution ? *td.shadowVolumeResolution : d;
@@ -673,12 +672,12 @@ GpuShadowData GpuRenderer::lastShadowData() const {
   const Technique t = lastTechnique_;
   const size_t texels = size_t(lastMapRes_) * size_t(lastMapRes_);
   gl.ActiveTexture(GL_TEXTURE0 + kUnitScratch);
-  if (t == Technique::ShadowMap) {
+  if (techniqueInfo(t).map == MapData::ShadowMap) {
     d.shadowMap.resize(texels);
     gl.BindTexture(GL_TEXTURE_2D, shadowMapTex_);
     gl.GetTexImage(GL_TEXTURE_2D, 0, GL_RED, GL_FLOAT, d.shadowMap.data());
   }
-  if (t == Technique::DeepShadowMap || t == Technique::DeepShadowMapCached) {
+  if (techniqueInfo(t).map == MapData::DeepShadowMap) {
     d.deepLayers.resize(texels * size_t(kMaxGpuDeepLayers / 2));
     gl.BindTexture(GL_TEXTURE_2D_ARRAY, deepLayersTex_);
     gl.GetTexImage(GL_TEXTURE_2D_ARRAY, 0, GL_RGBA, GL_FLOAT, d.deepLayers.data());

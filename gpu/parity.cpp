@@ -31,13 +31,12 @@ bool isUnitChannel(const std::string& c) {
 
 // Techniques whose shadow factor is a transmittance along a sampled light path.
 bool transmittanceShadow(Technique t) {
-  return t == Technique::Rays || t == Technique::RaysCached || t == Technique::DeepShadowMap ||
-         t == Technique::DeepShadowMapCached;
+  return techniqueInfo(t).parity == ParityShadow::Transmittance;
 }
 
 // Techniques whose shadow factor is a count of binary tests (0/1, or k/pcf^2).
 bool thresholdShadow(Technique t) {
-  return t == Technique::RaysOpaque || t == Technique::ShadowMap;
+  return techniqueInfo(t).parity == ParityShadow::ThresholdCount;
 }
 
 }  // namespace
@@ -193,10 +192,11 @@ ShadowDataEvents shadowDataEventPixels(const PreparedScene& p, const ShadowState
   }
   // A shadow map's lookup is a depth test per PCF texel: any texel not bitwise equal can tip it.
   bool mapTexels = false;
-  if (st.technique == Technique::ShadowMap && gpu.shadowMap.size() == st.map.depth.size())
+  if (techniqueInfo(st.technique).map == MapData::ShadowMap &&
+      gpu.shadowMap.size() == st.map.depth.size())
     for (size_t k = 0; k < gpu.shadowMap.size() && !mapTexels; ++k)
       mapTexels = std::memcmp(&st.map.depth[k], &gpu.shadowMap[k], sizeof(float)) != 0;
-  const bool opaqueCells = st.technique == Technique::RaysOpaqueCached &&
+  const bool opaqueCells = techniqueInfo(st.technique).parity == ParityShadow::ThresholdCells &&
                            gpu.shadowVolume.size() == st.volume.factor.size();
   size_t opaqueCellEvents = 0;
   if (opaqueCells)
@@ -220,17 +220,19 @@ ShadowDataEvents shadowDataEventPixels(const PreparedScene& p, const ShadowState
   // test with the CPU's map against the GPU's; for a deep shadow map also its texel's outcome;
   // the shadow map compares its lookups (PCF included).
   auto uncachedDiffers = [&](vec3 q) {
-    switch (st.technique) {
-      case Technique::ShadowMap:
+    switch (techniqueInfo(st.technique).lookup) {
+      case ShadowLookup::ShadowMap:
         return shadowMapLookup(st.map, ls, st.pcf, st.biasWorld, q) !=
                shadowMapLookup(gpuMap, ls, st.pcf, st.biasWorld, q);
-      case Technique::DeepShadowMap:
-      case Technique::DeepShadowMapCached:
+      case ShadowLookup::DeepShadowMap:
         return (!deepTexel.empty() && deepTexel[texelOf(q, st.deepMap.res)] != 0) ||
                meshDiffers(q, st.biasWorld);
-      default:
-        return meshDiffers(q, st.feeler.offsetWorld);
+      case ShadowLookup::One:
+      case ShadowLookup::FeelerOpaque:
+      case ShadowLookup::FeelerTransmittance:
+        break;
     }
+    return meshDiffers(q, st.feeler.offsetWorld);
   };
   // Cached techniques: the cells whose stored factor can differ, then the 8 cells a lookup
   // blends.

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <regex>
 #include <sstream>
+#include <string_view>
 
 #include "error.h"
 #include "scene.h"
@@ -71,6 +72,34 @@ const char* passDefine(ShaderPass p) {
   return "";
 }
 
+// Every lookup, in the enum's order; lookupName's switch names each (-Werror=switch).
+constexpr ShadowLookup kLookups[] = {ShadowLookup::One, ShadowLookup::FeelerOpaque,
+                                     ShadowLookup::FeelerTransmittance, ShadowLookup::ShadowMap,
+                                     ShadowLookup::DeepShadowMap};
+
+std::string_view lookupName(ShadowLookup l) {
+  switch (l) {
+    case ShadowLookup::One:
+      return "one";
+    case ShadowLookup::FeelerOpaque:
+      return "feeler-opaque";
+    case ShadowLookup::FeelerTransmittance:
+      return "feeler-transmittance";
+    case ShadowLookup::ShadowMap:
+      return "shadow-map";
+    case ShadowLookup::DeepShadowMap:
+      return "deep-shadow-map";
+  }
+  return "";
+}
+
+// "deep-shadow-map" -> "DEEP_SHADOW_MAP".
+std::string macroName(std::string_view name) {
+  std::string macro(name);
+  for (char& c : macro) c = c == '-' ? '_' : char(std::toupper(static_cast<unsigned char>(c)));
+  return macro;
+}
+
 const char* faultDefine(ShaderFault f) {
   switch (f) {
     case ShaderFault::None:
@@ -96,13 +125,15 @@ std::string preamble(const ProgramVariant& v, ShaderStage stage) {
   if (stage == ShaderStage::Compute) s += "#define VS_STAGE_COMPUTE\n";
   if (stage == ShaderStage::Vertex) s += "#define VS_STAGE_VERTEX\n";
   // Techniques by number; the enum's values, so a new technique cannot desynchronize them.
-
-  for (const std::string& name : knownTechniques()) {
-    std::string macro = name;
-    for (char& c : macro) c = c == '-' ? '_' : char(std::toupper(static_cast<unsigned char>(c)));
-    s += "#define VS_T_" + macro + " " + std::to_string(int(parseTechniqueName(name))) + "\n";
-  }
+  for (const TechniqueInfo& row : kTechniques)
+    s += "#define VS_T_" + macroName(row.name) + " " + std::to_string(int(row.technique)) + "\n";
   s += "#define VS_TECHNIQUE " + std::to_string(int(v.technique)) + "\n";
+  // The technique's row: the shaders select their branches by it, not by technique.
+  for (ShadowLookup l : kLookups)
+    s += "#define VS_L_" + macroName(lookupName(l)) + " " + std::to_string(int(l)) + "\n";
+  const TechniqueInfo& row = techniqueInfo(v.technique);
+  s += "#define VS_LOOKUP " + std::to_string(int(row.lookup)) + "\n";
+  s += std::string("#define VS_CACHED ") + (row.cached ? "1" : "0") + "\n";
   if (v.trace) s += "#define VS_TRACE\n";
   if (const char* f = faultDefine(v.fault)) s += std::string("#define ") + f + "\n";
   s += "#define VS_MAX_TRACE_RECORDS " + std::to_string(kMaxTraceRecords) + "\n";
@@ -145,11 +176,7 @@ void useShaderDirectory(const std::string& dir) {
   shaderOverride() = std::move(o);
 }
 
-std::string techniqueName(Technique t) {
-  for (const std::string& name : knownTechniques())
-    if (parseTechniqueName(name) == t) return name;
-  return "?";
-}
+std::string techniqueName(Technique t) { return std::string(techniqueInfo(t).name); }
 
 std::vector<ShaderStage> passStages(ShaderPass pass) {
   if (pass == ShaderPass::ShadowVolume) return {ShaderStage::Compute};

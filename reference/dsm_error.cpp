@@ -56,8 +56,7 @@ MapSetup mapSetup(const PreparedScene& p) {
   MapSetup m;
   m.raycast = makeRaycastSetup(p);
   m.state = buildShadowState(p, m.raycast, ShadowMode::Exact);
-  if (m.state->technique != Technique::DeepShadowMap &&
-      m.state->technique != Technique::DeepShadowMapCached)
+  if (techniqueInfo(m.state->technique).map != MapData::DeepShadowMap)
     throw InputError(p.scene.sourceName, "technique.name",
                      "dsm-error measures a deep shadow map (deep-shadow-map or "
                      "deep-shadow-map-cached), got '" +

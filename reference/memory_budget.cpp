@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "error.h"
+#include "technique_table.h"
 
 namespace vs {
 namespace {
@@ -155,18 +156,19 @@ std::vector<MemoryItem> estimateRenderMemory(const Scene& s, ivec3 dims, bool ex
     items.push_back({"render.width", "GPU frame targets of " + size + " pixels",
                      pixels * kGpuFrameBytesPerPixel});
   }
-  const std::string& t = s.technique.name;
-  if (exact || t == "none") return items;
+  // The scene was validated: its technique has a row.
+  const TechniqueInfo& info = *findTechnique(s.technique.name);
+  if (exact || info.lookup == ShadowLookup::One) return items;
   const uint64_t res = uint64_t(s.technique.mapResolution);
   const uint64_t texels = res * res;
   const uint64_t copies = gpu ? 2 : 1;  // the GPU's texture beside the CPU's map
   if (!s.meshes.empty())
     items.push_back({"technique.resolution", fmt::format("mesh depth map of {}^2 texels", res),
                      texels * kFloat * copies});
-  if (t == "shadow-map")
+  if (info.map == MapData::ShadowMap)
     items.push_back({"technique.resolution", fmt::format("shadow map of {}^2 texels", res),
                      texels * kFloat * copies});
-  if (t == "deep-shadow-map" || t == "deep-shadow-map-cached") {
+  if (info.map == MapData::DeepShadowMap) {
     const uint64_t layers = deepShadowVerticesBound(s, dims);
     items.push_back(
         {s.technique.compression == "uncompressed" ? "technique.compression" : "technique.layers",
@@ -175,7 +177,7 @@ std::vector<MemoryItem> estimateRenderMemory(const Scene& s, ivec3 dims, bool ex
          texels * (layers * kDeepVertexBytes + kDeepCountBytes) +
              (gpu ? texels * kGpuDeepBytesPerTexel : 0)});
   }
-  if (t == "rays-opaque-cached" || t == "rays-cached" || t == "deep-shadow-map-cached") {
+  if (info.cached) {
     const ivec3 r = s.technique.shadowVolumeResolution ? *s.technique.shadowVolumeResolution : dims;
     items.push_back({"technique.shadow_volume_resolution",
                      fmt::format("shadow volume of {}x{}x{} cells", r.x, r.y, r.z),

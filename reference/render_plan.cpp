@@ -41,15 +41,15 @@ PlanStage leftOut(std::string name, std::string reason) {
 // What the technique keeps, from its name and the mode: the one place this is decided.
 void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
   const TechniqueDesc& td = p.scene.technique;
-  const Technique t = plan.technique;
   plan.mapResolution = ivec3(td.mapResolution, td.mapResolution, 1);
   plan.shadowVolumeResolution =
       td.shadowVolumeResolution ? *td.shadowVolumeResolution : p.volume.dims;
-  if (usesExactShadows(plan.mode) || t == Technique::None) return;
+  const TechniqueInfo& info = techniqueInfo(plan.technique);
+  if (usesExactShadows(plan.mode) || info.lookup == ShadowLookup::One) return;
   plan.meshDepthMap = p.meshes != nullptr;
-  plan.shadowMap = t == Technique::ShadowMap;
-  plan.deepShadowMap = t == Technique::DeepShadowMap || t == Technique::DeepShadowMapCached;
-  plan.shadowVolume = isCached(t);
+  plan.shadowMap = info.map == MapData::ShadowMap;
+  plan.deepShadowMap = info.map == MapData::DeepShadowMap;
+  plan.shadowVolume = info.cached;
 }
 
 std::string whyNoTechniqueData(const RenderPlan& plan) {

@@ -10,6 +10,7 @@
 
 #include "builtin_scenes.h"
 #include "error.h"
+#include "technique_table.h"
 
 namespace vs {
 namespace {
@@ -319,23 +320,17 @@ MeshDesc parseMesh(Reader r) {
   return m;
 }
 
-// The keys each technique takes beside `name`.
+// The keys each technique takes beside `name`, from its row of kTechniques.
 const std::map<std::string, std::vector<std::string>>& techniqueKeys() {
-  static const std::map<std::string, std::vector<std::string>> keys = {
-      {"none", {}},
-      {"rays-opaque", {"tau", "feeler_step", "offset", "resolution"}},
-      {"rays", {"feeler_step", "offset", "resolution"}},
-      {"rays-opaque-cached",
-       {"tau", "feeler_step", "offset", "resolution", "shadow_volume_resolution"}},
-      {"rays-cached", {"feeler_step", "offset", "resolution", "shadow_volume_resolution"}},
-      {"shadow-map", {"tau", "feeler_step", "bias", "pcf", "resolution"}},
-      {"deep-shadow-map",
-       {"tau", "feeler_step", "bias", "epsilon", "layers", "max_segment_samples", "resolution",
-        "compression"}},
-      {"deep-shadow-map-cached",
-       {"tau", "feeler_step", "bias", "epsilon", "layers", "max_segment_samples", "resolution",
-        "shadow_volume_resolution", "compression"}},
-  };
+  static const std::map<std::string, std::vector<std::string>> keys = [] {
+    std::map<std::string, std::vector<std::string>> out;
+    for (const TechniqueInfo& row : kTechniques) {
+      std::vector<std::string>& list = out[std::string(row.name)];
+      std::istringstream words{std::string(row.keys)};
+      for (std::string key; words >> key;) list.push_back(key);
+    }
+    return out;
+  }();
   return keys;
 }
 
@@ -516,14 +511,11 @@ json readJsonFile(const std::string& path) {
 }
 
 const std::vector<std::string>& knownTechniques() {
-  static const std::vector<std::string> names = {"none",
-                                                 "rays-opaque",
-                                                 "rays",
-                                                 "rays-opaque-cached",
-                                                 "rays-cached",
-                                                 "shadow-map",
-                                                 "deep-shadow-map",
-                                                 "deep-shadow-map-cached"};
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> out;
+    for (const TechniqueInfo& row : kTechniques) out.emplace_back(row.name);
+    return out;
+  }();
   return names;
 }
 

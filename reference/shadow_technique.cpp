@@ -9,14 +9,7 @@
 namespace vs {
 
 Technique parseTechniqueName(const std::string& n) {
-  if (n == "none") return Technique::None;
-  if (n == "rays-opaque") return Technique::RaysOpaque;
-  if (n == "rays") return Technique::Rays;
-  if (n == "rays-opaque-cached") return Technique::RaysOpaqueCached;
-  if (n == "rays-cached") return Technique::RaysCached;
-  if (n == "shadow-map") return Technique::ShadowMap;
-  if (n == "deep-shadow-map") return Technique::DeepShadowMap;
-  if (n == "deep-shadow-map-cached") return Technique::DeepShadowMapCached;
+  if (const TechniqueInfo* row = findTechnique(n)) return row->technique;
   throw InputError("", "technique.name", "unknown technique '" + n + "'");
 }
 
@@ -39,16 +32,6 @@ const char* shadowModeName(ShadowMode mode) {
   return "exact";
 }
 
-bool isCached(Technique t) {
-  return t == Technique::RaysOpaqueCached || t == Technique::RaysCached ||
-         t == Technique::DeepShadowMapCached;
-}
-
-bool usesMap(Technique t) {
-  return t == Technique::ShadowMap || t == Technique::DeepShadowMap ||
-         t == Technique::DeepShadowMapCached;
-}
-
 std::string shadowCacheKey(const Scene& scene, ShadowMode mode) {
   nlohmann::json all = sceneToJson(scene);
   nlohmann::json key = {{"mode", shadowModeName(mode)},
@@ -62,25 +45,22 @@ std::string shadowCacheKey(const Scene& scene, ShadowMode mode) {
 }
 
 Real uncachedShadow(const ShadowState& st, const RaycastSetup& s, vec3 pWorld, int* layers) {
-  switch (st.technique) {
-    case Technique::RaysOpaque:
-    case Technique::RaysOpaqueCached:
+  switch (techniqueInfo(st.technique).lookup) {
+    case ShadowLookup::One:
+      return Real(1);
+    case ShadowLookup::FeelerOpaque:
       return shadowRayOpaque(s, st.lightSpace, st.feeler, pWorld) *
              meshShadow(st, st.feeler.offsetWorld, pWorld);
-    case Technique::Rays:
-    case Technique::RaysCached:
+    case ShadowLookup::FeelerTransmittance:
       return shadowRayTransmittance(s, st.lightSpace, st.feeler, pWorld) *
              meshShadow(st, st.feeler.offsetWorld, pWorld);
-    case Technique::ShadowMap:
+    case ShadowLookup::ShadowMap:
       return shadowMapLookup(st.map, st.lightSpace, st.pcf, st.biasWorld, pWorld);
-    case Technique::DeepShadowMap:
-    case Technique::DeepShadowMapCached:
+    case ShadowLookup::DeepShadowMap:
       return deepShadowLookup(st.deepMap, st.lightSpace, st.biasWorld, pWorld, layers) *
              meshShadow(st, st.biasWorld, pWorld);
-    case Technique::None:
-      break;
   }
-  return Real(1);
+  return Real(1);  // unreachable: the switch names every lookup
 }
 
 LightSpace sceneLightSpace(const PreparedScene& p, const RaycastSetup& s, bool forMaps) {

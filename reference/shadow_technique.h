@@ -14,22 +14,11 @@
 #include "shadow_map.h"
 #include "shadow_rays.h"
 #include "shadow_volume.h"
+#include "technique_table.h"
 
 namespace vs {
 
-enum class Technique {
-  None,
-  RaysOpaque,
-  Rays,
-  RaysOpaqueCached,
-  RaysCached,
-  ShadowMap,
-  DeepShadowMap,
-  DeepShadowMapCached
-};
-Technique parseTechniqueName(const std::string& name);
-bool isCached(Technique t);  // keeps a shadow volume
-bool usesMap(Technique t);   // keeps a shadow map or deep shadow map
+Technique parseTechniqueName(const std::string& name);  // a row of kTechniques by name
 
 // Discrete: what a shader runs. ExactShadows: the discrete primary march with each technique's
 // exact shadow factor at every sample (isolates the shadow approximation's error). Exact: the
@@ -106,33 +95,6 @@ VS_INLINE bool insideBox(const RaycastSetup& s, vec3 pWorld) {
 Real uncachedShadow(const ShadowState& st, const RaycastSetup& s, vec3 pWorld,
                     int* layers = nullptr);
 
-// The exact shadow factor is 0/1 and jumps (the opaque techniques).
-inline bool hasStepShadow(Technique t) {
-  return t == Technique::RaysOpaque || t == Technique::RaysOpaqueCached ||
-         t == Technique::ShadowMap;
-}
-
-// The continuous quantity a technique approximates: no shadow, the opaque 0/1 test of the
-// light path against tau, or the light path's transmittance. Exhaustive: a new technique must
-// name its form here.
-enum class ExactForm { None, Opaque, Transmittance };
-constexpr ExactForm exactFormOf(Technique t) {
-  switch (t) {
-    case Technique::None:
-      return ExactForm::None;
-    case Technique::RaysOpaque:
-    case Technique::RaysOpaqueCached:
-    case Technique::ShadowMap:
-      return ExactForm::Opaque;
-    case Technique::Rays:
-    case Technique::RaysCached:
-    case Technique::DeepShadowMap:
-    case Technique::DeepShadowMapCached:
-      return ExactForm::Transmittance;
-  }
-  return ExactForm::Transmittance;  // unreachable: the switch names every technique
-}
-
 // Exact modes: the technique's exact shadow factor at a point with its error estimate, to
 // absolute error `error` (its exact form: no maps, no caches; meshes by an occlusion ray).
 inline Estimate exactShadow(const ShadowState& st, const RaycastSetup& s, glm::dvec3 pWorld,
@@ -160,35 +122,35 @@ template <class Body>
 void withShadowFunction(const ShadowState& st, const RaycastSetup& s, Body&& body,
                         double exactError = kDefaultExactError) {
   if (usesExactShadows(st.mode)) {
-    if (st.technique == Technique::None) return body([](vec3, int*) { return Real(1); });
+    if (exactFormOf(st.technique) == ExactForm::None)
+      return body([](vec3, int*) { return Real(1); });
     return body([&st, &s, exactError](vec3 p, int*) {
       return Real(exactShadow(st, s, glm::dvec3(p), exactError).value);
     });
   }
+  const TechniqueInfo& info = techniqueInfo(st.technique);
+  if (info.cached)
+    return body([&](vec3 p, int* layers) {
+      if (st.meshes && !insideBox(s, p)) return uncachedShadow(st, s, p, layers);
+      return shadowVolumeLookup(st.volumeTexture, s, p);
+    });
   const Real offset = st.feeler.offsetWorld;
-  switch (st.technique) {
-    case Technique::None:
+  switch (info.lookup) {
+    case ShadowLookup::One:
       return body([](vec3, int*) { return Real(1); });
-    case Technique::RaysOpaque:
+    case ShadowLookup::FeelerOpaque:
       return body([&](vec3 p, int*) {
         return shadowRayOpaque(s, st.lightSpace, st.feeler, p) * meshShadow(st, offset, p);
       });
-    case Technique::Rays:
+    case ShadowLookup::FeelerTransmittance:
       return body([&](vec3 p, int*) {
         return shadowRayTransmittance(s, st.lightSpace, st.feeler, p) * meshShadow(st, offset, p);
       });
-    case Technique::RaysOpaqueCached:
-    case Technique::RaysCached:
-    case Technique::DeepShadowMapCached:
-      return body([&](vec3 p, int* layers) {
-        if (st.meshes && !insideBox(s, p)) return uncachedShadow(st, s, p, layers);
-        return shadowVolumeLookup(st.volumeTexture, s, p);
-      });
-    case Technique::ShadowMap:
+    case ShadowLookup::ShadowMap:
       return body([&](vec3 p, int*) {
         return shadowMapLookup(st.map, st.lightSpace, st.pcf, st.biasWorld, p);
       });
-    case Technique::DeepShadowMap:
+    case ShadowLookup::DeepShadowMap:
       return body([&](vec3 p, int* layers) {
         return deepShadowLookup(st.deepMap, st.lightSpace, st.biasWorld, p, layers) *
                meshShadow(st, st.biasWorld, p);

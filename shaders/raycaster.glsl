@@ -82,20 +82,12 @@ float blockExit(ivec3 b, vec3 uO, vec3 uD) {
 
 // The technique's shadow factor at a sample (withShadowFunction in shadow_technique.h).
 float shadowAt(vec3 pWorld, inout int layers) {
-#if VS_TECHNIQUE == VS_T_NONE
-  return 1.0;
-#elif VS_TECHNIQUE == VS_T_RAYS_OPAQUE
-  return shadowRayOpaque(pWorld) * meshShadow(pWorld, feeler.x);
-#elif VS_TECHNIQUE == VS_T_RAYS
-  return shadowRayTransmittance(pWorld) * meshShadow(pWorld, feeler.x);
-#elif VS_TECHNIQUE == VS_T_SHADOW_MAP
-  return shadowMapLookup(pWorld);
-#elif VS_TECHNIQUE == VS_T_DEEP_SHADOW_MAP
-  return deepShadowLookup(pWorld, layers) * meshShadow(pWorld, technique.x);
-#else
-  // The cached variants; mesh points outside the volume box have no cells.
+#if VS_CACHED
+  // Mesh points outside the volume box have no cells.
   if (meshParams.x != 0 && !insideBox(pWorld)) return uncachedShadow(pWorld, layers);
   return shadowVolumeLookup(pWorld);
+#else
+  return uncachedShadow(pWorld, layers);
 #endif
 }
 

@@ -5,18 +5,21 @@
 
 layout(binding = 6) uniform sampler3D uShadowVolume;
 
-// The shadow factor of the technique at a point, uncached form (what a cell stores).
+// The shadow factor of the technique at a point, uncached form (what a cell stores), by the
+// technique's lookup (VS_LOOKUP, from its row of reference/technique_table.h).
 float uncachedShadow(vec3 pWorld, inout int layers) {
-#if VS_TECHNIQUE == VS_T_RAYS_OPAQUE || VS_TECHNIQUE == VS_T_RAYS_OPAQUE_CACHED
+#if VS_LOOKUP == VS_L_ONE
+  return 1.0;
+#elif VS_LOOKUP == VS_L_FEELER_OPAQUE
   return shadowRayOpaque(pWorld) * meshShadow(pWorld, feeler.x);
-#elif VS_TECHNIQUE == VS_T_RAYS || VS_TECHNIQUE == VS_T_RAYS_CACHED
+#elif VS_LOOKUP == VS_L_FEELER_TRANSMITTANCE
   return shadowRayTransmittance(pWorld) * meshShadow(pWorld, feeler.x);
-#elif VS_TECHNIQUE == VS_T_SHADOW_MAP
+#elif VS_LOOKUP == VS_L_SHADOW_MAP
   return shadowMapLookup(pWorld);
-#elif VS_TECHNIQUE == VS_T_DEEP_SHADOW_MAP || VS_TECHNIQUE == VS_T_DEEP_SHADOW_MAP_CACHED
+#elif VS_LOOKUP == VS_L_DEEP_SHADOW_MAP
   return deepShadowLookup(pWorld, layers) * meshShadow(pWorld, technique.x);
 #else
-  return 1.0;
+#error "uncachedShadow: a lookup of reference/technique_table.h without a GLSL branch"
 #endif
 }
 

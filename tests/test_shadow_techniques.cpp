@@ -2,6 +2,7 @@
 // their caches.
 #include <random>
 
+#include "error.h"
 #include "shadow_technique.h"
 #include "test_util.h"
 
@@ -356,6 +357,69 @@ TEST(ShadowCacheTest, ReusedAcrossAnOrbitRebuiltWhenLightOrTransferChanges) {
   opt.recomputeShadows = true;
   renderFrame(p, opt, st);
   EXPECT_TRUE(st.shadowBuilt) << "recompute every frame";
+}
+
+// The table against the paper's taxonomy, written out here by hand (README, Shadow techniques):
+// a row that drifts (a cached twin caching the wrong lookup, a map technique without its map)
+// fails by name.
+TEST(TechniqueTable, EachRowIsThePapersTechnique) {
+  struct Expected {
+    const char* name;
+    MapData map;
+    bool cached;
+    ShadowLookup lookup;
+    ExactForm exact;
+  };
+  const Expected expected[] = {
+      {"none", MapData::None, false, ShadowLookup::One, ExactForm::None},
+      {"rays-opaque", MapData::None, false, ShadowLookup::FeelerOpaque, ExactForm::Opaque},
+      {"rays", MapData::None, false, ShadowLookup::FeelerTransmittance, ExactForm::Transmittance},
+      {"rays-opaque-cached", MapData::None, true, ShadowLookup::FeelerOpaque, ExactForm::Opaque},
+      {"rays-cached", MapData::None, true, ShadowLookup::FeelerTransmittance,
+       ExactForm::Transmittance},
+      {"shadow-map", MapData::ShadowMap, false, ShadowLookup::ShadowMap, ExactForm::Opaque},
+      {"deep-shadow-map", MapData::DeepShadowMap, false, ShadowLookup::DeepShadowMap,
+       ExactForm::Transmittance},
+      {"deep-shadow-map-cached", MapData::DeepShadowMap, true, ShadowLookup::DeepShadowMap,
+       ExactForm::Transmittance},
+  };
+  ASSERT_EQ(std::size(expected), knownTechniques().size());
+  for (const Expected& e : expected) {
+    const TechniqueInfo& row = techniqueInfo(parseTechniqueName(e.name));
+    EXPECT_EQ(row.name, e.name);
+    EXPECT_EQ(row.map, e.map) << e.name;
+    EXPECT_EQ(row.cached, e.cached) << e.name;
+    EXPECT_EQ(row.lookup, e.lookup) << e.name;
+    EXPECT_EQ(row.exact, e.exact) << e.name;
+    EXPECT_EQ(hasStepShadow(row.technique), e.exact == ExactForm::Opaque) << e.name;
+  }
+}
+
+// The scene parser takes a technique's keys from its row and refuses every other technique
+// key, naming it.
+TEST(TechniqueTable, TheSceneAcceptsExactlyTheRowsKeys) {
+  const std::vector<std::pair<std::string, std::string>> values = {
+      {"tau", "0.5"},         {"feeler_step", "1"},
+      {"offset", "1"},        {"bias", "1"},
+      {"pcf", "3"},           {"epsilon", "0.01"},
+      {"layers", "4"},        {"max_segment_samples", "16"},
+      {"resolution", "64"},   {"shadow_volume_resolution", "8,8,8"},
+      {"compression", "avsm"}};
+  for (const TechniqueInfo& row : kTechniques) {
+    const std::string name(row.name);
+    const std::string keys = " " + std::string(row.keys) + " ";
+    for (const auto& [key, value] : values) {
+      const bool takes = keys.find(" " + key + " ") != std::string::npos;
+      EXPECT_EQ(techniqueTakes(name, key), takes) << name << " " << key;
+      try {
+        loadScene("builtin:synthetic", {{"technique.name", name}, {"technique." + key, value}});
+        EXPECT_TRUE(takes) << name << " accepted " << key;
+      } catch (const InputError& e) {
+        EXPECT_FALSE(takes) << name << " refused " << key << ": " << e.what();
+        EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+      }
+    }
+  }
 }
 
 TEST(ShadowTechniques, EveryTechniqueRendersBothModesWithinBounds) {

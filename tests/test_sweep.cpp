@@ -327,6 +327,20 @@ TEST_F(Sweep, BadVaryKeysAndAnUnwritableFolderAreErrorsThatLeaveNoReport) {
   EXPECT_TRUE(fs::is_empty(out));
 }
 
+// An opaque technique's colour is measured against its exact mode (one reference: exact
+// ignores render.step), its S against exact-shadows at each step.
+TEST_F(Sweep, TheOpaqueTechniquesColourReferenceIsTheirExactImage) {
+  CliRun list = runCli(tinyShadowSweep(dir) + " --list-jobs --json --out " + dir + "/jobs");
+  ASSERT_EQ(list.exitCode, 0) << list.output;
+  std::vector<std::string> references;
+  for (const auto& job : json::parse(list.output)["jobs"])
+    if (job["kind"] == "reference") references.push_back(job["describe"]);
+  EXPECT_EQ(references,
+            std::vector<std::string>({"reference opaque exact",
+                                      "reference opaque exact-shadows render.step=0.5",
+                                      "reference opaque exact-shadows render.step=1.0"}));
+}
+
 TEST_F(Sweep, JobsOneByOneAndMergeGiveTheRowsOfOneRun) {
   const std::string whole = dir + "/whole", jobs = dir + "/jobs";
   ASSERT_EQ(sweep("--no-plot", whole).exitCode, 0);

@@ -19,6 +19,7 @@
 #include "exit_codes.h"
 #include "image_io.h"
 #include "scene.h"
+#include "technique_table.h"
 
 namespace {
 
@@ -107,8 +108,7 @@ std::vector<Setting> gridSettings(const std::string& sceneName, const DsmErrorFl
                                "value '" + o.value + "': " + e.field() + ": " + e.message());
       throw;
     }
-    if (s.scene.technique.name != "deep-shadow-map" &&
-        s.scene.technique.name != "deep-shadow-map-cached")
+    if (vs::findTechnique(s.scene.technique.name)->map != vs::MapData::DeepShadowMap)
       throw vs::InputError(
           sceneName, "technique.name",
           "dsm-error measures a deep shadow map, got '" + s.scene.technique.name + "'");

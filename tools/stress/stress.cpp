@@ -12,6 +12,7 @@
 
 #include "error.h"
 #include "stress_cases.h"
+#include "technique_table.h"
 
 namespace vs::stress {
 namespace {
@@ -61,7 +62,7 @@ Check makeCheck(const std::string& name, double value, double limit, const std::
   return Check{name, value <= limit, value, limit, detail};
 }
 
-bool isDeep(const std::string& t) { return t.rfind("deep-shadow-map", 0) == 0; }
+bool isDeep(const std::string& t) { return findTechnique(t)->map == MapData::DeepShadowMap; }
 
 Row runCase(const Case& c, const std::string& technique, const ModeSpec& mode, const Options& o) {
   Row row{c.name, technique, mode.name, {}, 0, 0, ""};

@@ -79,21 +79,13 @@ std::string representative(ExactForm form) {
   return "none";
 }
 
-// Exact mode of the opaque form is out of reach on the built-ins: S is a step function along
-// the primary ray and each of its many flips costs the step bisection its depth (README, exact
-// modes: a 16x16 engine frame takes 19 CPU-s at exact_error 1e-2, over 40 at 1e-5). Its colour
-// reference is exact-shadows (the same discrete march with the exact 0/1 S), which measures
-// the shadow approximation alone; the primary march's share is the `none` rows'.
-ShadowMode colourReferenceMode(ExactForm form) {
-  switch (form) {
-    case ExactForm::None:
-    case ExactForm::Transmittance:
-      return ShadowMode::Exact;
-    case ExactForm::Opaque:
-      return ShadowMode::ExactShadows;
-  }
-  return ShadowMode::Exact;
-}
+// Every form's colour reference is its exact mode, so every point's colour error is the whole
+// error against what the technique approximates (shadow approximation and primary march,
+// the `none` rows giving the march's share) and the points of all techniques compare on one
+// front. The opaque form's exact mode is affordable since the cubic crossing search (README,
+// Exact modes: `mixed` at 128^2 in 43 CPU-s). The shadow approximation alone is the S error,
+// against exact-shadows.
+ShadowMode colourReferenceMode(ExactForm) { return ShadowMode::Exact; }
 
 int addReference(Plan& plan, const PreparedScene& base, const Scene& pointScene, ExactForm form,
                  ShadowMode mode) {
@@ -177,20 +169,19 @@ std::vector<Axis> defaultAxes(const std::string& technique, glm::ivec3 dims) {
   const Axis step = axis(kStep, {"0.25", "0.5", "1"});
   const Axis shadowVolume = axis("technique.shadow_volume_resolution",
                                  {shadowVolumeAt(dims, 4), shadowVolumeAt(dims, 2)});
-  switch (parseTechniqueName(technique)) {
-    case Technique::None:
+  // By the technique's row: a cached technique's cost and error are the shadow volume's.
+  const TechniqueInfo& info = techniqueInfo(parseTechniqueName(technique));
+  if (info.cached) return {shadowVolume};
+  switch (info.lookup) {
+    case ShadowLookup::One:
       return {step};
-    case Technique::RaysOpaque:
-    case Technique::Rays:
+    case ShadowLookup::FeelerOpaque:
+    case ShadowLookup::FeelerTransmittance:
       return {step, axis("technique.feeler_step", {"0.25", "0.5", "1", "2"})};
-    case Technique::RaysOpaqueCached:
-    case Technique::RaysCached:
-    case Technique::DeepShadowMapCached:
-      return {shadowVolume};
-    case Technique::ShadowMap:
+    case ShadowLookup::ShadowMap:
       return {step, axis("technique.resolution", {"128", "256", "512", "1024"}),
               axis("technique.pcf", {"1", "3", "5"})};
-    case Technique::DeepShadowMap:
+    case ShadowLookup::DeepShadowMap:
       return {step, axis("technique.layers", {"1", "2", "4", "8"}),
               axis("technique.epsilon", {"0", "1e-4", "1e-3", "1e-2", "0.1"}),
               axis("technique.max_segment_samples", {"16", "64", "255"}),

@@ -109,8 +109,8 @@ std::string reportMarkdown(const Plan& plan, const json& rows, bool plot) {
   for (const auto& s : o.sets) md << " --set " << s;
   if (!o.size.empty()) md << " --size " << o.size;
   md << " --frames " << o.frames << "`\n\n";
-  md << "Error: colour (R, G, B, A) against the exact image (exact-shadows for the opaque "
-        "techniques, whose exact mode is out of reach); shadow: S at the first contributing "
+  md << "Error: colour (R, G, B, A) against the exact image of the technique's exact form "
+        "(`--mode exact`); shadow: S at the first contributing "
         "sample against exact-shadows' S. Time: median ms per frame with the shadow data "
         "rebuilt every frame (`ms_total`), reused (`ms_render`), and the one-off build. "
         "Front: no other shadow technique's point has both less colour RMSE and less "
