@@ -332,8 +332,9 @@ TEST_F(Sweep, BadVaryKeysAndAnUnwritableFolderAreErrorsThatLeaveNoReport) {
 TEST_F(Sweep, TheOpaqueTechniquesColourReferenceIsTheirExactImage) {
   CliRun list = runCli(tinyShadowSweep(dir) + " --list-jobs --json --out " + dir + "/jobs");
   ASSERT_EQ(list.exitCode, 0) << list.output;
+  const json jobs = json::parse(list.output);
   std::vector<std::string> references;
-  for (const auto& job : json::parse(list.output)["jobs"])
+  for (const auto& job : jobs["jobs"])
     if (job["kind"] == "reference") references.push_back(job["describe"]);
   EXPECT_EQ(references,
             std::vector<std::string>({"reference opaque exact",
