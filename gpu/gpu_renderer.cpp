@@ -29,7 +29,8 @@ enum Unit : GLuint {
   kUnitShadowVolume = 6,
   kUnitMeshTriangles = 8,
   kUnitMeshHit = 9,
-  kUnitMeshDepth = 10
+  kUnitMeshDepth = 10,
+  kUnitPreint = 11
 };
 // Texels a row of the mesh triangle texture (4 a triangle).
 constexpr int kMeshTextureWidth = 4096;
@@ -159,6 +160,7 @@ GpuRenderer::GpuRenderer(const GpuOptions& options)
                 GL_DYNAMIC_READ);
   volumeTex_ = makeTexture(GL_TEXTURE_3D);
   transferTex_ = makeTexture(GL_TEXTURE_1D);
+  preintTex_ = makeTexture(GL_TEXTURE_2D);
   skipTex_ = makeTexture(GL_TEXTURE_3D);
   shadowMapTex_ = makeTexture(GL_TEXTURE_2D);
   deepLayersTex_ = makeTexture(GL_TEXTURE_2D_ARRAY);
@@ -185,7 +187,7 @@ GpuRenderer::~GpuRenderer() {
   GLuint textures[] = {volumeTex_,       transferTex_,     skipTex_,          shadowMapTex_,
                        deepLayersTex_,   deepCountTex_,    shadowVolumeTex_,  frameTargets_[0],
                        frameTargets_[1], frameTargets_[2], meshTrianglesTex_, meshHitTex_,
-                       meshDepthTex_,    cameraDepthTex_,  mapDepthTex_};
+                       meshDepthTex_,    cameraDepthTex_,  mapDepthTex_,      preintTex_};
   gl.DeleteTextures(GLsizei(std::size(textures)), textures);
   GLuint fbos[] = {frameFbo_, mapFbo_, meshFbo_};
   gl.DeleteFramebuffers(3, fbos);
@@ -245,6 +247,19 @@ void GpuRenderer::upload(const PreparedScene& p) {
     uploadedTable_ = p.table.entries.data();
     tableHash_ = h;
   }
+  // Step 2b: the pre-integrated table, an RGBA32F 2D texture (1x1 when off: never read).
+  static const glm::vec4 kNoPreint(0.0f);
+  const glm::vec4* preint = p.preint.valid() ? p.preint.entries.data() : &kNoPreint;
+  const int preintSize = p.preint.valid() ? p.preint.size : 1;
+  h = hashBytes(preint, size_t(preintSize) * size_t(preintSize) * sizeof(glm::vec4)) ^
+      uint64_t(preintSize);
+  if (uploadedPreint_ != preint || h != preintHash_) {
+    gl.BindTexture(GL_TEXTURE_2D, preintTex_);
+    gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, preintSize, preintSize, 0, GL_RGBA, GL_FLOAT,
+                  preint);
+    uploadedPreint_ = preint;
+    preintHash_ = h;
+  }
   // Step 3: the empty-space grid, an R8UI 3D texture of one texel a block (1x1x1 when off).
   static const uint8_t kNotEmpty = 0;
   const void* skipData =
@@ -298,7 +313,8 @@ FrameBlock GpuRenderer::frameBlock(const PreparedScene& p, const RaycastSetup& s
   b.dims = glm::ivec4(s.volume.dims, s.transfer.size);
   b.march = glm::vec4(s.stepWorld, s.stepRatio, s.terminationOpacity, 0.0f);
   b.phong = glm::vec4(s.phong.ambient, s.phong.diffuse, s.phong.specular, s.phong.shininess);
-  b.flags = glm::ivec4(s.phong.enabled ? 1 : 0, s.light.directional ? 1 : 0, s.skip ? 1 : 0, 0);
+  b.flags = glm::ivec4(s.phong.enabled ? 1 : 0, s.light.directional ? 1 : 0, s.skip ? 1 : 0,
+                       s.preint.texels ? 1 : 0);
   b.toLightWorld = v4(s.light.toLightWorld);
   b.lightPositionWorld = v4(s.light.positionWorld);
   b.lightRadiance = v4(s.light.radiance);
@@ -609,7 +625,8 @@ FrameBlock GpuRenderer::beginFrame(const PreparedScene& p, double azimuthOffsetD
       {kUnitShadowVolume, {GL_TEXTURE_3D, shadowVolumeTex_}},
       {kUnitMeshTriangles, {GL_TEXTURE_2D, meshTrianglesTex_}},
       {kUnitMeshHit, {GL_TEXTURE_2D, meshHitTex_}},
-      {kUnitMeshDepth, {GL_TEXTURE_2D, meshDepthTex_}}};
+      {kUnitMeshDepth, {GL_TEXTURE_2D, meshDepthTex_}},
+      {kUnitPreint, {GL_TEXTURE_2D, preintTex_}}};
   for (const auto& [unit, tex] : bindings) {
     gl.ActiveTexture(GL_TEXTURE0 + unit);
     gl.BindTexture(tex.first, tex.second);

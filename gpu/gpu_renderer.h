@@ -102,7 +102,7 @@ class GpuRenderer {
   std::map<std::string, std::unique_ptr<GlProgram>> programs_;
   GLuint vao_ = 0, ubo_ = 0, traceBuffer_ = 0;
   GLuint volumeTex_ = 0, transferTex_ = 0, skipTex_ = 0, shadowMapTex_ = 0, deepLayersTex_ = 0,
-         deepCountTex_ = 0, shadowVolumeTex_ = 0;
+         deepCountTex_ = 0, shadowVolumeTex_ = 0, preintTex_ = 0;
   GLuint frameFbo_ = 0, mapFbo_ = 0, frameTargets_[3] = {0, 0, 0};
   // Meshes: triangles, the camera pass's triangle per pixel and depth, the light pass's depth map.
   GLuint meshFbo_ = 0, meshTrianglesTex_ = 0, meshHitTex_ = 0, meshDepthTex_ = 0,
@@ -114,8 +114,9 @@ class GpuRenderer {
   // What the volume textures hold (re-uploaded when the prepared scene's data changes).
   const void* uploadedVolume_ = nullptr;
   const void* uploadedTable_ = nullptr;
+  const void* uploadedPreint_ = nullptr;
   const void* uploadedSkip_ = nullptr;
-  uint64_t volumeHash_ = 0, tableHash_ = 0, skipHash_ = 0;
+  uint64_t volumeHash_ = 0, tableHash_ = 0, skipHash_ = 0, preintHash_ = 0;
   std::vector<float> readback_;
   Technique lastTechnique_ = Technique::None;
   int lastMapRes_ = 0;

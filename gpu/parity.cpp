@@ -493,11 +493,20 @@ PixelTrace traceCpuPixel(const PreparedScene& p, const ShadowState& st, double a
       Real tw = r.tEntry + Real(i) * s.stepWorld;
       vec3 texCoord = s.texFromWorld(r.originWorld + tw * r.dirWorld);
       Real intensity = sampleVolume(s.volume, texCoord);
-      vec4 rgba = sampleTransfer(s.transfer, intensity);
       t.t = float(tw);
       t.intensity = float(intensity);
-      t.rgba = glm::vec4(rgba);
-      t.alpha = rgba.a > Real(0) ? float(correctOpacity(rgba.a, s.stepRatio)) : 0.0f;
+      if (s.preint.texels) {
+        // The segment to the next sample, as classifySegment looks it up (the carried back
+        // value is this same fetch).
+        Real back = sampleVolume(s.volume, s.texFromWorld(samplePosition(s, r, i + 1)));
+        vec4 seg = samplePreintegrated(s.preint, intensity, back);
+        t.rgba = glm::vec4(seg);
+        t.alpha = seg.a > Real(0) ? float(seg.a) : 0.0f;
+      } else {
+        vec4 rgba = sampleTransfer(s.transfer, intensity);
+        t.rgba = glm::vec4(rgba);
+        t.alpha = rgba.a > Real(0) ? float(correctOpacity(rgba.a, s.stepRatio)) : 0.0f;
+      }
       t.shadow = lastShadow;
       t.layers = lastLayers;
       t.dst = glm::vec4(r.dst);

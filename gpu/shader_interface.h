@@ -29,7 +29,8 @@ namespace vs::gpu {
   X(glm::ivec4, ivec4, dims)         /* xyz: volume dims, w: transfer table size */              \
   X(glm::vec4, vec4, march)          /* x: stepWorld, y: stepRatio, z: termination */            \
   X(glm::vec4, vec4, phong)          /* ambient, diffuse, specular, shininess */                 \
-  X(glm::ivec4, ivec4, flags)        /* x: phong on, y: light directional, z: skip on */         \
+  X(glm::ivec4, ivec4, flags)        /* x: phong on, y: light directional, z: skip on, */        \
+                                     /* w: pre-integrated classification on */                   \
   X(glm::vec4, vec4, toLightWorld)   /* xyz */                                                   \
   X(glm::vec4, vec4, lightPositionWorld)                                                         \
   X(glm::vec4, vec4, lightRadiance)                                                              \

@@ -224,11 +224,19 @@ json mixedScene() {
   return sc;
 }
 
+// Pre-integrated classification for a scene whose opaque material's boundary passes through
+// another's band (synthetic's and balls' surfaces cross the ball's and the wall's): sampled
+// point by point, whether a sample lands in the band depends on its phase (stripes, rings).
+json preintegrated(json scene) {
+  scene["transfer_function"]["preintegrated"] = true;
+  return scene;
+}
+
 }  // namespace
 
 json builtinSceneJson(const std::string& name) {
-  if (name == "synthetic") return baseScene("synthetic", syntheticKeys(), 25, 20);
-  if (name == "balls") return baseScene("balls", syntheticKeys(), 20, 25);
+  if (name == "synthetic") return preintegrated(baseScene("synthetic", syntheticKeys(), 25, 20));
+  if (name == "balls") return preintegrated(baseScene("balls", syntheticKeys(), 20, 25));
   if (name == "engine") return baseScene("engine", engineKeys(), 35, 30);
   if (name == "mixed") return mixedScene();
   if (name == "cloud")

@@ -74,6 +74,27 @@ VS_INLINE vec4 sampleTransfer(const TransferTexture& tf, Real intensity) {
   return lerp(vec4(tf.texels[j0]), vec4(tf.texels[j1]), f);
 }
 
+// A 2D RGBA float texture of size x size: the pre-integrated table (preintegrated_table.h),
+// entry (j, k) at j + k size.
+struct PreintTexture {
+  const glm::vec4* texels = nullptr;
+  int size = 0;
+};
+
+// Bilinear filtering of the pre-integrated table at (front, back), each axis as sampleTransfer
+// reads the 1D table; lerp along front, then back. Entries on the grid are returned exactly.
+VS_INLINE vec4 samplePreintegrated(const PreintTexture& tf, Real front, Real back) {
+  Real u = front * Real(tf.size - 1), v = back * Real(tf.size - 1);
+  Real bu = std::floor(u), bv = std::floor(v);
+  Real fu = u - bu, fv = v - bv;
+  int i0 = std::clamp(int(bu), 0, tf.size - 1), i1 = std::clamp(int(bu) + 1, 0, tf.size - 1);
+  int k0 = std::clamp(int(bv), 0, tf.size - 1), k1 = std::clamp(int(bv) + 1, 0, tf.size - 1);
+  auto at = [&](int i, int k) __attribute__((always_inline)) {
+    return vec4(tf.texels[int64_t(i) + int64_t(k) * tf.size]);
+  };
+  return lerp(lerp(at(i0, k0), at(i1, k0), fu), lerp(at(i0, k1), at(i1, k1), fu), fv);
+}
+
 // Where 1 - x or 1 - 2^y would round the low bits of a small x or y away (float keeps 24 bits
 // of 1 - x, so 1 - x == 1 for x below 6e-8), the two functions below switch to their series.
 constexpr Real kSeriesBelow = Real(1) / Real(16);

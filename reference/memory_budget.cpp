@@ -148,6 +148,10 @@ std::vector<MemoryItem> estimateRenderMemory(const Scene& s, ivec3 dims, bool ex
                    pixels * kFrameChannels * kFloat * kWriteCopies});
   items.push_back({"transfer_function.table_size", "transfer table",
                    uint64_t(s.transfer.tableSize) * kTableEntryBytes});
+  if (s.transfer.preintegrated)
+    items.push_back({"transfer_function.preintegrated", "pre-integrated table",
+                     uint64_t(s.transfer.tableSize) * uint64_t(s.transfer.tableSize) *
+                         kTableEntryBytes * (gpu ? 2 : 1)});
   if (s.render.emptySpaceSkipping)
     items.push_back({"volume", "empty-space grid", vox / kSkipBlockVoxels + 1});
   if (gpu) {

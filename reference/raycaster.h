@@ -32,6 +32,7 @@ struct LightSetup {
 struct RaycastSetup {
   VolumeTexture volume;
   TransferTexture transfer;
+  PreintTexture preint;  // texels null: post-classified samples
   vec3 boxMinWorld{0}, boxMaxWorld{0};
   vec3 invExtentWorld{1};  // 1 / (boxMax - boxMin): texture coordinates per world unit
   vec3 spacingWorld{1};    // world size of one texel
@@ -109,6 +110,9 @@ struct RayMarch {
   int i = 0;       // next sample index
   vec4 dst{0};     // premultiplied colour and opacity so far
   vec4 behind{0};  // what the ray sees past its last sample: the background or a mesh
+  // Pre-integration: the field value at the next sample, fetched as the last segment's back.
+  Real front = 0;
+  bool haveFront = false;
   PixelResult out;
 };
 
@@ -131,6 +135,22 @@ VS_INLINE void beginRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, 
   r.uD = dirWorld * s.invExtentWorld * s.dimsReal;
 }
 
+// The world position of sample i: t0 + i * dt (never accumulated, so no drift).
+VS_INLINE vec3 samplePosition(const RaycastSetup& s, const RayMarch& r, int i) {
+  Real t = r.tEntry + Real(i) * s.stepWorld;
+  return r.originWorld + t * r.dirWorld;
+}
+
+// Pre-integrated classification of the segment from sample i to sample i + 1: its
+// premultiplied colour and opacity, already corrected for the step. Its back field value is the
+// next segment's front, so a march fetches one value a sample, as the post-classified one does.
+VS_INLINE vec4 classifySegment(const RaycastSetup& s, RayMarch& r, int i, vec3 texCoord) {
+  Real front = r.haveFront ? r.front : sampleVolume(s.volume, texCoord);
+  r.front = sampleVolume(s.volume, s.texFromWorld(samplePosition(s, r, i + 1)));
+  r.haveFront = true;
+  return samplePreintegrated(s.preint, front, r.front);
+}
+
 // One sample (or one jump over an empty block). Returns false when the ray has finished.
 template <class ShadowFn>
 VS_INLINE bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counters,
@@ -139,26 +159,40 @@ VS_INLINE bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counte
   // Step 2: sample position t0 + i * dt (never accumulated, so no drift).
   const int i = r.i++;
   Real t = r.tEntry + Real(i) * s.stepWorld;
-  vec3 pWorld = r.originWorld + t * r.dirWorld;
+  vec3 pWorld = samplePosition(s, r, i);
   vec3 texCoord = s.texFromWorld(pWorld);
   if (s.skip) {
     ivec3 b = s.skip->blockOf(texCoord * s.dimsReal - Real(0.5));
     if (s.skip->isEmpty(b)) {
       int next = std::max(
           i + 1, firstSampleAfter(blockExit(*s.skip, b, r.uO, r.uD), r.tEntry, s.stepWorld));
-      r.i = std::min(next, r.n);
-      counters.skipped += uint64_t(r.i - i);
-      return r.i < r.n;
+      // A segment reaches one step on: the block's last one ends outside it and is evaluated.
+      if (s.preint.texels) next -= 1;
+      if (next > i) {
+        r.i = std::min(next, r.n);
+        r.haveFront = false;
+        counters.skipped += uint64_t(r.i - i);
+        return r.i < r.n;
+      }
     }
   }
-  // Step 3: field value and transfer function.
+  // Step 3: field value and transfer function (or the segment's pre-integrated values).
   ++counters.evaluated;
-  Real intensity = sampleVolume(s.volume, texCoord);
-  vec4 rgba = sampleTransfer(s.transfer, intensity);
-  if (rgba.a <= Real(0)) return r.i < r.n;
-  // Step 4: opacity correction for the step length.
-  Real alpha = correctOpacity(rgba.a, s.stepRatio);
-  if (alpha <= Real(0)) return r.i < r.n;
+  vec4 rgba;
+  Real alpha;
+  if (s.preint.texels) {
+    rgba = classifySegment(s, r, i, texCoord);
+    alpha = rgba.a;
+    if (alpha <= Real(0)) return r.i < r.n;
+    // The table holds premultiplied colour: its mean colour is what shading lights.
+    rgba = vec4(vec3(rgba) / alpha, alpha);
+  } else {
+    rgba = sampleTransfer(s.transfer, sampleVolume(s.volume, texCoord));
+    if (rgba.a <= Real(0)) return r.i < r.n;
+    // Step 4: opacity correction for the step length.
+    alpha = correctOpacity(rgba.a, s.stepRatio);
+    if (alpha <= Real(0)) return r.i < r.n;
+  }
   ++counters.shaded;
   // Step 5: shadow factor and Phong shading.
   const bool first = r.out.depth < 0;

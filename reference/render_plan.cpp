@@ -74,6 +74,22 @@ void addVolumeStages(RenderPlan& plan, const PreparedScene& p) {
                          uint64_t(p.table.size()) * kTableEntryBytes);
   table.detail = {{"entries", p.table.size()}, {"at", "j / (N - 1)"}};
   plan.stages.push_back(std::move(table));
+  if (!p.preint.valid()) {
+    plan.stages.push_back(
+        leftOut("preintegrated_table", "transfer_function.preintegrated is false"));
+  } else if (plan.mode != ShadowMode::Discrete) {
+    plan.stages.push_back(leftOut("preintegrated_table",
+                                  "exact mode integrates the transfer function continuously, the "
+                                  "integral the table approximates"));
+  } else {
+    const uint64_t n = uint64_t(p.preint.size);
+    PlanStage pt = runs("preintegrated_table",
+                        "each primary-ray segment's colour and alpha; light paths sample the 1D "
+                        "table",
+                        n * n * kTableEntryBytes);
+    pt.detail = {{"entries", {n, n}}, {"step_ratio", p.preint.stepRatio}};
+    plan.stages.push_back(std::move(pt));
+  }
   if (p.skip.valid()) {
     PlanStage g = runs("empty_space_grid", "primary rays jump blocks whose alpha is 0",
                        uint64_t(p.skip.empty.size()));

@@ -104,6 +104,9 @@ PreparedScene prepareScene(const Scene& scene, RawGrid grid) {
   p.window = scene.volume.window ? *scene.volume.window : defaultWindow(grid);
   p.volume = applyWindow(grid, p.window);
   p.table.entries = scene.transfer.buildTable();
+  if (scene.transfer.preintegrated)
+    p.preint = buildPreintegratedTable(p.table.entries,
+                                       scene.render.stepVoxels / scene.render.referenceStepVoxels);
   if (scene.render.emptySpaceSkipping) p.skip = buildEmptySpaceGrid(p.volume, p.table);
   p.buildMs = msSince(t1);
   if (!scene.meshes.empty()) {
@@ -125,6 +128,14 @@ RaycastSetup makeRaycastSetup(const PreparedScene& p) {
   s.volume.strideZ = int64_t(v.dims.x) * v.dims.y;
   s.transfer.texels = p.table.entries.data();
   s.transfer.size = p.table.size();
+  if (p.preint.valid()) {
+    // The table is built for one segment length (prepareScene): a scene whose step changed
+    // since must be prepared again.
+    if (p.preint.stepRatio != sc.render.stepVoxels / sc.render.referenceStepVoxels)
+      throw std::logic_error("pre-integrated table built for another render.step");
+    s.preint.texels = p.preint.entries.data();
+    s.preint.size = p.preint.size;
+  }
   s.boxMinWorld = vec3(v.boxMinWorld());
   s.boxMaxWorld = vec3(v.boxMaxWorld());
   s.invExtentWorld = Real(1) / (s.boxMaxWorld - s.boxMinWorld);

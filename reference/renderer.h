@@ -9,6 +9,7 @@
 
 #include "empty_space.h"
 #include "mesh_scene.h"
+#include "preintegrated_table.h"
 #include "raycaster.h"
 #include "render_plan.h"
 #include "scene.h"
@@ -23,7 +24,8 @@ struct PreparedScene {
   Volume volume;
   glm::dvec2 window{0, 1};  // the window applied (resolved default if the scene gave none)
   TransferTable table;
-  EmptySpaceGrid skip;  // empty when render.empty_space_skipping is off
+  PreintegratedTable preint;  // empty unless transfer_function.preintegrated
+  EmptySpaceGrid skip;        // empty when render.empty_space_skipping is off
   // The meshes' Embree scene; null (and no Embree device) when the scene lists no meshes.
   std::shared_ptr<const MeshScene> meshes;
   double loadMs = 0;       // reading or generating the volume

@@ -10,6 +10,7 @@
 
 #include "builtin_scenes.h"
 #include "error.h"
+#include "preintegrated_table.h"
 
 namespace vs {
 namespace {
@@ -188,6 +189,11 @@ VolumeDesc parseVolume(Reader r) {
 TransferFunction parseTransfer(Reader r) {
   TransferFunction tf;
   tf.tableSize = r.integer("table_size", 256, 2, 65536);
+  tf.preintegrated = r.boolean("preintegrated", tf.preintegrated);
+  if (tf.preintegrated && tf.tableSize > kMaxPreintegratedTableSize)
+    r.fail("table_size", "with preintegrated: true at most " +
+                             std::to_string(kMaxPreintegratedTableSize) +
+                             " (the pre-integrated table is table_size^2 entries)");
   if (!r.has("keys")) r.fail("keys", "missing: a transfer function needs at least one key");
   const json& keys = r.raw("keys");
   std::string keysField = r.field("keys");
@@ -648,7 +654,9 @@ json sceneToJson(const Scene& s) {
   for (const auto& k : s.transfer.keys)
     keys.push_back(
         {{"intensity", k.intensity}, {"color", toJson(glm::dvec3(k.rgba))}, {"alpha", k.rgba.a}});
-  j["transfer_function"] = {{"table_size", s.transfer.tableSize}, {"keys", keys}};
+  j["transfer_function"] = {{"table_size", s.transfer.tableSize},
+                            {"preintegrated", s.transfer.preintegrated},
+                            {"keys", keys}};
   json cam = {{"type", s.camera.type},
               {"fov", s.camera.fovDeg},
               {"up", toJson(s.camera.up)},

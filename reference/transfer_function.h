@@ -19,6 +19,9 @@ struct TransferKey {
 struct TransferFunction {
   std::vector<TransferKey> keys;  // sorted by intensity
   int tableSize = 256;
+  // Pre-integrated classification (preintegrated_table.h): each ray segment takes the colour
+  // and opacity of the table integrated between its front and back intensities.
+  bool preintegrated = false;
 
   // Piecewise-linear evaluation of the keys, clamped outside the first and last key. Used only
   // to fill the table: the renderer never sees the keys.

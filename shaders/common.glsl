@@ -15,6 +15,7 @@
 layout(binding = 0) uniform sampler3D uVolume;     // R32F (or R16F) intensities
 layout(binding = 1) uniform sampler1D uTransfer;   // RGBA32F table
 layout(binding = 2) uniform usampler3D uSkip;      // R8UI: 1 where a block is empty
+layout(binding = 11) uniform sampler2D uPreint;    // RGBA32F pre-integrated table (1x1: off)
 
 float lerp(float a, float b, float t) {
   precise float r = a + t * (b - a);
@@ -76,6 +77,20 @@ vec4 sampleTransfer(float intensity) {
   int j0 = clamp(int(base), 0, size - 1);
   int j1 = clamp(int(base) + 1, 0, size - 1);
   return lerp(texelFetch(uTransfer, j0, 0), texelFetch(uTransfer, j1, 0), f);
+}
+
+// Bilinear filtering of the pre-integrated table at (front, back), each axis as
+// sampleTransfer reads the 1D table; lerp along front, then back.
+vec4 samplePreintegrated(float front, float back) {
+  int size = dims.w;
+  precise float u = front * float(size - 1), v = back * float(size - 1);
+  float bu = floor(u), bv = floor(v);
+  float fu = u - bu, fv = v - bv;
+  int i0 = clamp(int(bu), 0, size - 1), i1 = clamp(int(bu) + 1, 0, size - 1);
+  int k0 = clamp(int(bv), 0, size - 1), k1 = clamp(int(bv) + 1, 0, size - 1);
+  vec4 r0 = lerp(texelFetch(uPreint, ivec2(i0, k0), 0), texelFetch(uPreint, ivec2(i1, k0), 0), fu);
+  vec4 r1 = lerp(texelFetch(uPreint, ivec2(i0, k1), 0), texelFetch(uPreint, ivec2(i1, k1), 0), fu);
+  return lerp(r0, r1, fv);
 }
 
 // log2(1 - a) for a in [0, 1) (reference/common.h log2OneMinus): the series below kSeriesBelow,

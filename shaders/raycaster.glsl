@@ -113,6 +113,8 @@ struct RayMarch {
   int i;     // next sample index
   vec4 dst;     // premultiplied colour and opacity so far
   vec4 behind;  // what the ray sees past its last sample: the background or a mesh
+  float front;     // pre-integration: the field value at the next sample (the last back)
+  bool haveFront;
   float depth, shadowFirst, layersFirst;
   vec3 firstWorld;
   float meshTriangle;  // the mesh triangle the ray ended at; -1: none
@@ -130,6 +132,8 @@ void beginRay(vec3 originWorld, vec3 dirWorld, out RayMarch r, float tStopWorld)
   r.i = 0;
   r.dst = vec4(0.0);
   r.behind = background;
+  r.front = 0.0;
+  r.haveFront = false;
   r.depth = -1.0;
   r.shadowFirst = 1.0;
   r.layersFirst = 0.0;
@@ -142,6 +146,22 @@ void beginRay(vec3 originWorld, vec3 dirWorld, out RayMarch r, float tStopWorld)
   precise vec3 uO = texFromWorld(originWorld) * dimsReal.xyz - 0.5;
   r.uO = uO;
   r.uD = dirWorld * invExtentWorld.xyz * dimsReal.xyz;
+}
+
+// samplePosition (reference/raycaster.h): t0 + i * dt.
+vec3 samplePosition(RayMarch r, int i) {
+  precise float t = r.tEntry + float(i) * march.x;
+  precise vec3 p = r.originWorld + t * r.dirWorld;
+  return p;
+}
+
+// classifySegment: the segment from sample i to i + 1, pre-integrated; `front` is its front
+// field value, and its back is carried to the next sample.
+vec4 classifySegment(inout RayMarch r, int i, vec3 texCoord, out float front) {
+  front = r.haveFront ? r.front : sampleVolume(uVolume, dims.xyz, dimsReal.xyz, texCoord);
+  r.front = sampleVolume(uVolume, dims.xyz, dimsReal.xyz, texFromWorld(samplePosition(r, i + 1)));
+  r.haveFront = true;
+  return samplePreintegrated(front, r.front);
 }
 
 // One sample (or one jump over an empty block). Returns false when the ray has finished.
@@ -158,27 +178,46 @@ bool marchStep(inout RayMarch r) {
     ivec3 b = blockOf(u);
     if (isEmpty(b)) {
       int next = max(i + 1, firstSampleAfter(blockExit(b, r.uO, r.uD), r.tEntry, stepWorld));
-      r.i = min(next, r.n);
+      // A segment reaches one step on: the block's last one ends outside it and is evaluated.
+      if (flags.w != 0) next -= 1;
+      if (next > i) {
+        r.i = min(next, r.n);
+        r.haveFront = false;
+        return r.i < r.n;
+      }
+    }
+  }
+  // Step 3: field value and transfer function (or the segment's pre-integrated values).
+  float intensity;
+  vec4 rgba;
+  float alpha;
+  if (flags.w != 0) {
+    rgba = classifySegment(r, i, texCoord, intensity);
+    alpha = rgba.a;
+    if (alpha <= 0.0) {
+      VS_TRACE_SAMPLE(i, t, intensity, rgba, 0.0, -1.0, -1.0, r.dst);
+      return r.i < r.n;
+    }
+  } else {
+    intensity = sampleVolume(uVolume, dims.xyz, dimsReal.xyz, texCoord);
+    rgba = sampleTransfer(intensity);
+    if (rgba.a <= 0.0) {
+      VS_TRACE_SAMPLE(i, t, intensity, rgba, 0.0, -1.0, -1.0, r.dst);
+      return r.i < r.n;
+    }
+    // Step 4: opacity correction for the step length.
+#ifdef VS_FAULT_NO_OPACITY_CORRECTION
+    alpha = rgba.a;  // the deliberately wrong variant of the parity tests
+#else
+    alpha = correctOpacity(rgba.a, stepRatio);
+#endif
+    if (alpha <= 0.0) {
+      VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, -1.0, -1.0, r.dst);
       return r.i < r.n;
     }
   }
-  // Step 3: field value and transfer function.
-  float intensity = sampleVolume(uVolume, dims.xyz, dimsReal.xyz, texCoord);
-  vec4 rgba = sampleTransfer(intensity);
-  if (rgba.a <= 0.0) {
-    VS_TRACE_SAMPLE(i, t, intensity, rgba, 0.0, -1.0, -1.0, r.dst);
-    return r.i < r.n;
-  }
-  // Step 4: opacity correction for the step length.
-#ifdef VS_FAULT_NO_OPACITY_CORRECTION
-  float alpha = rgba.a;  // the deliberately wrong variant of the parity tests
-#else
-  float alpha = correctOpacity(rgba.a, stepRatio);
-#endif
-  if (alpha <= 0.0) {
-    VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, -1.0, -1.0, r.dst);
-    return r.i < r.n;
-  }
+  // The pre-integrated table holds premultiplied colour: its mean colour is what shading lights.
+  vec3 albedo = flags.w != 0 ? rgba.rgb / alpha : rgba.rgb;
   // Step 5: shadow factor and Phong shading.
   bool first = r.depth < 0.0;
   int layers = 0;
@@ -191,7 +230,7 @@ bool marchStep(inout RayMarch r) {
   }
   vec3 gradient = flags.x != 0 ? gradientWorld(uVolume, dims.xyz, dimsReal.xyz, texCoord, spacingWorld.xyz)
                                : vec3(0.0);
-  vec3 color = shadePhong(rgba.rgb, gradient, toLight(pWorld), -r.dirWorld, lightRadiance.xyz,
+  vec3 color = shadePhong(albedo, gradient, toLight(pWorld), -r.dirWorld, lightRadiance.xyz,
                           shadowFactor);
   // Step 6: front-to-back compositing and early ray termination.
   compositeFrontToBack(r.dst, color, alpha);
