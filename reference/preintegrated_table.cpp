@@ -59,10 +59,35 @@ SubCells makeSubCells(const std::vector<glm::vec4>& table) {
   return sc;
 }
 
+// Every segment |k - j| cells long crosses each sub-cell in the same length: the sub-cells'
+// depth, transmittance and opacity for that length, shared by all such segments (one exp a
+// sub-cell and length instead of one a sub-cell and segment).
+struct Attenuation {
+  std::vector<double> depth, transmittance, opacity;
+};
+
+Attenuation attenuationFor(const SubCells& sc, int cells, double stepRatio) {
+  // Each sub-cell covers 1 / (cells K) of the segment: its depth is stepRatio / (cells K)
+  // times its mean extinction.
+  const double scale = stepRatio / (double(cells) * kPreintSubCells);
+  Attenuation a;
+  const size_t n = sc.extinction.size();
+  a.depth.resize(n);
+  a.transmittance.resize(n);
+  a.opacity.resize(n);
+  for (size_t m = 0; m < n; ++m) {
+    a.depth[m] = scale * sc.extinction[m];
+    a.transmittance[m] = std::exp(-a.depth[m]);
+    a.opacity[m] = -std::expm1(-a.depth[m]);
+  }
+  return a;
+}
+
 // The segment from entry j to entry k: front to back through the sub-cells between them, each
-// with constant colour and exact attenuation: C += c (T_before - T_after).
-glm::dvec4 integrate(const SubCells& sc, const std::vector<glm::vec4>& table, int j, int k,
-                     double stepRatio) {
+// with constant colour and exact attenuation: C += c T (1 - t_m), T *= t_m (the product of
+// up to N K factors drifts by under N K ulp, 1e-13 relative at N = 1024).
+glm::dvec4 integrate(const SubCells& sc, const Attenuation& att,
+                     const std::vector<glm::vec4>& table, int j, int k, double stepRatio) {
   if (j == k) {
     // Constant intensity: the post-classified sample, alpha = 1 - (1 - a)^stepRatio.
     const glm::dvec4 e(table[size_t(j)]);
@@ -70,19 +95,14 @@ glm::dvec4 integrate(const SubCells& sc, const std::vector<glm::vec4>& table, in
     return glm::dvec4(glm::dvec3(e) * alpha, alpha);
   }
   const int cells = std::abs(k - j), dir = k > j ? 1 : -1;
-  // Each sub-cell covers 1 / (cells K) of the segment: its depth is stepRatio / (cells K)
-  // times its mean extinction.
-  const double scale = stepRatio / (double(cells) * kPreintSubCells);
   const int first = k > j ? j * kPreintSubCells : j * kPreintSubCells - 1;
   double depth = 0.0, transmittance = 1.0;
   glm::dvec3 color(0.0);
   for (int m = 0, at = first; m < cells * kPreintSubCells; ++m, at += dir) {
-    const double e = sc.extinction[size_t(at)];
-    if (e == 0.0) continue;  // transparent: no colour, no attenuation
-    depth += scale * e;
-    const double after = std::exp(-depth);
-    color += sc.color[size_t(at)] * (transmittance - after);
-    transmittance = after;
+    if (sc.extinction[size_t(at)] == 0.0) continue;  // transparent: no colour, no attenuation
+    depth += att.depth[size_t(at)];
+    color += sc.color[size_t(at)] * (transmittance * att.opacity[size_t(at)]);
+    transmittance *= att.transmittance[size_t(at)];
     if (transmittance < kNegligibleTransmittance) {
       depth = INFINITY;  // what remains is opaque to float: alpha 1
       break;
@@ -95,7 +115,9 @@ glm::dvec4 integrate(const SubCells& sc, const std::vector<glm::vec4>& table, in
 
 glm::dvec4 preintegrateSegment(const std::vector<glm::vec4>& table, int jFront, int jBack,
                                double stepRatio) {
-  return integrate(makeSubCells(table), table, jFront, jBack, stepRatio);
+  const SubCells sc = makeSubCells(table);
+  const int cells = std::max(std::abs(jBack - jFront), 1);
+  return integrate(sc, attenuationFor(sc, cells, stepRatio), table, jFront, jBack, stepRatio);
 }
 
 PreintegratedTable buildPreintegratedTable(const std::vector<glm::vec4>& table, double stepRatio) {
@@ -104,11 +126,18 @@ PreintegratedTable buildPreintegratedTable(const std::vector<glm::vec4>& table, 
   p.stepRatio = stepRatio;
   p.entries.resize(size_t(p.size) * size_t(p.size));
   const SubCells sc = makeSubCells(table);
-  // Each entry is computed alone, so the table is the same for any thread count.
-  tbb::parallel_for(0, p.size, [&](int k) {
-    for (int j = 0; j < p.size; ++j)
-      p.entries[size_t(j) + size_t(k) * size_t(p.size)] =
-          glm::vec4(integrate(sc, table, j, k, stepRatio));
+  const size_t n = size_t(p.size);
+  // Each entry is computed alone (from per-length data), so the table is the same for any
+  // thread count. Length 0 is the diagonal, which needs no attenuation data.
+  tbb::parallel_for(0, p.size, [&](int cells) {
+    const Attenuation att = cells > 0 ? attenuationFor(sc, cells, stepRatio) : Attenuation{};
+    for (int j = 0; j + cells < p.size; ++j) {
+      const int k = j + cells;
+      p.entries[size_t(j) + size_t(k) * n] = glm::vec4(integrate(sc, att, table, j, k, stepRatio));
+      if (cells > 0)
+        p.entries[size_t(k) + size_t(j) * n] =
+            glm::vec4(integrate(sc, att, table, k, j, stepRatio));
+    }
   });
   return p;
 }

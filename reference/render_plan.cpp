@@ -77,7 +77,7 @@ void addVolumeStages(RenderPlan& plan, const PreparedScene& p) {
   if (!p.preint.valid()) {
     plan.stages.push_back(
         leftOut("preintegrated_table", "transfer_function.preintegrated is false"));
-  } else if (plan.mode != ShadowMode::Discrete) {
+  } else if (plan.mode == ShadowMode::Exact) {
     plan.stages.push_back(leftOut("preintegrated_table",
                                   "exact mode integrates the transfer function continuously, the "
                                   "integral the table approximates"));

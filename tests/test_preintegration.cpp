@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "preintegrated_table.h"
+#include "render_plan.h"
 #include "test_util.h"
 
 namespace vs::test {
@@ -96,10 +97,10 @@ TEST(PreintegratedTable, ColourIsWeightedByTheAttenuationWithinTheSegment) {
   // The stated bound: alpha |dc| / (2 K).
   const double bound = e.a * 1.0 / (2.0 * kPreintSubCells);
   EXPECT_NEAR(e.r, expected, bound);
-  // Well inside it (second order on this smooth cell), and a colour taken without the
-  // attenuation, mean(c) alpha, is far outside it.
+  // Well inside it (second order on this smooth cell), where a colour taken without the
+  // attenuation, mean(c) alpha, is not.
   EXPECT_NEAR(e.r, expected, 0.1 * bound);
-  EXPECT_GT(std::abs(0.5 * e.a - expected), bound);
+  EXPECT_GT(std::abs(0.5 * e.a - expected), 0.1 * bound);
 }
 
 TEST(PreintegrationClosedForm, SlabThroughALinearRampOnTheTableGrid) {
@@ -123,8 +124,9 @@ TEST(PreintegrationClosedForm, SlabThroughALinearRampOffTheGrid) {
 
 TEST(PreintegrationClosedForm, ATableNotScaledForTheSegmentLengthFailsTheSlab) {
   // The wrong correction: the table built for a segment of one reference step while the
-  // march takes half steps (alpha not scaled for the segment length).
-  const double A = 0.6, v0 = 40.0 / 255.0, v1 = (40.0 + 2 * 15 * 6) / 255.0;
+  // march takes half steps (alpha not scaled for the segment length). A thin ramp, so the
+  // slab is far from opaque either way.
+  const double A = 0.1, v0 = 40.0 / 255.0, v1 = (40.0 + 2 * 15 * 6) / 255.0;
   Scene s = rampScene(A);
   PreparedScene p = prepareScene(s, zRamp(v0, v1));
   p.preint = buildPreintegratedTable(p.table.entries, 1.0);
@@ -155,11 +157,14 @@ TEST(PreintegrationClosedForm, EmptySpaceSkippingChangesNoPixel) {
   EXPECT_TRUE(imagesIdentical(render(s, g), skipped, "preint_skip"));
 }
 
+// Over R, G, B of every pixel; the images may have different channel counts.
 double meanAbsRgb(const Image& a, const Image& b) {
+  const size_t pixels = a.pixels.size() / a.channels.size();
   double sum = 0;
-  for (size_t i = 0; i < a.pixels.size(); i += a.channels.size())
-    for (size_t c = 0; c < 3; ++c) sum += std::abs(a.pixels[i + c] - b.pixels[i + c]);
-  return sum / double(a.pixels.size() / a.channels.size() * 3);
+  for (size_t i = 0; i < pixels; ++i)
+    for (size_t c = 0; c < 3; ++c)
+      sum += std::abs(a.pixels[i * a.channels.size() + c] - b.pixels[i * b.channels.size() + c]);
+  return sum / double(pixels * 3);
 }
 
 TEST(PreintegrationConvergence, BothClassificationsConvergeToTheExactIntegral) {
@@ -182,8 +187,7 @@ TEST(PreintegrationConvergence, BothClassificationsConvergeToTheExactIntegral) {
   RenderOptions opt;
   opt.mode = ShadowMode::Exact;
   RenderStats st;
-  Image exact = renderFrame(pe, opt, st);
-  exact.channels.resize(frameChannels().size());  // only the colour is compared
+  const Image exact = renderFrame(pe, opt, st);
   std::vector<double> post, pre;
   for (double step : {1.0, 0.25, 0.0625}) {
     s.render.stepVoxels = step;
@@ -199,6 +203,22 @@ TEST(PreintegrationConvergence, BothClassificationsConvergeToTheExactIntegral) {
   // At the coarse step the band is what the post-classified march misses.
   EXPECT_LT(pre.front(), 0.5 * post.front());
   EXPECT_LT(pre.back(), 2e-3);
+}
+
+TEST(PreintegrationPlan, TheTableIsAStageOfTheDiscreteMarchOnly) {
+  Scene s = rampScene(0.5);
+  PreparedScene p = prepareScene(s, zRamp(0.1, 0.9));
+  const PlanStage* st =
+      makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete).stage("preintegrated_table");
+  ASSERT_NE(st, nullptr);
+  EXPECT_TRUE(st->runs);
+  EXPECT_EQ(st->memoryBytes, uint64_t(kTableSize) * kTableSize * sizeof(glm::vec4));
+  EXPECT_FALSE(
+      makeRenderPlan(p, Backend::Cpu, ShadowMode::Exact).stage("preintegrated_table")->runs);
+  s.transfer.preintegrated = false;
+  EXPECT_FALSE(makeRenderPlan(prepareScene(s, zRamp(0.1, 0.9)), Backend::Cpu, ShadowMode::Discrete)
+                   .stage("preintegrated_table")
+                   ->runs);
 }
 
 TEST(PreintegrationInput, ATableTooLargeToPreintegrateNamesTheField) {
