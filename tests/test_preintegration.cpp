@@ -3,6 +3,7 @@
 // correction caught), convergence to the exact integral with the post-classified march,
 // empty-space skipping exact under it, and its input errors.
 #include <cmath>
+#include <cstdio>
 
 #include "preintegrated_table.h"
 #include "render_plan.h"
@@ -222,11 +223,17 @@ TEST(PreintegrationPlan, TheTableIsAStageOfTheDiscreteMarchOnly) {
 }
 
 TEST(PreintegrationInput, ATableTooLargeToPreintegrateNamesTheField) {
+  const std::string out = outputDir("preintegration") + "/never.exr";
+  std::remove(out.c_str());
   CliRun r = runCli(
       "render builtin:synthetic --set transfer_function.preintegrated=true --set "
-      "transfer_function.table_size=4096 --out /dev/null/never.exr");
+      "transfer_function.table_size=4096 -o " +
+      out);
   EXPECT_NE(r.exitCode, 0);
   EXPECT_NE(r.output.find("transfer_function.table_size"), std::string::npos) << r.output;
+  FILE* written = std::fopen(out.c_str(), "rb");
+  EXPECT_EQ(written, nullptr) << "an output was written";
+  if (written) std::fclose(written);
 }
 
 }  // namespace
