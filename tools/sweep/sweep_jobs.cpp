@@ -10,6 +10,7 @@
 #include "atomic_file.h"
 #include "error.h"
 #include "image_io.h"
+#include "preintegrated_refresh.h"
 #include "sweep_metrics.h"
 
 namespace vs::sweep {
@@ -103,6 +104,7 @@ json pointParams(const PointJob& p) {
 Image renderReference(const ReferenceJob& r, int threads, PreparedScene& prepared,
                       RenderStats& st) {
   prepared.scene = r.scene;
+  refreshPreintegratedTable(prepared);
   RenderOptions opt;
   opt.mode = r.mode;
   opt.threads = threads;
@@ -196,6 +198,7 @@ void runPoint(const Plan& plan, size_t i, PreparedScene& prepared) {
   const Image colourRef = loadReference(plan, cr, prepared);
   const Image shadowRef = cr == sr ? colourRef : loadReference(plan, sr, prepared);
   prepared.scene = p.scene;
+  refreshPreintegratedTable(prepared);
   Image frame;
   const Timing t = timePoint(prepared, plan.options.frames, plan.options.threads, frame);
   const ErrorMetrics m = measureError(frame, colourRef, shadowRef);
