@@ -23,6 +23,7 @@ set(VOLSHADOW_SHADER_FILES
   ${PROJECT_SOURCE_DIR}/shaders/shadow_map.glsl
   ${PROJECT_SOURCE_DIR}/shaders/deep_shadow_map.glsl
   ${PROJECT_SOURCE_DIR}/shaders/shadow_volume.glsl
+  ${PROJECT_SOURCE_DIR}/shaders/shadow_volume_sweep.glsl
   ${PROJECT_SOURCE_DIR}/shaders/raycaster.glsl
   ${PROJECT_SOURCE_DIR}/shaders/box.vert.glsl
   ${PROJECT_SOURCE_DIR}/shaders/fullscreen.vert.glsl)

@@ -72,6 +72,8 @@ namespace vs::gpu {
   X(Finish, PFNGLFINISHPROC)                                   \
   X(DispatchCompute, PFNGLDISPATCHCOMPUTEPROC)                 \
   X(MemoryBarrier, PFNGLMEMORYBARRIERPROC)                     \
+  X(Uniform4i, PFNGLUNIFORM4IPROC)                             \
+  X(Uniform4f, PFNGLUNIFORM4FPROC)                             \
   X(BindImageTexture, PFNGLBINDIMAGETEXTUREPROC)               \
   X(DebugMessageCallback, PFNGLDEBUGMESSAGECALLBACKPROC)       \
   X(DebugMessageControl, PFNGLDEBUGMESSAGECONTROLPROC)

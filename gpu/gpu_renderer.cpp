@@ -3,6 +3,7 @@
 #include <chrono>
 #include <cstring>
 #include <glm/gtc/matrix_transform.hpp>
+#include <optional>
 
 #include "camera.h"
 #include "error.h"
@@ -29,7 +30,8 @@ enum Unit : GLuint {
   kUnitShadowVolume = 6,
   kUnitMeshTriangles = 8,
   kUnitMeshHit = 9,
-  kUnitMeshDepth = 10
+  kUnitMeshDepth = 10,
+  kUnitSweptField = 11
 };
 // Texels a row of the mesh triangle texture (4 a triangle).
 constexpr int kMeshTextureWidth = 4096;
@@ -164,6 +166,7 @@ GpuRenderer::GpuRenderer(const GpuOptions& options)
   deepLayersTex_ = makeTexture(GL_TEXTURE_2D_ARRAY);
   deepCountTex_ = makeTexture(GL_TEXTURE_2D);
   shadowVolumeTex_ = makeTexture(GL_TEXTURE_3D);
+  sweptFieldTex_ = makeTexture(GL_TEXTURE_3D);
   meshTrianglesTex_ = makeTexture(GL_TEXTURE_2D);
   meshHitTex_ = makeTexture(GL_TEXTURE_2D);
   meshDepthTex_ = makeTexture(GL_TEXTURE_2D);
@@ -185,7 +188,7 @@ GpuRenderer::~GpuRenderer() {
   GLuint textures[] = {volumeTex_,       transferTex_,     skipTex_,          shadowMapTex_,
                        deepLayersTex_,   deepCountTex_,    shadowVolumeTex_,  frameTargets_[0],
                        frameTargets_[1], frameTargets_[2], meshTrianglesTex_, meshHitTex_,
-                       meshDepthTex_,    cameraDepthTex_,  mapDepthTex_};
+                       meshDepthTex_,    cameraDepthTex_,  mapDepthTex_,      sweptFieldTex_};
   gl.DeleteTextures(GLsizei(std::size(textures)), textures);
   GLuint fbos[] = {frameFbo_, mapFbo_, meshFbo_};
   gl.DeleteFramebuffers(3, fbos);
@@ -351,8 +354,46 @@ FrameBlock GpuRenderer::frameBlock(const PreparedScene& p, const RaycastSetup& s
   return b;
 }
 
-void GpuRenderer::shadowPasses(const ShadowState& st, const RenderPlan& plan, const FrameBlock& b,
-                               ShaderFault fault, GpuFrameStats& stats) {
+void GpuRenderer::sweepShadowVolume(const ShadowState& st, const SweepSetup& w, ShaderFault fault) {
+  const GlApi& gl = ctx_->gl();
+  const ivec3 r = w.res;
+  // Step 1: one dispatch per slice, in sweep order, each after the previous one's stores.
+  gl.BindTexture(GL_TEXTURE_3D, sweptFieldTex_);
+  gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R32F, r.x, r.y, r.z, 0, GL_RED, GL_FLOAT, nullptr);
+  gl.BindImageTexture(0, sweptFieldTex_, 0, GL_TRUE, 0, GL_READ_WRITE, GL_R32F);
+  gl.UseProgram(program({ShaderPass::ShadowVolumeSweep, st.technique, false, fault}).id());
+  gl.Uniform4f(1, float(w.cellsPerWorld.x), float(w.cellsPerWorld.y), float(w.cellsPerWorld.z),
+               float(w.cellWorld));
+  gl.Uniform4f(2, float(w.gatherShift), 0.0f, 0.0f, 0.0f);
+  const int lateralB = r[(w.axis + 1) % 3], lateralC = r[(w.axis + 2) % 3];
+  constexpr int kSweepGroup = 8;  // local_size_x/y of the sweep pass
+  for (int k = 0; k < w.sliceCount(); ++k) {
+    const int index = w.sliceIndex(k);
+    gl.Uniform4i(0, w.axis, index, index + w.towardsLight, 0);
+    gl.DispatchCompute(GLuint((lateralB + kSweepGroup - 1) / kSweepGroup),
+                       GLuint((lateralC + kSweepGroup - 1) / kSweepGroup), 1);
+    gl.MemoryBarrier(GL_SHADER_IMAGE_ACCESS_BARRIER_BIT);
+  }
+  gl.MemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
+  // Step 2: the offset's gather and the meshes' factor into the shadow volume.
+  gl.ActiveTexture(GL_TEXTURE0 + kUnitSweptField);
+  gl.BindTexture(GL_TEXTURE_3D, sweptFieldTex_);
+  gl.ActiveTexture(GL_TEXTURE0 + kUnitScratch);
+  gl.BindTexture(GL_TEXTURE_3D, shadowVolumeTex_);
+  gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R32F, r.x, r.y, r.z, 0, GL_RED, GL_FLOAT, nullptr);
+  gl.BindImageTexture(0, shadowVolumeTex_, 0, GL_TRUE, 0, GL_WRITE_ONLY, GL_R32F);
+  gl.UseProgram(program({ShaderPass::ShadowVolumeGather, st.technique, false, fault}).id());
+  gl.Uniform4i(0, w.axis, 0, 0, 0);
+  gl.Uniform4f(1, float(w.cellsPerWorld.x), float(w.cellsPerWorld.y), float(w.cellsPerWorld.z),
+               float(w.cellWorld));
+  gl.Uniform4f(2, float(w.gatherShift), 0.0f, 0.0f, 0.0f);
+  gl.DispatchCompute(GLuint((r.x + 3) / 4), GLuint((r.y + 3) / 4), GLuint((r.z + 3) / 4));
+  gl.MemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
+}
+
+void GpuRenderer::shadowPasses(const ShadowState& st, const RenderPlan& plan,
+                               const SweepSetup* sweep, const FrameBlock& b, ShaderFault fault,
+                               GpuFrameStats& stats) {
   const GlApi& gl = ctx_->gl();
   const Technique t = st.technique;
   auto t0 = Clock::now();
@@ -422,7 +463,10 @@ void GpuRenderer::shadowPasses(const ShadowState& st, const RenderPlan& plan, co
                               0);
     also("deep shadow map");
   }
-  if (plan.shadowVolume) {
+  if (plan.shadowVolume && sweep) {
+    sweepShadowVolume(st, *sweep, fault);
+    also("shadow volume (sweep)");
+  } else if (plan.shadowVolume) {
     // Compute pass: the uncached factor at every cell centre of the shadow volume.
     glm::ivec3 r(b.shadowVolumeRes);
     gl.BindTexture(GL_TEXTURE_3D, shadowVolumeTex_);
@@ -616,7 +660,15 @@ FrameBlock GpuRenderer::beginFrame(const PreparedScene& p, double azimuthOffsetD
   }
   gl.ActiveTexture(GL_TEXTURE0);
   // Step 2: the technique's passes.
-  if (shadowPassesToo) shadowPasses(*st, stats.plan, block, fault, stats);
+  std::optional<SweepSetup> sweep;
+  if (stats.plan.shadowVolume && stats.plan.shadowVolumeBuild == ShadowVolumeBuild::Sweep)
+    sweep = namingFile(p.scene.sourceName, [&] {
+      return makeSweepSetup(setup, st->lightSpace, st->feeler,
+                            st->technique == Technique::RaysOpaqueCached,
+                            stats.plan.shadowVolumeResolution);
+    });
+  if (shadowPassesToo)
+    shadowPasses(*st, stats.plan, sweep ? &*sweep : nullptr, block, fault, stats);
   return block;
 }
 

@@ -15,6 +15,7 @@
 #include "renderer.h"
 #include "shader_interface.h"
 #include "shader_sources.h"
+#include "shadow_volume_sweep.h"
 
 namespace vs::gpu {
 
@@ -91,8 +92,11 @@ class GpuRenderer {
                         bool shadowPassesToo, GpuFrameStats& stats, Technique& technique);
   FrameBlock frameBlock(const PreparedScene& prepared, const RaycastSetup& setup,
                         const ShadowState& shadow, double azimuthOffsetDeg) const;
-  void shadowPasses(const ShadowState& shadow, const RenderPlan& plan, const FrameBlock& block,
-                    ShaderFault fault, GpuFrameStats& stats);
+  // `sweep`: the light sweep's frame when the plan's shadow volume is swept, else null.
+  void shadowPasses(const ShadowState& shadow, const RenderPlan& plan, const SweepSetup* sweep,
+                    const FrameBlock& block, ShaderFault fault, GpuFrameStats& stats);
+  // The light sweep into shadowVolumeTex_ (reference/shadow_volume_sweep.h's twin).
+  void sweepShadowVolume(const ShadowState& shadow, const SweepSetup& sweep, ShaderFault fault);
   void raycastPass(const FrameBlock& block, Technique technique, bool trace, ShaderFault fault);
   GLuint makeTexture(GLenum target);
   void ensureTargets(int width, int height);
@@ -102,7 +106,7 @@ class GpuRenderer {
   std::map<std::string, std::unique_ptr<GlProgram>> programs_;
   GLuint vao_ = 0, ubo_ = 0, traceBuffer_ = 0;
   GLuint volumeTex_ = 0, transferTex_ = 0, skipTex_ = 0, shadowMapTex_ = 0, deepLayersTex_ = 0,
-         deepCountTex_ = 0, shadowVolumeTex_ = 0;
+         deepCountTex_ = 0, shadowVolumeTex_ = 0, sweptFieldTex_ = 0;
   GLuint frameFbo_ = 0, mapFbo_ = 0, frameTargets_[3] = {0, 0, 0};
   // Meshes: triangles, the camera pass's triangle per pixel and depth, the light pass's depth map.
   GLuint meshFbo_ = 0, meshTrianglesTex_ = 0, meshHitTex_ = 0, meshDepthTex_ = 0,

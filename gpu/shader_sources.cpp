@@ -33,8 +33,9 @@ std::vector<std::string> stageFiles(ShaderPass pass, ShaderStage stage) {
     return {pass == ShaderPass::Raycast ? "box.vert.glsl" : "fullscreen.vert.glsl"};
   }
   if (meshPass) return {"common.glsl", "light_space.glsl", "mesh.glsl"};
-  return {"common.glsl",     "light_space.glsl",     "mesh.glsl",          "shadow_rays.glsl",
-          "shadow_map.glsl", "deep_shadow_map.glsl", "shadow_volume.glsl", "raycaster.glsl"};
+  return {"common.glsl",        "light_space.glsl",         "mesh.glsl",
+          "shadow_rays.glsl",   "shadow_map.glsl",          "deep_shadow_map.glsl",
+          "shadow_volume.glsl", "shadow_volume_sweep.glsl", "raycaster.glsl"};
 }
 
 int fileNumber(const std::string& name) {
@@ -63,6 +64,10 @@ const char* passDefine(ShaderPass p) {
       return "VS_PASS_DEEP_SHADOW_MAP";
     case ShaderPass::ShadowVolume:
       return "VS_PASS_SHADOW_VOLUME";
+    case ShaderPass::ShadowVolumeSweep:
+      return "VS_PASS_SHADOW_VOLUME_SWEEP";
+    case ShaderPass::ShadowVolumeGather:
+      return "VS_PASS_SHADOW_VOLUME_GATHER";
     case ShaderPass::MeshCamera:
       return "VS_PASS_MESH_CAMERA";
     case ShaderPass::MeshLight:
@@ -152,7 +157,9 @@ std::string techniqueName(Technique t) {
 }
 
 std::vector<ShaderStage> passStages(ShaderPass pass) {
-  if (pass == ShaderPass::ShadowVolume) return {ShaderStage::Compute};
+  if (pass == ShaderPass::ShadowVolume || pass == ShaderPass::ShadowVolumeSweep ||
+      pass == ShaderPass::ShadowVolumeGather)
+    return {ShaderStage::Compute};
   return {ShaderStage::Vertex, ShaderStage::Fragment};
 }
 
@@ -182,6 +189,12 @@ std::string variantName(const ProgramVariant& v) {
     case ShaderPass::ShadowVolume:
       s = "shadow-volume-pass";
       break;
+    case ShaderPass::ShadowVolumeSweep:
+      s = "shadow-volume-sweep-pass";
+      break;
+    case ShaderPass::ShadowVolumeGather:
+      s = "shadow-volume-gather-pass";
+      break;
     case ShaderPass::MeshCamera:
       s = "mesh-camera-pass";
       break;
@@ -204,6 +217,10 @@ std::vector<ProgramVariant> allVariants() {
     out.push_back({ShaderPass::Raycast, tech, false, ShaderFault::None});
     out.push_back({ShaderPass::Raycast, tech, true, ShaderFault::None});
     if (isCached(tech)) out.push_back({ShaderPass::ShadowVolume, tech, false, ShaderFault::None});
+    if (tech == Technique::RaysCached || tech == Technique::RaysOpaqueCached) {
+      out.push_back({ShaderPass::ShadowVolumeSweep, tech, false, ShaderFault::None});
+      out.push_back({ShaderPass::ShadowVolumeGather, tech, false, ShaderFault::None});
+    }
   }
   out.push_back({ShaderPass::ShadowMap, Technique::ShadowMap, false, ShaderFault::None});
   out.push_back({ShaderPass::DeepShadowMap, Technique::DeepShadowMap, false, ShaderFault::None});

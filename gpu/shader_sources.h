@@ -28,8 +28,18 @@ void useShaderDirectory(const std::string& dir);
 
 enum class ShaderStage { Vertex, Fragment, Compute };
 // The passes of a frame: the meshes' camera and light-space passes, light-space map passes, the
-// shadow-volume fill, the raycast.
-enum class ShaderPass { Raycast, ShadowMap, DeepShadowMap, ShadowVolume, MeshCamera, MeshLight };
+// shadow-volume fill (a feeler per cell, or the light sweep's slice step and offset gather), the
+// raycast.
+enum class ShaderPass {
+  Raycast,
+  ShadowMap,
+  DeepShadowMap,
+  ShadowVolume,
+  MeshCamera,
+  MeshLight,
+  ShadowVolumeSweep,
+  ShadowVolumeGather
+};
 
 // Deliberately wrong variants, compiled only when a test asks, to show the parity oracle
 // catches each kind of error and names its stage.

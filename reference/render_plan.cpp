@@ -50,6 +50,22 @@ void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
   plan.shadowMap = t == Technique::ShadowMap;
   plan.deepShadowMap = t == Technique::DeepShadowMap || t == Technique::DeepShadowMapCached;
   plan.shadowVolume = isCached(t);
+  if (t == Technique::RaysCached || t == Technique::RaysOpaqueCached)
+    plan.shadowVolumeBuild =
+        namingFile(p.scene.sourceName, [&] { return parseShadowVolumeBuild(td.build); });
+}
+
+// The build's cost in volume samples per cell, an estimate for the plan: a feeler runs on
+// average half the box's longest side; a sweep cell samples one cell's length (the light's
+// obliqueness and the first slice's feelers aside).
+double samplesPerCellEstimate(const RenderPlan& plan, const PreparedScene& p) {
+  const ivec3 dims = p.volume.dims, r = plan.shadowVolumeResolution;
+  const double step = p.scene.technique.feelerStepVoxels;
+  if (plan.shadowVolumeBuild == ShadowVolumeBuild::Feelers)
+    return 0.5 * double(std::max({dims.x, dims.y, dims.z})) / step;
+  double cellVoxels = 0;
+  for (int a = 0; a < 3; ++a) cellVoxels = std::max(cellVoxels, double(dims[a]) / double(r[a]));
+  return std::max(1.0, cellVoxels / step);
 }
 
 std::string whyNoTechniqueData(const RenderPlan& plan) {
@@ -118,9 +134,15 @@ void addTechniqueStages(RenderPlan& plan, const PreparedScene& p) {
   if (plan.deepShadowMap) plan.stage("deep_shadow_map")->detail["layers"] = layers;
   if (plan.shadowVolume) {
     const ivec3 r = plan.shadowVolumeResolution;
-    PlanStage s =
-        runs("shadow_volume", "the technique caches its factor per cell", cells(r) * kFloatBytes);
+    // The sweep keeps its swept field beside the gathered volume while it builds.
+    const uint64_t copies = plan.shadowVolumeBuild == ShadowVolumeBuild::Sweep ? 2 : 1;
+    PlanStage s = runs("shadow_volume", "the technique caches its factor per cell",
+                       copies * cells(r) * kFloatBytes);
     s.detail = {{"resolution", {r.x, r.y, r.z}}, {"cells", cells(r)}};
+    if (plan.technique != Technique::DeepShadowMapCached) {
+      s.detail["build"] = shadowVolumeBuildName(plan.shadowVolumeBuild);
+      s.detail["samples_per_cell_estimate"] = samplesPerCellEstimate(plan, p);
+    }
     plan.stages.push_back(std::move(s));
   } else {
     plan.stages.push_back(
@@ -166,7 +188,10 @@ void addGpuPasses(RenderPlan& plan, const PreparedScene& p) {
                           : "no deep shadow map in the plan",
        texels * (uint64_t(kGpuDeepTargets) * kRgba32fBytes + kFloatBytes));
   pass("shadow_volume", plan.shadowVolume,
-       plan.shadowVolume ? "compute pass over every cell" : "no shadow volume in the plan",
+       !plan.shadowVolume ? "no shadow volume in the plan"
+       : plan.shadowVolumeBuild == ShadowVolumeBuild::Sweep
+           ? "light sweep: one compute dispatch per slice, then the offset gather"
+           : "compute pass over every cell",
        cells(plan.shadowVolumeResolution) * kFloatBytes);
   pass("mesh_camera", p.meshes != nullptr,
        p.meshes ? "the triangle each pixel's ray ends at" : "the scene lists no meshes",

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "shadow_technique.h"
+#include "shadow_volume_sweep.h"
 
 namespace vs {
 
@@ -41,8 +42,10 @@ struct RenderPlan {
   bool meshDepthMap = false, shadowMap = false, deepShadowMap = false, shadowVolume = false;
   ivec3 mapResolution{0};           // of the maps (z = 1)
   ivec3 shadowVolumeResolution{0};  // of the shadow volume
-  bool gradient = false;            // the primary march's samples need a gradient (shading)
-  std::vector<PlanStage> stages;    // in execution order
+  // How the ray techniques fill it (`technique.build`; deep-shadow-map-cached reads its map).
+  ShadowVolumeBuild shadowVolumeBuild = ShadowVolumeBuild::Feelers;
+  bool gradient = false;          // the primary march's samples need a gradient (shading)
+  std::vector<PlanStage> stages;  // in execution order
 
   const PlanStage* stage(const std::string& name) const;  // null when absent
   PlanStage* stage(const std::string& name);

@@ -326,8 +326,8 @@ const std::map<std::string, std::vector<std::string>>& techniqueKeys() {
       {"rays-opaque", {"tau", "feeler_step", "offset", "resolution"}},
       {"rays", {"feeler_step", "offset", "resolution"}},
       {"rays-opaque-cached",
-       {"tau", "feeler_step", "offset", "resolution", "shadow_volume_resolution"}},
-      {"rays-cached", {"feeler_step", "offset", "resolution", "shadow_volume_resolution"}},
+       {"tau", "feeler_step", "offset", "resolution", "shadow_volume_resolution", "build"}},
+      {"rays-cached", {"feeler_step", "offset", "resolution", "shadow_volume_resolution", "build"}},
       {"shadow-map", {"tau", "feeler_step", "bias", "pcf", "resolution"}},
       {"deep-shadow-map",
        {"tau", "feeler_step", "bias", "epsilon", "layers", "max_segment_samples", "resolution",
@@ -357,6 +357,7 @@ TechniqueDesc parseTechnique(Reader r) {
   t.maxSegmentSamples = r.integer("max_segment_samples", t.maxSegmentSamples, 1, 1 << 20);
   t.compression =
       r.string("compression", t.compression, {"greedy", "avsm", "opacity-slices", "uncompressed"});
+  t.build = r.string("build", t.build, {"feelers", "sweep"});
   if (auto v = r.optVector<3>("shadow_volume_resolution", 1, 2048)) {
     for (int a = 0; a < 3; ++a)
       if ((*v)[a] != std::floor((*v)[a])) r.fail("shadow_volume_resolution", "expected integers");
@@ -703,6 +704,7 @@ json sceneToJson(const Scene& s) {
                     {"layers", td.layers},
                     {"max_segment_samples", td.maxSegmentSamples},
                     {"compression", td.compression},
+                    {"build", td.build},
                     {"shadow_volume_resolution",
                      td.shadowVolumeResolution
                          ? json::array({td.shadowVolumeResolution->x, td.shadowVolumeResolution->y,

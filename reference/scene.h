@@ -94,6 +94,9 @@ struct TechniqueDesc {
   // greedy (the paper's), avsm, opacity-slices or uncompressed.
   std::string compression = "greedy";
   std::optional<glm::ivec3> shadowVolumeResolution;  // `shadow_volume_resolution`: default dims
+  // `build`: how rays-cached / rays-opaque-cached fill their shadow volume: "feelers" (one
+  // feeler per cell, the paper's) or "sweep" (light-sweep propagation, shadow_volume_sweep.h).
+  std::string build = "feelers";
 };
 
 struct Scene {

@@ -5,6 +5,7 @@
 #include "error.h"
 #include "render_plan.h"
 #include "renderer.h"
+#include "shadow_volume_sweep.h"
 
 namespace vs {
 
@@ -127,6 +128,31 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
   return buildShadowState(p, s, makeRenderPlan(p, Backend::Cpu, mode), progress);
 }
 
+// The one place the shadow volume's build is chosen: a feeler per cell (uncachedShadow), or the
+// light sweep with the meshes' factor applied per cell as uncachedShadow applies it.
+ShadowVolume fillShadowVolume(const PreparedScene& p, const RaycastSetup& s, const RenderPlan& plan,
+                              const ShadowState& st, const ProgressFn& progress) {
+  if (plan.shadowVolumeBuild == ShadowVolumeBuild::Feelers)
+    return buildShadowVolume(
+        s, plan.shadowVolumeResolution, [&](vec3 q) { return uncachedShadow(st, s, q); }, progress);
+  const SweepSetup w = namingFile(p.scene.sourceName, [&] {
+    return makeSweepSetup(s, st.lightSpace, st.feeler, st.technique == Technique::RaysOpaqueCached,
+                          plan.shadowVolumeResolution);
+  });
+  ShadowVolume v = buildShadowVolumeSweep(w, progress);
+  if (st.meshes) {
+    const ivec3 r = v.res;
+    for (int z = 0; z < r.z; ++z)
+      for (int y = 0; y < r.y; ++y)
+        for (int x = 0; x < r.x; ++x) {
+          float& c = v.factor[size_t(x) + size_t(r.x) * (size_t(y) + size_t(r.y) * size_t(z))];
+          c = float(Real(c) *
+                    meshShadow(st, st.feeler.offsetWorld, shadowCellWorld(s, r, x, y, z)));
+        }
+  }
+  return v;
+}
+
 std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const RaycastSetup& s,
                                               const RenderPlan& plan, const ProgressFn& progress) {
   auto t0 = std::chrono::steady_clock::now();
@@ -153,12 +179,10 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
     also("deep shadow map");
   }
   if (plan.shadowVolume) {
-    const ShadowState& ref = *st;
-    st->volume = buildShadowVolume(
-        s, plan.shadowVolumeResolution, [&](vec3 q) { return uncachedShadow(ref, s, q); },
-        progress);
+    st->volume = fillShadowVolume(p, s, plan, *st, progress);
     st->volumeTexture = st->volume.texture();
-    also("shadow volume");
+    also(plan.shadowVolumeBuild == ShadowVolumeBuild::Sweep ? "shadow volume (sweep)"
+                                                            : "shadow volume");
   }
   st->buildMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

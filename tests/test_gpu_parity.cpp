@@ -97,6 +97,31 @@ void expectCaught(const PreparedScene& p, ShaderFault fault, const std::string& 
   }
 }
 
+// The light sweep's compute twin (one dispatch per slice, then the offset's gather): its cells
+// and the frame within the default tolerances, both ray techniques, small sizes.
+TEST(GpuParity, TheLightSweepComputePassHoldsToTheReferenceCells) {
+  for (const char* technique : {"rays-cached", "rays-opaque-cached"}) {
+    PreparedScene p = prepareScene(
+        loadScene("builtin:synthetic", {{"render.width", "48"},
+                                        {"render.height", "48"},
+                                        {"technique.name", technique},
+                                        {"technique.build", "sweep"},
+                                        {"technique.shadow_volume_resolution", "[24,24,24]"}}));
+    gpu::GpuRenderer gpu;
+    gpu::ParityRun run = gpu::runParity(p, gpu, gpu::ParityTolerance{}, 1);
+    EXPECT_TRUE(withinTolerance(run, std::string("synthetic_sweep_") + technique));
+    bool sawVolume = false;
+    for (const auto& d : run.report.shadowData)
+      if (d.what == "shadow volume") {
+        sawVolume = true;
+        EXPECT_EQ(d.texels, size_t(24 * 24 * 24)) << technique;
+        EXPECT_LT(d.maxAbs, 1e-5) << technique;
+        EXPECT_LE(d.eventDiffers, d.texels / 1000) << technique;
+      }
+    EXPECT_TRUE(sawVolume) << technique << ": no shadow volume compared";
+  }
+}
+
 TEST(ParityOracle, CatchesDroppedOpacityCorrectionAtThatStage) {
   expectCaught(ciScene("synthetic", "rays"), ShaderFault::NoOpacityCorrection,
                "opacity correction");

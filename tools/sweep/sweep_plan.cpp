@@ -169,7 +169,8 @@ const std::vector<std::string>& sweepKeys() {
                                                 "technique.tau",
                                                 "technique.offset",
                                                 "technique.bias",
-                                                "technique.compression"};
+                                                "technique.compression",
+                                                "technique.build"};
   return keys;
 }
 
@@ -185,6 +186,8 @@ std::vector<Axis> defaultAxes(const std::string& technique, glm::ivec3 dims) {
       return {step, axis("technique.feeler_step", {"0.25", "0.5", "1", "2"})};
     case Technique::RaysOpaqueCached:
     case Technique::RaysCached:
+      // The paper's per-cell feeler against the light sweep (shadow_volume_sweep.h).
+      return {shadowVolume, axis("technique.build", {"feelers", "sweep"})};
     case Technique::DeepShadowMapCached:
       return {shadowVolume};
     case Technique::ShadowMap:

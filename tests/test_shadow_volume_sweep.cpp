@@ -1,0 +1,221 @@
+// The light-sweep build of the shadow volume (reference/shadow_volume_sweep.h) against closed
+// forms, against the feeler build, and with a deliberately wrong propagation.
+#include <tbb/global_control.h>
+
+#include "render_plan.h"
+#include "shadow_technique.h"
+#include "shadow_volume_sweep.h"
+#include "test_util.h"
+
+namespace vs::test {
+namespace {
+
+// A volume of constant intensity 1 whose alpha per reference step is `alpha` everywhere.
+PreparedScene homogeneous(int n, double alpha, glm::dvec3 toLight, const std::string& technique) {
+  Scene s;
+  s.transfer.keys = {{0.0, {1, 1, 1, alpha}}, {1.0, {1, 1, 1, alpha}}};
+  s.light.direction = glm::normalize(toLight);
+  s.volume.window = glm::dvec2(0, 1);
+  s.render.emptySpaceSkipping = false;
+  s.technique.name = technique;
+  s.technique.build = "sweep";
+  return prepareScene(s, makeGrid({n, n, n}, [](int, int, int) { return 1.0f; }));
+}
+
+std::vector<float> sweptVolume(const PreparedScene& p) {
+  RaycastSetup s = makeRaycastSetup(p);
+  return buildShadowState(p, s, ShadowMode::Discrete)->volume.factor;
+}
+
+size_t at(ivec3 r, int x, int y, int z) {
+  return size_t(x) + size_t(r.x) * (size_t(y) + size_t(r.y) * size_t(z));
+}
+
+// The feelers' closed form for light along +z through the homogeneous volume: a cell k slices
+// below the lit face has a path of (k + 1/2) cells, sampled from `offset` every `step` voxels,
+// each sample taking the opacity-corrected alpha: T = (1 - a_c)^n.
+double closedForm(double alpha, double stepVoxels, double offsetVoxels, double cellVoxels, int k) {
+  const double length = (k + 0.5) * cellVoxels;
+  const int n =
+      length < offsetVoxels ? 0 : int(std::floor((length - offsetVoxels) / stepVoxels + 1e-4)) + 1;
+  const double corrected = 1 - std::pow(1 - alpha, stepVoxels);  // reference step 1 voxel
+  return std::pow(1 - corrected, n);
+}
+
+constexpr int kSlabN = 16;
+constexpr double kSlabAlpha = 0.08;
+// Float sums of n per-sample depths against a double power: a few ulp per sample.
+constexpr double kClosedFormTolerance = 2e-6;
+
+TEST(ShadowVolumeSweep, AxisAlignedLightThroughAHomogeneousSlabIsTheClosedFormPower) {
+  for (int cellVoxels : {1, 2}) {
+    PreparedScene p = homogeneous(kSlabN, kSlabAlpha, {0, 0, 1}, "rays-cached");
+    p.scene.technique.offsetVoxels = p.scene.technique.feelerStepVoxels;  // no gather
+    const int r = kSlabN / cellVoxels;
+    p.scene.technique.shadowVolumeResolution = ivec3(r);
+    const std::vector<float> v = sweptVolume(p);
+    for (int z = 0; z < r; ++z)
+      for (int y = 0; y < r; y += 3)
+        for (int x = 0; x < r; x += 3) {
+          const int k = r - 1 - z;  // slices below the lit face
+          const double expected = closedForm(kSlabAlpha, p.scene.technique.feelerStepVoxels,
+                                             p.scene.technique.offsetVoxels, cellVoxels, k);
+          EXPECT_NEAR(v[at(ivec3(r), x, y, z)], expected, kClosedFormTolerance * expected)
+              << "cell " << x << "," << y << "," << z << " of " << r;
+        }
+  }
+}
+
+TEST(ShadowVolumeSweep, UpstreamReadOneSliceTooFarFailsTheClosedForm) {
+  PreparedScene p = homogeneous(kSlabN, kSlabAlpha, {0, 0, 1}, "rays-cached");
+  p.scene.technique.offsetVoxels = p.scene.technique.feelerStepVoxels;
+  RaycastSetup s = makeRaycastSetup(p);
+  auto st = shadowParameters(p, s, makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete));
+  const SweepSetup w = makeSweepSetup(s, st->lightSpace, st->feeler, false, ivec3(kSlabN));
+  std::vector<float> swept(size_t(kSlabN) * kSlabN * kSlabN, 1.0f);
+  for (int k = 0; k < w.sliceCount(); ++k) {
+    const int index = w.sliceIndex(k);
+    sweepSlice(w, index, index + 2 * w.towardsLight, swept);  // the mutation
+  }
+  int wrong = 0;
+  for (int z = 0; z < kSlabN; ++z) {
+    const double expected = closedForm(kSlabAlpha, p.scene.technique.feelerStepVoxels,
+                                       p.scene.technique.offsetVoxels, 1, kSlabN - 1 - z);
+    wrong +=
+        std::abs(swept[at(ivec3(kSlabN), 5, 5, z)] - expected) > kClosedFormTolerance * expected;
+  }
+  EXPECT_GT(wrong, kSlabN / 2) << "the closed-form test would not see this propagation error";
+}
+
+// Optical thickness of the whole box height, kept as the resolution grows.
+constexpr double kObliqueTau = 2.0;
+
+// |S - exp(-tau d / cos)| at the box centre for an N^3 homogeneous volume lit 30 degrees off z.
+double obliqueError(int n, bool wrongLength) {
+  const double angle = 30.0 * M_PI / 180.0;
+  const double sigma = kObliqueTau / n;  // per voxel (world unit)
+  PreparedScene p =
+      homogeneous(n, 1 - std::exp(-sigma), {std::sin(angle), 0, std::cos(angle)}, "rays-cached");
+  RaycastSetup s = makeRaycastSetup(p);
+  auto st = buildShadowState(p, s, ShadowMode::Discrete);
+  Real got;
+  if (wrongLength) {
+    // The mutation: the segment taken as the slice spacing, its 1/cos forgotten.
+    auto st2 = shadowParameters(p, s, makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete));
+    SweepSetup w = makeSweepSetup(s, st2->lightSpace, st2->feeler, false, ivec3(n));
+    w.cellWorld = w.cellWorld * Real(std::cos(angle));
+    ShadowVolume v = buildShadowVolumeSweep(w);
+    got = shadowVolumeLookup(v.texture(), s, vec3(0));
+  } else {
+    got = shadowVolumeLookup(st->volumeTexture, s, vec3(0));
+  }
+  const double depth = 0.5 * n / std::cos(angle);  // the centre's path to the top face
+  return std::abs(double(got) - std::exp(-sigma * depth));
+}
+
+TEST(ShadowVolumeSweep, ObliqueLightThroughAHomogeneousSlabConvergesToTheBeerLambertLaw) {
+  const double e8 = obliqueError(8, false), e16 = obliqueError(16, false),
+               e32 = obliqueError(32, false);
+  EXPECT_LT(e16, e8);
+  EXPECT_LT(e32, e16);
+  // First order: the feeler's offset and its first sample's rounding are O(1/N) of the depth.
+  EXPECT_LT(e32, 0.6 * e16);
+  EXPECT_LT(e32, 0.03);
+  EXPECT_GT(obliqueError(32, true), 0.1) << "a segment without 1/cos must fail the bound";
+}
+
+// Mean and max |sweep - feelers| over the cells of a small built-in.
+struct Difference {
+  double mean = 0, max = 0;
+};
+Difference sweepAgainstFeelers(const std::string& builtin, const std::string& technique,
+                               const std::vector<Override>& extra = {}) {
+  std::vector<Override> o = {{"technique.name", technique},
+                             {"technique.shadow_volume_resolution", "[24,24,24]"}};
+  o.insert(o.end(), extra.begin(), extra.end());
+  PreparedScene p = prepareScene(loadScene(builtin, o));
+  RaycastSetup s = makeRaycastSetup(p);
+  std::vector<float> feelers = buildShadowState(p, s, ShadowMode::Discrete)->volume.factor;
+  p.scene.technique.build = "sweep";
+  std::vector<float> sweep = buildShadowState(p, s, ShadowMode::Discrete)->volume.factor;
+  Difference d;
+  for (size_t i = 0; i < sweep.size(); ++i) {
+    const double e = std::abs(double(sweep[i]) - double(feelers[i]));
+    d.mean += e / double(sweep.size());
+    d.max = std::max(d.max, e);
+  }
+  return d;
+}
+
+TEST(ShadowVolumeSweep, AgreesWithTheFeelersOnASmallBuiltinWithinTheInterpolationError) {
+  for (const char* technique : {"rays-cached", "rays-opaque-cached"}) {
+    const Difference d = sweepAgainstFeelers("builtin:synthetic", technique);
+    EXPECT_LT(d.mean, 0.02) << technique;
+    EXPECT_LT(d.max, 0.5) << technique;
+  }
+  const Difference point =
+      sweepAgainstFeelers("builtin:synthetic", "rays-cached",
+                          {{"light.type", "point"}, {"light.position", "[0,200,200]"}});
+  EXPECT_LT(point.mean, 0.02) << "point light";
+}
+
+TEST(ShadowVolumeSweep, IsBitwiseTheSameWhateverTheThreadCount) {
+  auto build = [](int threads) {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
+    PreparedScene p = prepareScene(
+        loadScene("builtin:synthetic", {{"technique.name", "rays-cached"},
+                                        {"technique.build", "sweep"},
+                                        {"technique.shadow_volume_resolution", "[20,20,20]"}}));
+    RaycastSetup s = makeRaycastSetup(p);
+    return buildShadowState(p, s, ShadowMode::Discrete)->volume.factor;
+  };
+  const std::vector<float> one = build(1), four = build(4);
+  ASSERT_EQ(one.size(), four.size());
+  EXPECT_EQ(0, std::memcmp(one.data(), four.data(), one.size() * sizeof(float)));
+}
+
+TEST(ShadowVolumeSweep, APointLightInsideTheBoxIsRefusedNamingTheBuild) {
+  PreparedScene p = prepareScene(
+      loadScene("builtin:synthetic", {{"technique.name", "rays-cached"},
+                                      {"technique.build", "sweep"},
+                                      {"technique.shadow_volume_resolution", "[8,8,8]"},
+                                      {"light.type", "point"},
+                                      {"light.position", "[0,0,0]"}}));
+  RaycastSetup s = makeRaycastSetup(p);
+  try {
+    buildShadowState(p, s, ShadowMode::Discrete);
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("technique.build"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("builtin:synthetic"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ShadowVolumeSweep, AnUnknownBuildIsAnErrorNamingTheField) {
+  try {
+    loadScene("builtin:synthetic",
+              {{"technique.name", "rays-cached"}, {"technique.build", "fast"}});
+    FAIL() << "expected an InputError";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("technique.build"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("feelers, sweep"), std::string::npos) << e.what();
+  }
+}
+
+TEST(ShadowVolumeSweep, ThePlanReportsWhichBuildRunsAndItsCost) {
+  PreparedScene p = prepareScene(loadScene(
+      "builtin:synthetic", {{"technique.name", "rays-cached"}, {"technique.build", "sweep"}}));
+  RenderPlan plan = makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete);
+  const PlanStage* sv = plan.stage("shadow_volume");
+  ASSERT_NE(sv, nullptr);
+  EXPECT_EQ(sv->detail.at("build"), "sweep");
+  const double sweepCost = sv->detail.at("samples_per_cell_estimate").get<double>();
+  p.scene.technique.build = "feelers";
+  plan = makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete);
+  EXPECT_EQ(plan.stage("shadow_volume")->detail.at("build"), "feelers");
+  EXPECT_GT(plan.stage("shadow_volume")->detail.at("samples_per_cell_estimate").get<double>(),
+            4 * sweepCost);
+}
+
+}  // namespace
+}  // namespace vs::test
