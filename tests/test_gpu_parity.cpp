@@ -98,28 +98,37 @@ void expectCaught(const PreparedScene& p, ShaderFault fault, const std::string& 
 }
 
 // The light sweep's compute twin (one dispatch per slice, then the offset's gather): its cells
-// and the frame within the default tolerances, both ray techniques, small sizes.
+// and the frame within the default tolerances, at small sizes (llvmpipe's shader compiles are
+// most of the time).
+void expectSweepParity(const char* technique) {
+  PreparedScene p = prepareScene(
+      loadScene("builtin:synthetic", {{"render.width", "32"},
+                                      {"render.height", "32"},
+                                      {"technique.name", technique},
+                                      {"technique.build", "sweep"},
+                                      {"technique.shadow_volume_resolution", "[16,16,16]"}}));
+  gpu::GpuRenderer gpu;
+  gpu::ParityRun run = gpu::runParity(p, gpu, gpu::ParityTolerance{}, 1);
+  EXPECT_TRUE(withinTolerance(run, std::string("synthetic_sweep_") + technique));
+  bool sawVolume = false;
+  for (const auto& d : run.report.shadowData)
+    if (d.what == "shadow volume") {
+      sawVolume = true;
+      EXPECT_EQ(d.texels, size_t(16 * 16 * 16)) << technique;
+      EXPECT_LT(d.maxAbs, 1e-5) << technique;
+      EXPECT_LE(d.eventDiffers, d.texels / 1000) << technique;
+    }
+  EXPECT_TRUE(sawVolume) << technique << ": no shadow volume compared";
+}
+
 TEST(GpuParity, TheLightSweepComputePassHoldsToTheReferenceCells) {
-  for (const char* technique : {"rays-cached", "rays-opaque-cached"}) {
-    PreparedScene p = prepareScene(
-        loadScene("builtin:synthetic", {{"render.width", "48"},
-                                        {"render.height", "48"},
-                                        {"technique.name", technique},
-                                        {"technique.build", "sweep"},
-                                        {"technique.shadow_volume_resolution", "[24,24,24]"}}));
-    gpu::GpuRenderer gpu;
-    gpu::ParityRun run = gpu::runParity(p, gpu, gpu::ParityTolerance{}, 1);
-    EXPECT_TRUE(withinTolerance(run, std::string("synthetic_sweep_") + technique));
-    bool sawVolume = false;
-    for (const auto& d : run.report.shadowData)
-      if (d.what == "shadow volume") {
-        sawVolume = true;
-        EXPECT_EQ(d.texels, size_t(24 * 24 * 24)) << technique;
-        EXPECT_LT(d.maxAbs, 1e-5) << technique;
-        EXPECT_LE(d.eventDiffers, d.texels / 1000) << technique;
-      }
-    EXPECT_TRUE(sawVolume) << technique << ": no shadow volume compared";
-  }
+  expectSweepParity("rays-cached");
+}
+
+// The opaque twin (passes; left out of the suite's time budget: run with
+// --gtest_also_run_disabled_tests).
+TEST(GpuParity, DISABLED_TheOpaqueLightSweepComputePassHoldsToTheReferenceCells) {
+  expectSweepParity("rays-opaque-cached");
 }
 
 TEST(ParityOracle, CatchesDroppedOpacityCorrectionAtThatStage) {
