@@ -161,7 +161,8 @@ const std::vector<std::string>& sweepKeys() {
                                                 "technique.tau",
                                                 "technique.offset",
                                                 "technique.bias",
-                                                "technique.compression"};
+                                                "technique.compression",
+                                                "technique.build"};
   return keys;
 }
 
@@ -171,6 +172,10 @@ std::vector<Axis> defaultAxes(const std::string& technique, glm::ivec3 dims) {
                                  {shadowVolumeAt(dims, 4), shadowVolumeAt(dims, 2)});
   // By the technique's row: a cached technique's cost and error are the shadow volume's.
   const TechniqueInfo& info = techniqueInfo(parseTechniqueName(technique));
+  if (info.cached && (info.lookup == ShadowLookup::FeelerOpaque ||
+                      info.lookup == ShadowLookup::FeelerTransmittance))
+    // The paper's per-cell feeler against the light sweep (shadow_volume_sweep.h).
+    return {shadowVolume, axis("technique.build", {"feelers", "sweep"})};
   if (info.cached) return {shadowVolume};
   switch (info.lookup) {
     case ShadowLookup::One:
