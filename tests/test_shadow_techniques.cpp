@@ -404,7 +404,7 @@ TEST(TechniqueTable, TheSceneAcceptsExactlyTheRowsKeys) {
       {"pcf", "3"},           {"epsilon", "0.01"},
       {"layers", "4"},        {"max_segment_samples", "16"},
       {"resolution", "64"},   {"shadow_volume_resolution", "8,8,8"},
-      {"compression", "avsm"}};
+      {"compression", "avsm"}, {"build", "sweep"}};
   for (const TechniqueInfo& row : kTechniques) {
     const std::string name(row.name);
     const std::string keys = " " + std::string(row.keys) + " ";
