@@ -184,7 +184,7 @@ std::vector<MemoryItem> estimateRenderMemory(const Scene& s, ivec3 dims, bool ex
   if (info.cached) {
     const ivec3 r = s.technique.shadowVolumeResolution ? *s.technique.shadowVolumeResolution : dims;
     // The light sweep keeps its swept field beside the gathered volume.
-    const uint64_t sweep = s.technique.build == "sweep" && t != "deep-shadow-map-cached" ? 2 : 1;
+    const uint64_t sweep = s.technique.build == "sweep" && info.map == MapData::None ? 2 : 1;
     items.push_back({"technique.shadow_volume_resolution",
                      fmt::format("shadow volume of {}x{}x{} cells", r.x, r.y, r.z),
                      voxels(r) * kFloat * copies * sweep});
