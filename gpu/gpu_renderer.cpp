@@ -298,7 +298,9 @@ FrameBlock GpuRenderer::frameBlock(const PreparedScene& p, const RaycastSetup& s
   b.dims = glm::ivec4(s.volume.dims, s.transfer.size);
   b.march = glm::vec4(s.stepWorld, s.stepRatio, s.terminationOpacity, 0.0f);
   b.phong = glm::vec4(s.phong.ambient, s.phong.diffuse, s.phong.specular, s.phong.shininess);
-  b.flags = glm::ivec4(s.phong.enabled ? 1 : 0, s.light.directional ? 1 : 0, s.skip ? 1 : 0, 0);
+  b.flags = glm::ivec4(s.phong.enabled ? 1 : 0, s.light.directional ? 1 : 0, s.skip ? 1 : 0,
+                       int(s.phong.model));
+  b.scattering = glm::vec4(s.phong.anisotropy, 0.0f, 0.0f, 0.0f);
   b.toLightWorld = v4(s.light.toLightWorld);
   b.lightPositionWorld = v4(s.light.positionWorld);
   b.lightRadiance = v4(s.light.radiance);

@@ -29,7 +29,8 @@ namespace vs::gpu {
   X(glm::ivec4, ivec4, dims)         /* xyz: volume dims, w: transfer table size */              \
   X(glm::vec4, vec4, march)          /* x: stepWorld, y: stepRatio, z: termination */            \
   X(glm::vec4, vec4, phong)          /* ambient, diffuse, specular, shininess */                 \
-  X(glm::ivec4, ivec4, flags)        /* x: phong on, y: light directional, z: skip on */         \
+  X(glm::ivec4, ivec4, flags)        /* x: shading on, y: directional, z: skip, w: model */      \
+  X(glm::vec4, vec4, scattering)     /* x: Henyey-Greenstein g (single scattering) */            \
   X(glm::vec4, vec4, toLightWorld)   /* xyz */                                                   \
   X(glm::vec4, vec4, lightPositionWorld)                                                         \
   X(glm::vec4, vec4, lightRadiance)                                                              \
@@ -78,8 +79,8 @@ struct FrameBlock {
   static_assert(sizeof(ctype) % 16 == 0, "std140: " #name " must be vec4-sized");
 VS_FRAME_BLOCK(VS_BLOCK_ALIGNED)
 #undef VS_BLOCK_ALIGNED
-static_assert(sizeof(FrameBlock) == 37 * 16 + 2 * 64,
-              "FrameBlock: 37 vec4-sized members, two mat4");
+static_assert(sizeof(FrameBlock) == 38 * 16 + 2 * 64,
+              "FrameBlock: 38 vec4-sized members, two mat4");
 static_assert(std::is_standard_layout_v<FrameBlock>);
 
 // The constants of the reference the shaders use, with their C++ values: X(GLSL type, name,
@@ -101,7 +102,10 @@ static_assert(std::is_standard_layout_v<FrameBlock>);
   X(float, kInv24, float(vs::kInv24))                                               \
   X(float, kInv120, float(vs::kInv120))                                             \
   X(float, kInv720, float(vs::kInv720))                                             \
-  X(float, kOpaqueDepthLog2, float(vs::kOpaqueDepthLog2))
+  X(float, kOpaqueDepthLog2, float(vs::kOpaqueDepthLog2))                           \
+  X(float, kInvFourPi, float(vs::kInvFourPi))                                       \
+  X(int, kModelEmissionAbsorption, int(vs::ShadingModel::EmissionAbsorption))       \
+  X(int, kModelSingleScattering, int(vs::ShadingModel::SingleScattering))
 
 // The deep shadow map's render targets hold two (distance, alpha) layers each, four targets.
 constexpr int kMaxGpuDeepLayers = 8;

@@ -1,5 +1,6 @@
 // @brief The per-sample math of the raycaster: texture sampling, transfer function, opacity
-// correction, gradient, Phong shading and compositing.
+// correction, gradient, the shading models (Phong, emission-absorption, single scattering) and
+// compositing.
 //
 // Written as its GLSL twin will be (shaders/common.glsl): same names, same operation order, no
 // fused multiply-add (the build passes -ffp-contract=off), lerp spelled out as a + t * (b - a).
@@ -185,10 +186,21 @@ VS_INLINE vec3 gradientWorld(const VolumeTexture& tex, vec3 texCoord, vec3 spaci
   return g / (Real(2) * spacingWorld);
 }
 
+// shading.model: how a sample's colour comes from its transfer-function colour (the albedo).
+// The values are the GPU's flags.w.
+enum class ShadingModel : int { Phong = 0, EmissionAbsorption = 1, SingleScattering = 2 };
+
 struct PhongParams {
   Real ambient, diffuse, specular, shininess;
   bool enabled;
+  ShadingModel model = ShadingModel::Phong;
+  Real anisotropy = 0;  // single scattering: Henyey-Greenstein g in (-1, 1); 0 is isotropic
 };
+
+// Only Phong reads a normal: the other models take no gradient (and the march fetches none).
+VS_INLINE bool needsGradient(const PhongParams& p) {
+  return p.enabled && p.model == ShadingModel::Phong;
+}
 
 // Below this gradient magnitude (intensity per world unit) a sample has no usable normal: it
 // is lit as if facing the light and gets no highlight, so homogeneous regions do not go dark.
@@ -216,6 +228,48 @@ VS_INLINE vec3 shadePhong(const PhongParams& p, vec3 albedo, vec3 gradient, vec3
       p.specular > 0 && (rDotV > 0 || p.shininess == 0) ? std::pow(rDotV, p.shininess) : Real(0);
   vec3 specular = vec3(p.specular * highlight);
   return ambient + shadow * (diffuse + specular) * lightRadiance;
+}
+
+// 1 / (4 pi): the isotropic phase function, normalised over the sphere.
+constexpr Real kInvFourPi = Real(0.0795774715459476710);
+
+// Henyey-Greenstein phase function (per steradian, integrates to 1 over the sphere):
+// (1 - g^2) / (4 pi (1 + g^2 - 2 g cos)^(3/2)); cos = 1 is forward scattering. g = 0 gives
+// 1 / (4 pi) exactly. |g| < 1 (the scene parser's range) keeps the base above (1 - |g|)^2 > 0.
+VS_INLINE Real phaseHenyeyGreenstein(Real g, Real cosTheta) {
+  Real base = Real(1) + g * g - Real(2) * g * cosTheta;
+  return kInvFourPi * (Real(1) - g * g) / (base * std::sqrt(base));
+}
+
+// Emission-absorption: the transfer-function colour itself, unlit and unshadowed.
+VS_INLINE vec3 shadeEmissionAbsorption(vec3 albedo) { return albedo; }
+
+// Single scattering of a directional or point light (OpenVDB's vdb_render, most cloud renderers):
+// albedo (ambient + S phase(theta) radiance), theta between the light's travel (-toLight) and
+// the way to the eye; ambient is never shadowed. A zero `toLight` (a point light on the sample)
+// has no direction: it scatters isotropically.
+VS_INLINE vec3 shadeSingleScattering(const PhongParams& p, vec3 albedo, vec3 toLight, vec3 toEye,
+                                     vec3 lightRadiance, Real shadow) {
+  Real cosTheta = -glm::dot(toLight, toEye);
+  Real phase = toLight != vec3(0) ? phaseHenyeyGreenstein(p.anisotropy, cosTheta) : kInvFourPi;
+  vec3 ambient = p.ambient * albedo;
+  vec3 scattered = (shadow * phase) * albedo * lightRadiance;
+  return ambient + scattered;
+}
+
+// A volume sample's colour under the scene's model; shading off gives the albedo in every model.
+VS_INLINE vec3 shadeSample(const PhongParams& p, vec3 albedo, vec3 gradient, vec3 toLight,
+                           vec3 toEye, vec3 lightRadiance, Real shadow) {
+  if (!p.enabled) return albedo;
+  switch (p.model) {
+    case ShadingModel::EmissionAbsorption:
+      return shadeEmissionAbsorption(albedo);
+    case ShadingModel::SingleScattering:
+      return shadeSingleScattering(p, albedo, toLight, toEye, lightRadiance, shadow);
+    case ShadingModel::Phong:
+      break;
+  }
+  return shadePhong(p, albedo, gradient, toLight, toEye, lightRadiance, shadow);
 }
 
 // Front-to-back compositing of premultiplied colour: dst += (1 - dst.a) * alpha * (color, 1).

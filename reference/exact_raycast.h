@@ -66,6 +66,8 @@ const SpectralIntegration& spectralIntegration();
 
 // Bounds of a shaded colour channel over the frame: |dc / dS| (how far a shadow factor's error
 // moves it) and |c| itself, from the table's largest colour channel (albedo <= 1 is not assumed).
+constexpr double kPiExact = 3.14159265358979323846;
+
 struct ColourBounds {
   double perShadow = 0, colour = 0;
 };
@@ -78,9 +80,38 @@ inline ColourBounds colourBounds(const RaycastSetup& s) {
     for (int c = 0; c < 3; ++c)
       albedoMax = std::max(albedoMax, std::abs(double(s.transfer.texels[j][c])));
   ColourBounds b;
-  b.perShadow = p.enabled ? (double(p.diffuse) * albedoMax + double(p.specular)) * radiance : 0.0;
-  b.colour = p.enabled ? double(p.ambient) * albedoMax + b.perShadow : albedoMax;
+  if (!p.enabled) {
+    b.colour = albedoMax;
+    return b;
+  }
+  // Meshes are Phong-lit in every model, so Phong's bound always counts.
+  b.perShadow = (double(p.diffuse) * albedoMax + double(p.specular)) * radiance;
+  if (p.model == ShadingModel::EmissionAbsorption) {
+    b.colour = albedoMax;
+    return b;
+  }
+  if (p.model == ShadingModel::SingleScattering) {
+    // HG's largest value, at cos = sign(g): (1 + |g|) / (4 pi (1 - |g|)^2).
+    const double g = std::abs(double(p.anisotropy));
+    const double scattering = albedoMax * radiance * (1 + g) / (4 * kPiExact * (1 - g) * (1 - g));
+    b.colour = double(p.ambient) * albedoMax + scattering;
+    b.perShadow = std::max(b.perShadow, scattering);
+    return b;
+  }
+  b.colour = double(p.ambient) * albedoMax + b.perShadow;
   return b;
+}
+
+// Whether the shadow factor scales any term of a volume sample's colour (emission-absorption and
+// shading off have none: exact mode then evaluates no shadow for the colour).
+inline bool shadowScalesColour(const PhongParams& p) {
+  return p.enabled && p.model != ShadingModel::EmissionAbsorption;
+}
+
+// The Henyey-Greenstein phase function in double (common.h's, for exact mode).
+inline double phaseHenyeyGreensteinExact(double g, double cosTheta) {
+  const double base = 1 + g * g - 2 * g * cosTheta;
+  return (1 - g * g) / (4 * kPiExact * base * std::sqrt(base));
 }
 
 // The result of castRayExact beside the pixel: the colour's error estimate.
@@ -139,7 +170,7 @@ ExactPixel castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3 
   const double cMax = std::max({1.0, bounds.colour, std::abs(behind.r), std::abs(behind.g),
                                 std::abs(behind.b), std::abs(behind.a)});
   const double shadowError = dColourdS > 0 ? kRayShadowShare * e.error / dColourdS : e.error;
-  const bool stepShadow = e.stepShadow && p.enabled;
+  const bool stepShadow = e.stepShadow && shadowScalesColour(p);
   double tau = 0, error = 0;
   dvec3 C(0);
   int steps = 0;
@@ -155,15 +186,30 @@ ExactPixel castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3 
     const SpectralIntegration& Q = spectralIntegration();
     ExactCounters local;
 
+    // Single scattering at pWorld (common.h's shadeSingleScattering in double).
+    auto scatterAt = [&](const dvec3& albedo, const dvec3& pWorld) {
+      const dvec3 toLightRaw =
+          s.light.directional ? dvec3(s.light.toLightWorld) : dvec3(s.light.positionWorld) - pWorld;
+      const double toLightLength = glm::length(toLightRaw);
+      const double phase =
+          toLightLength > 0 ? phaseHenyeyGreensteinExact(double(p.anisotropy),
+                                                         -glm::dot(toLightRaw / toLightLength, -d))
+                            : 1 / (4 * kPiExact);
+      ShadeParts sh;
+      sh.ambient = double(p.ambient) * albedo;
+      sh.lit = phase * albedo * dvec3(s.light.radiance);
+      return sh;
+    };
     // The shaded colour at ray parameter t, split by the shadow factor (not evaluated here).
     auto shadeAt = [&](double t, dvec4 rgba) {
       const dvec3 albedo(rgba);
       ShadeParts sh;
-      if (!p.enabled) {
+      if (!shadowScalesColour(p)) {
         sh.ambient = albedo;
         return sh;
       }
       const dvec3 u = uO + t * uD, pWorld = o + t * d;
+      if (p.model == ShadingModel::SingleScattering) return scatterAt(albedo, pWorld);
       dvec3 g;
       for (int k = 0; k < 3; ++k) {
         dvec3 h(0);
@@ -192,7 +238,7 @@ ExactPixel castRayExact(const RaycastSetup& s, const ExactRaycastSetup& e, vec3 
       return sh;
     };
     auto shadowAt = [&](double t) {
-      return p.enabled ? Estimate(shadow(o + t * d, shadowError)) : Estimate{1.0, 0.0};
+      return shadowScalesColour(p) ? Estimate(shadow(o + t * d, shadowError)) : Estimate{1.0, 0.0};
     };
 
     auto sampleStep = [&](const CellRun& run, const RunMap& map, double v0, double v1,

@@ -160,7 +160,7 @@ VS_INLINE bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counte
   Real alpha = correctOpacity(rgba.a, s.stepRatio);
   if (alpha <= Real(0)) return r.i < r.n;
   ++counters.shaded;
-  // Step 5: shadow factor and Phong shading.
+  // Step 5: shadow factor and shading (shading.model).
   const bool first = r.out.depth < 0;
   int layers = 0;
   Real shadowFactor = shadow(pWorld, first ? &layers : nullptr);
@@ -170,9 +170,10 @@ VS_INLINE bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counte
     r.out.layersFirst = Real(layers);
     r.out.firstWorld = pWorld;
   }
-  vec3 gradient = s.phong.enabled ? gradientWorld(s.volume, texCoord, s.spacingWorld) : vec3(0);
-  vec3 color = shadePhong(s.phong, vec3(rgba), gradient, s.light.toLight(pWorld), -r.dirWorld,
-                          s.light.radiance, shadowFactor);
+  vec3 gradient =
+      needsGradient(s.phong) ? gradientWorld(s.volume, texCoord, s.spacingWorld) : vec3(0);
+  vec3 color = shadeSample(s.phong, vec3(rgba), gradient, s.light.toLight(pWorld), -r.dirWorld,
+                           s.light.radiance, shadowFactor);
   // Step 6: front-to-back compositing and early ray termination.
   compositeFrontToBack(r.dst, color, alpha);
   if (r.dst.a >= s.terminationOpacity) r.n = r.i;

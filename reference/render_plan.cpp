@@ -130,7 +130,9 @@ void addTechniqueStages(RenderPlan& plan, const PreparedScene& p) {
 
 void addPrimaryMarch(RenderPlan& plan, const PreparedScene& p) {
   const ShadingDesc& sh = p.scene.shading;
-  plan.gradient = sh.enabled;
+  // Only Phong reads a normal (common.h: needsGradient).
+  plan.gradient = sh.enabled && sh.model == "phong";
+  plan.shadingModel = sh.enabled ? sh.model : "off";
   std::string what =
       plan.mode == ShadowMode::Exact ? "the continuous integral" : "the discrete march";
   PlanStage m = runs("primary_march", what + " of every pixel's ray");
@@ -138,7 +140,7 @@ void addPrimaryMarch(RenderPlan& plan, const PreparedScene& p) {
   if (plan.gradient) needs.push_back("gradient (4x4x4 texels)");
   if (plan.technique != Technique::None) needs.push_back("shadow factor");
   m.detail = {{"gradient", plan.gradient},
-              {"shading", sh.enabled ? "phong" : "off (albedo only)"},
+              {"shading", sh.enabled ? sh.model : "off (albedo only)"},
               {"empty_space_skipping", p.skip.valid()},
               {"sample_needs", needs},
               {"pixels", uint64_t(p.scene.render.width) * uint64_t(p.scene.render.height)}};
@@ -214,11 +216,9 @@ nlohmann::json RenderPlan::toJson() const {
     if (!s.counters.empty()) j["counters"] = s.counters;
     st.push_back(std::move(j));
   }
-  return {{"backend", backendName(backend)},
-          {"mode", shadowModeName(mode)},
-          {"technique", techniqueName},
-          {"memory_bytes", memoryBytes()},
-          {"stages", st}};
+  return {{"backend", backendName(backend)}, {"mode", shadowModeName(mode)},
+          {"technique", techniqueName},      {"shading_model", shadingModel},
+          {"memory_bytes", memoryBytes()},   {"stages", st}};
 }
 
 RenderPlan makeRenderPlan(const PreparedScene& p, Backend backend, ShadowMode mode) {

@@ -39,10 +39,11 @@ struct RenderPlan {
   std::string techniqueName = "none";
   // The technique's data, each built only when true (mesh depth map: meshes cast into it).
   bool meshDepthMap = false, shadowMap = false, deepShadowMap = false, shadowVolume = false;
-  ivec3 mapResolution{0};           // of the maps (z = 1)
-  ivec3 shadowVolumeResolution{0};  // of the shadow volume
-  bool gradient = false;            // the primary march's samples need a gradient (shading)
-  std::vector<PlanStage> stages;    // in execution order
+  ivec3 mapResolution{0};              // of the maps (z = 1)
+  ivec3 shadowVolumeResolution{0};     // of the shadow volume
+  bool gradient = false;               // the primary march's samples need a gradient (shading)
+  std::string shadingModel = "phong";  // shading.model; "off" with shading.enabled false
+  std::vector<PlanStage> stages;       // in execution order
 
   const PlanStage* stage(const std::string& name) const;  // null when absent
   PlanStage* stage(const std::string& name);

@@ -22,6 +22,13 @@ namespace {
 // Rays marched side by side by one thread (see castRays).
 constexpr int kRayGroup = 4;
 
+// The parsed model name (scene.cpp admits only these three).
+ShadingModel shadingModelOf(const ShadingDesc& d) {
+  if (d.model == "emission-absorption") return ShadingModel::EmissionAbsorption;
+  if (d.model == "single-scattering") return ShadingModel::SingleScattering;
+  return ShadingModel::Phong;
+}
+
 double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
@@ -133,8 +140,9 @@ RaycastSetup makeRaycastSetup(const PreparedScene& p) {
   s.stepWorld = Real(sc.render.stepVoxels * v.minSpacing());
   s.stepRatio = Real(sc.render.stepVoxels / sc.render.referenceStepVoxels);
   s.terminationOpacity = Real(sc.render.terminationOpacity);
-  s.phong = {Real(sc.shading.ambient), Real(sc.shading.diffuse), Real(sc.shading.specular),
-             Real(sc.shading.shininess), sc.shading.enabled};
+  s.phong = {Real(sc.shading.ambient),   Real(sc.shading.diffuse), Real(sc.shading.specular),
+             Real(sc.shading.shininess), sc.shading.enabled,       shadingModelOf(sc.shading),
+             Real(sc.shading.anisotropy)};
   s.light.directional = sc.light.type == "directional";
   s.light.toLightWorld = vec3(glm::normalize(sc.light.direction));
   s.light.positionWorld = vec3(sc.light.position);

@@ -262,6 +262,8 @@ LightDesc parseLight(Reader r) {
 ShadingDesc parseShading(Reader r) {
   ShadingDesc s;
   s.enabled = r.boolean("enabled", s.enabled);
+  s.model = r.string("model", s.model, {"phong", "emission-absorption", "single-scattering"});
+  s.anisotropy = r.number("anisotropy", s.anisotropy, -kMaxAnisotropy, kMaxAnisotropy);
   s.ambient = r.number("ambient", s.ambient, 0, 100);
   s.diffuse = r.number("diffuse", s.diffuse, 0, 100);
   s.specular = r.number("specular", s.specular, 0, 100);
@@ -666,10 +668,9 @@ json sceneToJson(const Scene& s) {
                 {"position", toJson(s.light.position)},
                 {"color", toJson(s.light.color)},
                 {"intensity", s.light.intensity}};
-  j["shading"] = {{"enabled", s.shading.enabled},
-                  {"ambient", s.shading.ambient},
-                  {"diffuse", s.shading.diffuse},
-                  {"specular", s.shading.specular},
+  j["shading"] = {{"enabled", s.shading.enabled},       {"model", s.shading.model},
+                  {"anisotropy", s.shading.anisotropy}, {"ambient", s.shading.ambient},
+                  {"diffuse", s.shading.diffuse},       {"specular", s.shading.specular},
                   {"shininess", s.shading.shininess}};
   j["render"] = {{"width", s.render.width},
                  {"height", s.render.height},

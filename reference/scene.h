@@ -45,9 +45,16 @@ struct LightDesc {
   double intensity = 1.0;
 };
 
+// Henyey-Greenstein g is limited to [-0.999, 0.999]: the phase function's peak grows as
+// 2 / (4 pi (1 - |g|)^2), and at |g| -> 1 float's 1 - g loses every bit (a 0 base, inf).
+constexpr double kMaxAnisotropy = 0.999;
+
 struct ShadingDesc {
   bool enabled = true;  // off: a sample's colour is its transfer-function colour
+  // phong, emission-absorption or single-scattering (common.h: shadeSample).
+  std::string model = "phong";
   double ambient = 0.25, diffuse = 0.75, specular = 0.35, shininess = 32.0;
+  double anisotropy = 0.0;  // single-scattering: Henyey-Greenstein g; 0 is isotropic
 };
 
 // Range of render.exact_error: below 1e-12 double rounding of the integrals (about 1e-15 per

@@ -194,6 +194,43 @@ vec3 shadePhong(vec3 albedo, vec3 gradient, vec3 toLight, vec3 toEye, vec3 light
   return color;
 }
 
+// needsGradient: only Phong reads a normal.
+bool needsGradient() { return flags.x != 0 && flags.w != kModelEmissionAbsorption &&
+                              flags.w != kModelSingleScattering; }
+
+// Henyey-Greenstein phase function: (1 - g^2) / (4 pi (1 + g^2 - 2 g cos)^(3/2)).
+float phaseHenyeyGreenstein(float g, float cosTheta) {
+  precise float base = 1.0 + g * g - 2.0 * g * cosTheta;
+  precise float p = kInvFourPi * (1.0 - g * g) / (base * sqrt(base));
+  return p;
+}
+
+// Emission-absorption: the transfer-function colour itself, unlit and unshadowed.
+vec3 shadeEmissionAbsorption(vec3 albedo) { return albedo; }
+
+// Single scattering: albedo (ambient + S phase(theta) radiance); a zero `toLight` scatters
+// isotropically.
+vec3 shadeSingleScattering(vec3 albedo, vec3 toLight, vec3 toEye, vec3 lightRadiance,
+                           float shadow) {
+  float cosTheta = -dot3(toLight, toEye);
+  float phase = toLight != vec3(0.0) ? phaseHenyeyGreenstein(scattering.x, cosTheta) : kInvFourPi;
+  float ambientK = phong.x;
+  vec3 ambient = ambientK * albedo;
+  precise vec3 scattered = (shadow * phase) * albedo * lightRadiance;
+  precise vec3 color = ambient + scattered;
+  return color;
+}
+
+// A volume sample's colour under the scene's model (flags.w); shading off gives the albedo.
+vec3 shadeSample(vec3 albedo, vec3 gradient, vec3 toLight, vec3 toEye, vec3 lightRadiance,
+                 float shadow) {
+  if (flags.x == 0) return albedo;
+  if (flags.w == kModelEmissionAbsorption) return shadeEmissionAbsorption(albedo);
+  if (flags.w == kModelSingleScattering)
+    return shadeSingleScattering(albedo, toLight, toEye, lightRadiance, shadow);
+  return shadePhong(albedo, gradient, toLight, toEye, lightRadiance, shadow);
+}
+
 // Front-to-back compositing of premultiplied colour: dst += (1 - dst.a) * alpha * (color, 1).
 void compositeFrontToBack(inout vec4 dst, vec3 color, float alpha) {
   float w = (1.0 - dst.a) * alpha;

@@ -179,7 +179,7 @@ bool marchStep(inout RayMarch r) {
     VS_TRACE_SAMPLE(i, t, intensity, rgba, alpha, -1.0, -1.0, r.dst);
     return r.i < r.n;
   }
-  // Step 5: shadow factor and Phong shading.
+  // Step 5: shadow factor and shading (shading.model).
   bool first = r.depth < 0.0;
   int layers = 0;
   float shadowFactor = shadowAt(pWorld, layers);
@@ -189,9 +189,10 @@ bool marchStep(inout RayMarch r) {
     r.layersFirst = float(layers);
     r.firstWorld = pWorld;
   }
-  vec3 gradient = flags.x != 0 ? gradientWorld(uVolume, dims.xyz, dimsReal.xyz, texCoord, spacingWorld.xyz)
-                               : vec3(0.0);
-  vec3 color = shadePhong(rgba.rgb, gradient, toLight(pWorld), -r.dirWorld, lightRadiance.xyz,
+  vec3 gradient = needsGradient()
+                      ? gradientWorld(uVolume, dims.xyz, dimsReal.xyz, texCoord, spacingWorld.xyz)
+                      : vec3(0.0);
+  vec3 color = shadeSample(rgba.rgb, gradient, toLight(pWorld), -r.dirWorld, lightRadiance.xyz,
                           shadowFactor);
   // Step 6: front-to-back compositing and early ray termination.
   compositeFrontToBack(r.dst, color, alpha);

@@ -41,6 +41,27 @@ TEST(RenderPlan, AVolumeOnlySceneLeavesOutTheMeshesAndTheDataItsTechniqueDoesNot
   EXPECT_EQ(plan.stage("gpu_pass:raycast"), nullptr);  // a CPU plan has no GPU passes
 }
 
+TEST(RenderPlan, OnlyPhongShadingNeedsAGradientAndThePlanNamesTheModel) {
+  for (const char* model : {"phong", "emission-absorption", "single-scattering"}) {
+    PreparedScene p = prepareScene(
+        loadScene("builtin:synthetic", {{"render.width", "16"},
+                                        {"render.height", "16"},
+                                        {"shading.model", std::string("\"") + model + "\""}}));
+    RenderPlan plan = makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete);
+    EXPECT_EQ(plan.gradient, std::string(model) == "phong") << model;
+    EXPECT_EQ(plan.shadingModel, model);
+    EXPECT_EQ(plan.toJson()["shading_model"], model);
+    const nlohmann::json needs = plan.stage("primary_march")->detail["sample_needs"];
+    EXPECT_EQ(needs.dump().find("gradient") != std::string::npos, plan.gradient) << model;
+  }
+  PreparedScene off = prepareScene(
+      loadScene("builtin:synthetic",
+                {{"render.width", "16"}, {"render.height", "16"}, {"shading.enabled", "false"}}));
+  RenderPlan plan = makeRenderPlan(off, Backend::Cpu, ShadowMode::Discrete);
+  EXPECT_FALSE(plan.gradient);
+  EXPECT_EQ(plan.shadingModel, "off");
+}
+
 TEST(RenderPlan, TheTechniqueDecidesItsDataAndTheModeCanLeaveItAllOut) {
   PreparedScene cached = small("synthetic", "rays-cached");
   RenderPlan plan = makeRenderPlan(cached, Backend::Cpu, ShadowMode::Discrete);

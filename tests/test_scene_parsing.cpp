@@ -95,6 +95,23 @@ TEST(SceneParsing, WrongTypesAreErrors) {
   expectFieldError(d, "camera", "expected an object");
 }
 
+TEST(SceneParsing, AnUnknownShadingModelOrAnAnisotropyOutsideTheOpenIntervalIsAnError) {
+  json d = minimal();
+  d["shading"] = {{"model", "lambert"}};
+  expectFieldError(d, "shading.model", "not one of");
+  for (double g : {1.0, -1.0, 1.5}) {
+    d = minimal();
+    d["shading"] = {{"model", "single-scattering"}, {"anisotropy", g}};
+    expectFieldError(d, "shading.anisotropy", "out of range");
+  }
+  d = minimal();
+  d["shading"] = {{"model", "single-scattering"}, {"anisotropy", -0.5}};
+  Scene s = parseScene(d, "scene.json");
+  EXPECT_EQ(s.shading.model, "single-scattering");
+  EXPECT_EQ(s.shading.anisotropy, -0.5);
+  EXPECT_EQ(parseScene(minimal(), "scene.json").shading.model, "phong");  // the default
+}
+
 TEST(SceneParsing, OutOfRangeValuesAreErrors) {
   json d = minimal();
   d["render"] = {{"width", 0}};
