@@ -220,22 +220,66 @@ json mixedScene() {
                                {"rotate", {20.0, 0.0, 0.0}},
                                {"scale", 40.0}}});
   sc["light"]["direction"] = {-0.6, 0.75, 0.45};
+  // epsilon 0.1: at 0.01 a texel ray through the fins, bores and liners spends its 8 layers
+  // before the ground plane, which then reads the last vertex's alpha, a different boundary's
+  // from texel to texel (a dot pattern on the plane; README, Scenes).
+  sc["technique"] = {{"name", "deep-shadow-map"}, {"epsilon", 0.1}};
+  return sc;
+}
+
+// The paper's Figure 4: seen from the left, lit from the front right and above, so the box's
+// and the ball's shadows fall on the wall beside and below them (about 58 voxels behind).
+json syntheticScene() {
+  json sc = baseScene("synthetic", syntheticKeys(), -20, 12);
+  sc["camera"]["orbit"]["distance"] = 340.0;
+  sc["light"]["direction"] = {0.35, 0.4, 0.85};
+  // 256^2 texels over the light's view of the 128^3 volume: about a texel per voxel.
+  sc["technique"] = {{"name", "deep-shadow-map"}, {"resolution", 256}};
+  return sc;
+}
+
+// The paper's Figure 6: lit from the left, above and in front, so the opaque balls' shadows
+// lie on the floor to their right and the semi-transparent ball's on the wall behind it.
+json ballsScene() {
+  json sc = baseScene("balls", syntheticKeys(), 20, 25);
+  sc["light"]["direction"] = {-0.4, 0.6, 0.7};
   sc["technique"] = {{"name", "deep-shadow-map"}};
+  return sc;
+}
+
+// Lit grazing along the fins' row (from +x, above): each fin shadows the next and the top between
+// them, and the shaft's end shadows the body's end face.
+json engineScene() {
+  json sc = baseScene("engine", engineKeys(), 35, 30);
+  sc["light"]["direction"] = {0.75, 0.55, 0.35};
+  sc["technique"] = {{"name", "deep-shadow-map"}};
+  return sc;
+}
+
+// Single scattering (HG, forward g) lit from above and behind: the top is bright, the base dark
+// under the cloud's own depth. Light intensity: the phase function carries 1 / (4 pi).
+json cloudScene() {
+  json sc = baseScene("cloud",
+                      json::array({key(0.0, 1, 1, 1, 0), key(0.05, 1, 1, 1, 0),
+                                   key(0.6, 0.95, 0.95, 1.0, 0.12), key(1.0, 0.9, 0.9, 0.95, 0.3)}),
+                      15, 10);
+  sc["shading"] = {{"model", "single-scattering"}, {"anisotropy", 0.4}, {"ambient", 0.3}};
+  sc["light"]["direction"] = {0.3, 0.9, -0.3};
+  sc["light"]["intensity"] = 12.0;
+  // tau at the cloud's first alpha (0.05): the map's first hit is where the cloud begins, not
+  // inside it (see The deep shadow map's own error).
+  sc["technique"] = {{"name", "deep-shadow-map"}, {"tau", 0.05}, {"resolution", 256}};
   return sc;
 }
 
 }  // namespace
 
 json builtinSceneJson(const std::string& name) {
-  if (name == "synthetic") return baseScene("synthetic", syntheticKeys(), 25, 20);
-  if (name == "balls") return baseScene("balls", syntheticKeys(), 20, 25);
-  if (name == "engine") return baseScene("engine", engineKeys(), 35, 30);
+  if (name == "synthetic") return syntheticScene();
+  if (name == "balls") return ballsScene();
+  if (name == "engine") return engineScene();
   if (name == "mixed") return mixedScene();
-  if (name == "cloud")
-    return baseScene("cloud",
-                     json::array({key(0.0, 1, 1, 1, 0), key(0.05, 1, 1, 1, 0),
-                                  key(0.6, 0.95, 0.95, 1.0, 0.12), key(1.0, 0.9, 0.9, 0.95, 0.3)}),
-                     15, 10);
+  if (name == "cloud") return cloudScene();
   std::string list;
   for (const auto& s : builtinScenes()) list += (list.empty() ? "" : ", ") + s.name;
   throw InputError("builtin:" + name, "", "unknown built-in scene (known: " + list + ")");

@@ -58,5 +58,37 @@ TEST(BuiltinScenes, UnknownNameIsAnInputError) {
   }
 }
 
+// The intent of each built-in's defaults: a technique that casts shadows, and a light and camera
+// that put them in view: many covered pixels have their first sample in shadow, and the image
+// differs from the same scene unshadowed.
+TEST(BuiltinScenes, EachDefaultCastsShadowsThatAreInView) {
+  constexpr double kShadowedShare = 0.05;  // of the covered pixels, S < 0.5 at the first sample
+  constexpr float kShadowed = 0.5f, kCovered = 0.05f;
+  for (const auto& info : builtinScenes()) {
+    SCOPED_TRACE(info.name);
+    std::vector<Override> o = {
+        {"render.width", "48"}, {"render.height", "48"}, {"technique.resolution", "128"}};
+    Scene s = loadScene("builtin:" + info.name, o);
+    EXPECT_NE(s.technique.name, "none");
+    const RawGrid grid = generateBuiltinVolume(s.volume.source.builtin);
+    Image img = render(s, grid);
+    o.push_back({"technique.name", "none"});
+    Image unshadowed = render(loadScene("builtin:" + info.name, o), grid);
+    const int op = img.channelIndex("opacity"), sh = img.channelIndex("shadow");
+    size_t covered = 0, shadowed = 0;
+    double change = 0;
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x) {
+        if (img.at(x, y, op) <= kCovered) continue;
+        ++covered;
+        if (img.at(x, y, sh) < kShadowed) ++shadowed;
+        change += std::abs(img.at(x, y, 0) - unshadowed.at(x, y, 0));
+      }
+    ASSERT_GT(covered, 0u);
+    EXPECT_GT(double(shadowed) / double(covered), kShadowedShare);
+    EXPECT_GT(change / double(covered), 0.02);  // the shadows darken what they fall on
+  }
+}
+
 }  // namespace
 }  // namespace vs::test

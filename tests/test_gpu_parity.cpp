@@ -188,5 +188,27 @@ TEST(ParityOracle, FlushingDenormalsChangesNoReferencePixelOnTheBuiltins) {
   }
 }
 
+// Each shading model on the GPU within the reference's tolerance, and the GPU honours the model:
+// its single-scattering image is not its Phong image.
+TEST(GpuParityShading, EachShadingModelHoldsToParityOnSynthetic) {
+  std::vector<Image> gpuImages;
+  for (const char* model : {"phong", "emission-absorption", "single-scattering"}) {
+    PreparedScene p = ciScene("synthetic", "deep-shadow-map",
+                              {{"render.width", "48"},
+                               {"render.height", "48"},
+                               {"shading.model", std::string("\"") + model + "\""},
+                               {"shading.anisotropy", "0.6"}});
+    gpu::GpuRenderer gpu;
+    gpu::ParityRun run = gpu::runParity(p, gpu, gpu::parityToleranceFor("builtin:synthetic"), 1);
+    EXPECT_TRUE(withinTolerance(run, std::string("synthetic_shading_") + model));
+    EXPECT_LT(run.report.worstAbs, 1e-3) << model;
+    gpuImages.push_back(run.gpu);
+  }
+  double largest = 0;
+  for (size_t i = 0; i < gpuImages[0].pixels.size(); ++i)
+    largest = std::max(largest, double(std::abs(gpuImages[0].pixels[i] - gpuImages[2].pixels[i])));
+  EXPECT_GT(largest, 0.05);
+}
+
 }  // namespace
 }  // namespace vs::test

@@ -11,8 +11,8 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 // The float image's rounding of a value near 1 (2^-23 is above half an ulp of 1).
 constexpr double kFloatRounding = 1.2e-7;
-// The discrete march in float: a 16-sample sum of values near 1, a few ulp each.
-constexpr double kDiscreteTolerance = 2e-6;
+// The discrete march in float: a 16-sample sum of values up to 2, a few ulp each.
+constexpr double kDiscreteTolerance = 1e-5;
 constexpr int kDepth = 16;  // the slab's voxels along the view
 
 RawGrid slab() {
