@@ -583,10 +583,29 @@ static json overrideValue(const Override& o) {
   return o.value;
 }
 
+// A built-in's own technique parameters (synthetic's resolution, cloud's tau, mixed's epsilon)
+// belong to its default technique: when an override names another technique, those it does not
+// take are dropped, so `--set technique.name=none` stays valid. An override's own keys are still
+// checked.
+void dropBuiltinTechniqueKeys(json& doc, const std::vector<Override>& overrides) {
+  if (!doc.contains("technique")) return;
+  json& t = doc["technique"];
+  std::string name = t.value("name", std::string("none"));
+  for (const Override& o : overrides)
+    if (o.key == "technique.name") {
+      const json v = overrideValue(o);
+      if (v.is_string()) name = v.get<std::string>();
+    }
+  if (!techniqueKeys().count(name)) return;  // parseTechnique names the unknown technique
+  for (auto it = t.begin(); it != t.end();)
+    it = it.key() != "name" && !techniqueTakes(name, it.key()) ? t.erase(it) : std::next(it);
+}
+
 Scene loadScene(const std::string& nameOrPath, const std::vector<Override>& overrides) {
   json doc;
   if (nameOrPath.rfind("builtin:", 0) == 0) {
     doc = builtinSceneJson(nameOrPath.substr(8));
+    dropBuiltinTechniqueKeys(doc, overrides);
   } else {
     doc = readJsonFile(nameOrPath);
   }

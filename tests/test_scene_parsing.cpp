@@ -112,6 +112,18 @@ TEST(SceneParsing, AnUnknownShadingModelOrAnAnisotropyOutsideTheOpenIntervalIsAn
   EXPECT_EQ(parseScene(minimal(), "scene.json").shading.model, "phong");  // the default
 }
 
+TEST(SceneParsing, ABuiltinsOwnTechniqueKeysGiveWayToAnotherTechniqueButAnOverridesDoNot) {
+  // cloud's defaults carry tau and resolution for its deep shadow map; none takes neither.
+  EXPECT_EQ(loadScene("builtin:cloud", {{"technique.name", "\"none\""}}).technique.name, "none");
+  EXPECT_EQ(loadScene("builtin:cloud").technique.tau, 0.05);
+  try {
+    loadScene("builtin:cloud", {{"technique.name", "\"none\""}, {"technique.tau", "0.2"}});
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "technique.tau");
+  }
+}
+
 TEST(SceneParsing, OutOfRangeValuesAreErrors) {
   json d = minimal();
   d["render"] = {{"width", 0}};

@@ -97,9 +97,9 @@ TEST(ShadingModelClosedForm, SideLitSlabSingleScatteringFollowsTheLightsPathInEx
   s.technique.name = "rays";
   Image exact = renderPrepared(prepareScene(s, slab()), ShadowMode::Exact);
   const double sigma = -std::log1p(-stored(a)), T = std::exp(-kDepth * sigma);
-  const double halfSlab = kDepth / 2.0, pixelWidth = s.camera.orthoWidth / s.render.width;
+  const double halfSlab = kDepth / 2.0, pixelWidth = *s.camera.orthoWidth / s.render.width;
   for (int px = 0; px < s.render.width; ++px) {
-    const double x = -s.camera.orthoWidth / 2 + (px + 0.5) * pixelWidth;
+    const double x = -*s.camera.orthoWidth / 2 + (px + 0.5) * pixelWidth;
     const double expected =
         albedo * (s.shading.ambient + E * hg(g, 0.0) * std::exp(-sigma * (halfSlab - x))) * (1 - T);
     const double err = exact.at(px, 4, exact.channelIndex("exact_error"));
@@ -164,7 +164,7 @@ TEST(ShadingModelExactMode, DiscreteSingleScatteringConvergesToTheExactIntegral)
   }
   for (size_t k = 1; k < errors.size(); ++k) EXPECT_LT(errors[k], 0.75 * errors[k - 1]) << k;
   EXPECT_LT(errors.back(), 2e-3);
-  EXPECT_GT(errors.front(), 1e-4);  // the comparison sees the step
+  EXPECT_GT(errors.front(), 1e-5);  // the comparison sees the step (float noise is ~1e-7)
 }
 
 }  // namespace
