@@ -215,7 +215,9 @@ void addFeelerSkip(RenderPlan& plan, const PreparedScene& p) {
 
 void addPrimaryMarch(RenderPlan& plan, const PreparedScene& p) {
   const ShadingDesc& sh = p.scene.shading;
-  plan.gradient = sh.enabled;
+  // Only Phong reads a normal (common.h: needsGradient).
+  plan.gradient = sh.enabled && sh.model == "phong";
+  plan.shadingModel = sh.enabled ? sh.model : "off";
   std::string what =
       plan.mode == ShadowMode::Exact ? "the continuous integral" : "the discrete march";
   PlanStage m = runs("primary_march", what + " of every pixel's ray");
@@ -223,7 +225,7 @@ void addPrimaryMarch(RenderPlan& plan, const PreparedScene& p) {
   if (plan.gradient) needs.push_back("gradient (4x4x4 texels)");
   if (plan.technique != Technique::None) needs.push_back("shadow factor");
   m.detail = {{"gradient", plan.gradient},
-              {"shading", sh.enabled ? "phong" : "off (albedo only)"},
+              {"shading", sh.enabled ? sh.model : "off (albedo only)"},
               {"empty_space_skipping", p.skip.valid()},
               {"sample_needs", needs},
               {"pixels", uint64_t(p.scene.render.width) * uint64_t(p.scene.render.height)}};
@@ -304,18 +306,24 @@ nlohmann::json RenderPlan::toJson() const {
     if (!s.counters.empty()) j["counters"] = s.counters;
     st.push_back(std::move(j));
   }
-  return {{"backend", backendName(backend)},
-          {"mode", shadowModeName(mode)},
-          {"technique", techniqueName},
-          {"memory_bytes", memoryBytes()},
-          {"stages", st}};
+  return {{"backend", backendName(backend)}, {"mode", shadowModeName(mode)},
+          {"technique", techniqueName},      {"shading_model", shadingModel},
+          {"memory_bytes", memoryBytes()},   {"stages", st}};
 }
 
 std::string whyShadowScalesNothing(const Scene& scene) {
-  // Phong (reference/common.h shadePhong): ambient + S * (diffuse + specular) * radiance.
+  // reference/common.h shadeSample: Phong is ambient + S (diffuse + specular) radiance;
+  // single scattering c (ambient + S phase radiance); emission-absorption c alone. Meshes are
+  // Phong-lit whatever the volume's model.
   const ShadingDesc& sh = scene.shading;
   if (!sh.enabled) return "shading is off: S scales nothing";
-  if (sh.diffuse == 0 && sh.specular == 0) return "diffuse and specular are 0: S scales nothing";
+  if (sh.model == "single-scattering") return "";
+  const bool phongLit = sh.diffuse != 0 || sh.specular != 0;
+  if (sh.model == "emission-absorption" && (scene.meshes.empty() || !phongLit))
+    return scene.meshes.empty() ? "emission-absorption: the volume is unlit, S scales nothing"
+                                : "emission-absorption, and the meshes' diffuse and specular "
+                                  "are 0: S scales nothing";
+  if (!phongLit) return "diffuse and specular are 0: S scales nothing";
   return "";
 }
 

@@ -52,6 +52,7 @@ struct RenderPlan {
   // How the ray techniques fill it (`technique.build`; deep-shadow-map-cached reads its map).
   ShadowVolumeBuild shadowVolumeBuild = ShadowVolumeBuild::Feelers;
   bool gradient = false;          // the primary march's samples need a gradient (shading)
+  std::string shadingModel = "phong";  // shading.model; "off" with shading.enabled false
   std::vector<PlanStage> stages;  // in execution order
 
   const PlanStage* stage(const std::string& name) const;  // null when absent

@@ -171,7 +171,7 @@ bool marchStep(inout RayMarch r) {
     if (isEmpty(b)) {
       int next = max(i + 1, firstSampleAfter(blockExit(b, r.uO, r.uD), r.tEntry, stepWorld));
       // A segment reaches one step on: the block's last one ends outside it and is evaluated.
-      if (flags.w != 0) next -= 1;
+      if (classification.x != 0) next -= 1;
       if (next > i) {
         r.i = min(next, r.n);
         r.haveFront = false;
@@ -183,7 +183,7 @@ bool marchStep(inout RayMarch r) {
   float intensity;
   vec4 rgba;
   float alpha;
-  if (flags.w != 0) {
+  if (classification.x != 0) {
     rgba = classifySegment(r, i, texCoord, intensity);
     alpha = rgba.a;
     if (alpha <= 0.0) {
@@ -209,8 +209,8 @@ bool marchStep(inout RayMarch r) {
     }
   }
   // The pre-integrated table holds premultiplied colour: its mean colour is what shading lights.
-  vec3 albedo = flags.w != 0 ? rgba.rgb / alpha : rgba.rgb;
-  // Step 5: shadow factor and Phong shading.
+  vec3 albedo = classification.x != 0 ? rgba.rgb / alpha : rgba.rgb;
+  // Step 5: shadow factor and shading (shading.model).
   bool first = r.depth < 0.0;
   int layers = 0;
   float shadowFactor = shadowAt(pWorld, layers);
@@ -220,9 +220,10 @@ bool marchStep(inout RayMarch r) {
     r.layersFirst = float(layers);
     r.firstWorld = pWorld;
   }
-  vec3 gradient = flags.x != 0 ? gradientWorld(uVolume, dims.xyz, dimsReal.xyz, texCoord, spacingWorld.xyz)
-                               : vec3(0.0);
-  vec3 color = shadePhong(albedo, gradient, toLight(pWorld), -r.dirWorld, lightRadiance.xyz,
+  vec3 gradient = needsGradient()
+                      ? gradientWorld(uVolume, dims.xyz, dimsReal.xyz, texCoord, spacingWorld.xyz)
+                      : vec3(0.0);
+  vec3 color = shadeSample(albedo, gradient, toLight(pWorld), -r.dirWorld, lightRadiance.xyz,
                           shadowFactor);
   // Step 6: front-to-back compositing and early ray termination.
   compositeFrontToBack(r.dst, color, alpha);

@@ -95,6 +95,35 @@ TEST(SceneParsing, WrongTypesAreErrors) {
   expectFieldError(d, "camera", "expected an object");
 }
 
+TEST(SceneParsing, AnUnknownShadingModelOrAnAnisotropyOutsideTheOpenIntervalIsAnError) {
+  json d = minimal();
+  d["shading"] = {{"model", "lambert"}};
+  expectFieldError(d, "shading.model", "not one of");
+  for (double g : {1.0, -1.0, 1.5}) {
+    d = minimal();
+    d["shading"] = {{"model", "single-scattering"}, {"anisotropy", g}};
+    expectFieldError(d, "shading.anisotropy", "out of range");
+  }
+  d = minimal();
+  d["shading"] = {{"model", "single-scattering"}, {"anisotropy", -0.5}};
+  Scene s = parseScene(d, "scene.json");
+  EXPECT_EQ(s.shading.model, "single-scattering");
+  EXPECT_EQ(s.shading.anisotropy, -0.5);
+  EXPECT_EQ(parseScene(minimal(), "scene.json").shading.model, "phong");  // the default
+}
+
+TEST(SceneParsing, ABuiltinsOwnTechniqueKeysGiveWayToAnotherTechniqueButAnOverridesDoNot) {
+  // cloud's defaults carry tau and resolution for its deep shadow map; none takes neither.
+  EXPECT_EQ(loadScene("builtin:cloud", {{"technique.name", "\"none\""}}).technique.name, "none");
+  EXPECT_EQ(loadScene("builtin:cloud").technique.tau, 0.05);
+  try {
+    loadScene("builtin:cloud", {{"technique.name", "\"none\""}, {"technique.tau", "0.2"}});
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.field(), "technique.tau");
+  }
+}
+
 TEST(SceneParsing, OutOfRangeValuesAreErrors) {
   json d = minimal();
   d["render"] = {{"width", 0}};
