@@ -15,6 +15,7 @@
 #include "camera.h"
 #include "error.h"
 #include "gpu_error.h"
+#include "pixel_driver.h"
 
 namespace vs::gpu {
 namespace {
@@ -39,6 +40,39 @@ bool transmittanceShadow(Technique t) {
 bool thresholdShadow(Technique t) {
   return t == Technique::RaysOpaque || t == Technique::ShadowMap;
 }
+
+// Ends the march once `flag` is set: the re-march needs only whether a query touched a
+// differing outcome.
+struct StopWhen : NoMarchObserver {
+  const bool& flag;
+  bool done() const { return flag; }
+};
+
+// Records a pixel's march for the trace, sample by sample, as marchStep computed it.
+struct TraceRecorder : NoMarchObserver {
+  PixelTrace& out;
+  void begin(const RayMarch& r) {
+    out.hit = r.n > 0;
+    out.tEntry = float(r.tEntry);
+    out.sampleCount = r.n;
+  }
+  void sample(const MarchSample& m) {
+    SampleTrace t;
+    t.i = m.i;
+    t.t = float(m.t);
+    t.intensity = float(m.intensity);
+    t.rgba = glm::vec4(m.rgba);
+    t.alpha = float(m.alpha);
+    t.shadow = float(m.shadow);
+    t.layers = float(m.layers);
+    t.dst = glm::vec4(m.dst);
+    out.samples.push_back(t);
+  }
+  void end(const RayMarch& r) {
+    out.end = r.i;
+    out.endOpacity = float(r.dst.a);
+  }
+};
 
 }  // namespace
 
@@ -274,17 +308,8 @@ ShadowDataEvents shadowDataEventPixels(const PreparedScene& p, const ShadowState
         };
         vec3 o, d;
         camera.generateRay(x, y, o, d);
-        Real tStop = kNoStop;
-        MeshHit hit;
-        if (p.meshes && p.meshes->intersect(o, d, Real(0), kNoStop, hit)) {
-          tStop = hit.t;
-          watching(o + hit.t * d, nullptr);
-        }
-        RayMarch r;
-        beginRay(s, o, d, r, tStop);
         RayCounters counters;
-        while (!touched && marchStep(s, r, counters, watching)) {
-        }
+        drivePixel(s, p.meshes.get(), o, d, counters, watching, StopWhen{{}, touched});
         mask[size_t(y) * size_t(rd.width) + size_t(x)] = touched;
       }
     });
@@ -459,52 +484,12 @@ PixelTrace traceCpuPixel(const PreparedScene& p, const ShadowState& st, double a
       makeCamera(p.scene.camera, p.volume.extentWorld(), rd.width, rd.height, azimuthOffsetDeg);
   const RaycastSetup s = makeRaycastSetup(p);
   PixelTrace out;
+  out.terminationOpacity = float(s.terminationOpacity);
   withShadowFunction(st, s, [&](auto shadowFn) {
-    // The shadow callable, wrapped to record the factor of the sample it was called for.
-    float lastShadow = -1, lastLayers = -1;
-    auto recording = [&](vec3 q, int* layers) {
-      Real v = shadowFn(q, layers);
-      lastShadow = float(v);
-      lastLayers = layers ? float(*layers) : -1.0f;
-      return v;
-    };
     vec3 o, d;
     camera.generateRay(px, py, o, d);
-    // The mesh the ray ends at, as the renderer finds it.
-    Real tStop = kNoStop;
-    MeshHit hit;
-    if (p.meshes && p.meshes->intersect(o, d, Real(0), kNoStop, hit)) tStop = hit.t;
-    RayMarch r;
-    beginRay(s, o, d, r, tStop);
-    out.hit = r.n > 0;
-    out.tEntry = float(r.tEntry);
-    out.sampleCount = r.n;
-    out.terminationOpacity = float(s.terminationOpacity);
     RayCounters counters;
-    for (bool more = r.i < r.n; more;) {
-      const int i = r.i;
-      const uint64_t evaluated = counters.evaluated;
-      lastShadow = -1, lastLayers = -1;
-      more = marchStep(s, r, counters, recording);
-      if (counters.evaluated == evaluated) continue;  // an empty-space jump
-      // The sample's intermediates, by the same pure functions marchStep called.
-      SampleTrace t;
-      t.i = i;
-      Real tw = r.tEntry + Real(i) * s.stepWorld;
-      vec3 texCoord = s.texFromWorld(r.originWorld + tw * r.dirWorld);
-      Real intensity = sampleVolume(s.volume, texCoord);
-      vec4 rgba = sampleTransfer(s.transfer, intensity);
-      t.t = float(tw);
-      t.intensity = float(intensity);
-      t.rgba = glm::vec4(rgba);
-      t.alpha = rgba.a > Real(0) ? float(correctOpacity(rgba.a, s.stepRatio)) : 0.0f;
-      t.shadow = lastShadow;
-      t.layers = lastLayers;
-      t.dst = glm::vec4(r.dst);
-      out.samples.push_back(t);
-    }
-    out.end = r.i;
-    out.endOpacity = float(r.dst.a);
+    drivePixel(s, p.meshes.get(), o, d, counters, shadowFn, TraceRecorder{{}, out});
   });
   return out;
 }
@@ -703,15 +688,18 @@ ParityRun runParity(const PreparedScene& p, GpuRenderer& gpu, const ParityTolera
   // settings it was created with) and the renderer's own arena inherit them.
   ScopedFlushDenormals ftz;
   tbb::task_arena arena;
-  std::shared_ptr<ShadowState> cpuShadow;
+  std::shared_ptr<const ShadowState> cpuShadow;
   try {
     arena.execute([&] {
       auto t0 = Clock::now();
+      // The render's own shadow data, kept by a cache, is what the oracle inspects below.
+      ShadowCache cache;
       RenderOptions opt;
+      opt.cache = &cache;
       RenderStats st;
       renderFrameInto(p, opt, run.cpu, st);
       run.cpuMs = msSince(t0);
-      cpuShadow = buildShadowState(p, makeRaycastSetup(p), ShadowMode::Discrete);
+      cpuShadow = cache.state();
     });
   } catch (const InputError&) {
     throw;

@@ -173,8 +173,9 @@ double envelopeSamples(double primarySamples, double lightDistanceWorld, const E
 Image differenceHeatMap(const Image& cpu, const Image& gpu, const ParityReport& report,
                         double scale);
 
-// The CPU's march of pixel (px, py), recorded sample by sample through the reference's own
-// beginRay / marchStep (nothing re-implemented: each record is read off the ray's state).
+// The CPU's march of pixel (px, py), recorded sample by sample through the renderer's own
+// per-pixel driver (reference/pixel_driver.h): each record is what marchStep computed, handed to
+// an observer, nothing re-derived.
 PixelTrace traceCpuPixel(const PreparedScene& prepared, const ShadowState& shadow,
                          double azimuthOffsetDeg, int px, int py);
 PixelTrace toPixelTrace(const GpuTrace& gpu);

@@ -131,10 +131,33 @@ VS_INLINE void beginRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, 
   r.uD = dirWorld * s.invExtentWorld * s.dimsReal;
 }
 
+// One evaluated sample as marchStep computed it: what an observer of the march sees.
+struct MarchSample {
+  int i = 0;           // sample index
+  Real t = 0;          // ray parameter t0 + i * dt
+  Real intensity = 0;  // field value
+  vec4 rgba{0};        // transfer function
+  Real alpha = 0;      // opacity-corrected alpha (0 when the transfer alpha is 0)
+  Real shadow = -1;    // shadow factor; -1: not shaded
+  int layers = -1;     // deep shadow map vertices at the first shaded sample's texel; -1: other
+  vec4 dst{0};         // the ray's colour and opacity after the sample
+};
+
+// The march's observer hook: begin (after beginRay), each evaluated sample (not the empty-space
+// jumps), end (before endRay); done() ends the march early (an observer that has seen what it
+// needs). This one does nothing: its empty inline members vanish, so the render path pays
+// nothing for the hook.
+struct NoMarchObserver {
+  VS_INLINE void begin(const RayMarch&) {}
+  VS_INLINE void sample(const MarchSample&) {}
+  VS_INLINE void end(const RayMarch&) {}
+  VS_INLINE bool done() const { return false; }
+};
+
 // One sample (or one jump over an empty block). Returns false when the ray has finished.
-template <class ShadowFn>
+template <class ShadowFn, class Observer = NoMarchObserver>
 VS_INLINE bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counters,
-                         ShadowFn& shadow) {
+                         ShadowFn& shadow, Observer&& observer = {}) {
   if (r.i >= r.n) return false;
   // Step 2: sample position t0 + i * dt (never accumulated, so no drift).
   const int i = r.i++;
@@ -155,10 +178,16 @@ VS_INLINE bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counte
   ++counters.evaluated;
   Real intensity = sampleVolume(s.volume, texCoord);
   vec4 rgba = sampleTransfer(s.transfer, intensity);
-  if (rgba.a <= Real(0)) return r.i < r.n;
+  if (rgba.a <= Real(0)) {
+    observer.sample(MarchSample{i, t, intensity, rgba, Real(0), Real(-1), -1, r.dst});
+    return r.i < r.n;
+  }
   // Step 4: opacity correction for the step length.
   Real alpha = correctOpacity(rgba.a, s.stepRatio);
-  if (alpha <= Real(0)) return r.i < r.n;
+  if (alpha <= Real(0)) {
+    observer.sample(MarchSample{i, t, intensity, rgba, alpha, Real(-1), -1, r.dst});
+    return r.i < r.n;
+  }
   ++counters.shaded;
   // Step 5: shadow factor and Phong shading.
   const bool first = r.out.depth < 0;
@@ -175,6 +204,8 @@ VS_INLINE bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counte
                           s.light.radiance, shadowFactor);
   // Step 6: front-to-back compositing and early ray termination.
   compositeFrontToBack(r.dst, color, alpha);
+  observer.sample(
+      MarchSample{i, t, intensity, rgba, alpha, shadowFactor, first ? layers : -1, r.dst});
   if (r.dst.a >= s.terminationOpacity) r.n = r.i;
   return r.i < r.n;
 }
@@ -194,14 +225,16 @@ struct RayStop {
   std::optional<vec4> behind;
 };
 
-template <class ShadowFn>
+template <class ShadowFn, class Observer = NoMarchObserver>
 PixelResult castRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, RayCounters& counters,
-                    ShadowFn&& shadow, const RayStop& stop = {}) {
+                    ShadowFn&& shadow, const RayStop& stop = {}, Observer&& observer = {}) {
   RayMarch r;
   beginRay(s, originWorld, dirWorld, r, stop.tStopWorld);
   if (stop.behind) r.behind = *stop.behind;
-  while (marchStep(s, r, counters, shadow)) {
+  observer.begin(r);
+  while (!observer.done() && marchStep(s, r, counters, shadow, observer)) {
   }
+  observer.end(r);
   return endRay(s, r);
 }
 

@@ -14,6 +14,7 @@
 #include "error.h"
 #include "exact_raycast.h"
 #include "memory_budget.h"
+#include "pixel_driver.h"
 #include "shadow_technique.h"
 
 namespace vs {
@@ -24,33 +25,6 @@ constexpr int kRayGroup = 4;
 
 double msSince(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
-// The mesh a primary ray ends at, Phong-shaded with the technique's shadow factor (a GPU draws
-// the same into the colour and depth buffers before the raycasting pass).
-struct MeshShade {
-  RayStop stop;
-  Real shadow = 1;
-  int layers = 0;
-  vec3 pWorld{0};
-  int triangle = -1;
-};
-
-template <class ShadowFn>
-MeshShade shadeMesh(const MeshScene& meshes, const RaycastSetup& s, vec3 originWorld, vec3 dirWorld,
-                    ShadowFn& shadowFn) {
-  MeshShade m;
-  MeshHit hit;
-  if (!meshes.intersect(originWorld, dirWorld, Real(0), kNoStop, hit)) return m;
-  m.pWorld = originWorld + hit.t * dirWorld;
-  m.shadow = shadowFn(m.pWorld, &m.layers);
-  // The normal as a gradient: shadePhong turns -gradient into the surface normal.
-  vec3 color = shadePhong(s.phong, meshes.meshes()[size_t(hit.mesh)].color, -hit.normalWorld,
-                          s.light.toLight(m.pWorld), -dirWorld, s.light.radiance, m.shadow);
-  m.stop.tStopWorld = hit.t;
-  m.triangle = hit.triangle;
-  m.stop.behind = vec4(color, Real(1));
-  return m;
 }
 
 }  // namespace
@@ -218,6 +192,50 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
     return exactShadow(*shadow, setup, q, err);
   };
 
+  const MeshScene* meshes = p.meshes.get();
+  // The exact modes, ray by ray: the pixel with its colour's error bound (colourError) and the
+  // first contributing sample's exact shadow with that one's (firstShadowError).
+  auto exactPixel = [&](vec3 o, vec3 d, RayCounters& c, auto& shadowFn, double& colourError,
+                        double& firstShadowError) {
+    const MeshShade mesh = shadeMesh(meshes, setup, o, d, shadowFn);
+    const double meshShadowError =
+        mesh.stop.behind ? exactShadowAt(glm::dvec3(mesh.pWorld), shadowError).error : 0.0;
+    PixelResult r;
+    if (options.mode == ShadowMode::Exact) {
+      // The continuous integral with the technique's exact shadow.
+      ExactPixel e = castRayExact(setup, exactSetup, o, d, exactShadowAt, mesh.stop);
+      r = e.result;
+      colourError = e.error;
+      if (e.budgetSpent) ++errors.local().budgetPixels;
+      c.evaluated += uint64_t(r.samples);
+    } else {
+      // The discrete march keeping the largest error of its shadow factors: the colour's error
+      // is at most that times dc/dS times the opacity.
+      double worst = 0;
+      auto S = [&](vec3 q, int*) {
+        Estimate e = exactShadowAt(glm::dvec3(q), shadowError);
+        worst = std::max(worst, e.error);
+        return Real(e.value);
+      };
+      r = castRay(setup, o, d, c, S, mesh.stop);
+      colourError = worst * colourPerShadow * double(r.opacity);
+    }
+    if (r.depth >= 0) {
+      // The first sample's exact S with its own estimate (the shadow channel); the discrete
+      // march has already placed the sample.
+      if (options.mode == ShadowMode::Exact) r.firstWorld = o + r.depth * d;
+      Estimate e = exactShadowAt(glm::dvec3(r.firstWorld), shadowError);
+      r.shadowFirst = Real(e.value);
+      firstShadowError = e.error;
+    }
+    // The mesh behind the volume: its shadow's error seen through what is left.
+    colourError += (1 - double(r.opacity)) * colourPerShadow * meshShadowError;
+    // A mesh seen through empty space is the pixel's first contributing sample.
+    if (r.depth < 0 && mesh.stop.behind) firstShadowError = meshShadowError;
+    finishPixel(mesh, r, c);
+    return r;
+  };
+
   auto t0 = std::chrono::steady_clock::now();
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
   stats.threads = arena.max_concurrency();
@@ -240,77 +258,19 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
                   int q = first + std::min(k, group - 1);  // a short group repeats its last ray
                   camera.generateRay(x0 + q % tw, y0 + q / tw, o[k], d[k]);
                 }
-                // Step 1: meshes end rays and show through the volume in front of them.
-                MeshShade mesh[kRayGroup];
-                RayStop stops[kRayGroup];
-                double meshShadowError[kRayGroup] = {};
-                if (p.meshes)
-                  for (int k = 0; k < kRayGroup; ++k) {
-                    mesh[k] = shadeMesh(*p.meshes, setup, o[k], d[k], shadowFn);
-                    stops[k] = mesh[k].stop;
-                    if (exactShadows && stops[k].behind)
-                      meshShadowError[k] =
-                          exactShadowAt(glm::dvec3(mesh[k].pWorld), shadowError).error;
-                  }
-                // Step 2: the volume in front of them.
-                RayCounters groupCounters;
                 double colourError[kRayGroup] = {}, firstShadowError[kRayGroup] = {};
-                if (options.mode == ShadowMode::Exact) {
-                  // The continuous integral, ray by ray, with the technique's exact shadow.
-                  for (int k = 0; k < group; ++k) {
-                    ExactPixel e =
-                        castRayExact(setup, exactSetup, o[k], d[k], exactShadowAt, stops[k]);
-                    r[k] = e.result;
-                    colourError[k] = e.error;
-                    if (e.budgetSpent) ++errors.local().budgetPixels;
-                    c.evaluated += uint64_t(r[k].samples);
-                  }
-                } else if (options.mode == ShadowMode::ExactShadows) {
-                  // The discrete march ray by ray, each keeping the largest error of its shadow
-                  // factors: the colour's error is at most that times dc/dS times the opacity.
-                  for (int k = 0; k < group; ++k) {
-                    double worst = 0;
-                    auto S = [&](vec3 q, int*) {
-                      Estimate e = exactShadowAt(glm::dvec3(q), shadowError);
-                      worst = std::max(worst, e.error);
-                      return Real(e.value);
-                    };
-                    r[k] = castRay(setup, o[k], d[k], c, S, stops[k]);
-                    colourError[k] = worst * colourPerShadow * double(r[k].opacity);
-                  }
-                } else if (group == kRayGroup) {
-                  castRays<kRayGroup>(setup, o, d, r, groupCounters, shadowFn, stops);
-                  c.evaluated += groupCounters.evaluated;
-                  c.skipped += groupCounters.skipped;
-                  c.shaded += groupCounters.shaded;
-                } else {
-                  // A short group: cast its rays alone.
+                // The discrete march through the one per-pixel driver (meshes, march, finish).
+                if (!exactShadows && group == kRayGroup) {
+                  drivePixels<kRayGroup>(setup, meshes, o, d, r, c, shadowFn);
+                } else if (!exactShadows) {
+                  // A short group: its rays alone.
                   for (int k = 0; k < group; ++k)
-                    r[k] = castRay(setup, o[k], d[k], c, shadowFn, stops[k]);
+                    r[k] = drivePixel(setup, meshes, o[k], d[k], c, shadowFn);
+                } else {
+                  for (int k = 0; k < group; ++k)
+                    r[k] = exactPixel(o[k], d[k], c, shadowFn, colourError[k], firstShadowError[k]);
                 }
                 for (int k = 0; k < group; ++k) {
-                  if (exactShadows && r[k].depth >= 0) {
-                    // The first sample's exact S with its own estimate (the shadow channel); the
-                    // discrete march has already placed the sample.
-                    if (options.mode == ShadowMode::Exact)
-                      r[k].firstWorld = o[k] + r[k].depth * d[k];
-                    Estimate e = exactShadowAt(glm::dvec3(r[k].firstWorld), shadowError);
-                    r[k].shadowFirst = Real(e.value);
-                    firstShadowError[k] = e.error;
-                  }
-                  // The mesh behind the volume: its shadow's error seen through what is left.
-                  colourError[k] +=
-                      (1 - double(r[k].opacity)) * colourPerShadow * meshShadowError[k];
-                  // A mesh seen through empty space is the pixel's first contributing sample.
-                  if (r[k].depth < 0 && stops[k].behind) {
-                    r[k].depth = stops[k].tStopWorld;
-                    r[k].shadowFirst = mesh[k].shadow;
-                    r[k].layersFirst = Real(mesh[k].layers);
-                    r[k].firstWorld = mesh[k].pWorld;
-                    firstShadowError[k] = meshShadowError[k];
-                  }
-                  if (stops[k].behind) ++c.meshHits;
-                  r[k].meshTriangle = Real(mesh[k].triangle);
                   int q = first + k;
                   float* px = &img.at(x0 + q % tw, y0 + q / tw, 0);
                   px[0] = float(r[k].rgba.r);

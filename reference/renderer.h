@@ -94,6 +94,8 @@ class ShadowCache {
   std::shared_ptr<const ShadowState> get(const PreparedScene& prepared, const RaycastSetup& setup,
                                          const RenderPlan& plan, bool forceRebuild, bool& built,
                                          const ProgressFn& progress = {});
+  // The data of the last get() (null before one): what that frame rendered with.
+  std::shared_ptr<const ShadowState> state() const { return state_; }
 
  private:
   std::string key_;

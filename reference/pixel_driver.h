@@ -1,0 +1,85 @@
+// @brief The one per-pixel driver: the mesh a primary ray ends at, the march in front of it and
+// the pixel's finishing (a mesh seen through empty space is its first contributing sample).
+// Rendering, the parity oracle's re-march (which shadow queries read differing data) and its
+// sample trace all run these functions, so what the oracle inspects is what the renderer did.
+//
+// What a caller wants to see of the march goes through an observer (MarchObserver below); the
+// renderer passes NoMarchObserver, whose empty inline members the optimiser removes, so the
+// render path pays nothing for the hook. A faster march (a SIMD group of rays) plugs in at
+// drivePixels(): same inputs, same PixelResult per ray.
+#pragma once
+
+#include "mesh_scene.h"
+#include "raycaster.h"
+
+namespace vs {
+
+// The mesh a primary ray ends at, Phong-shaded with the technique's shadow factor (a GPU draws
+// the same into the colour and depth buffers before the raycasting pass).
+struct MeshShade {
+  RayStop stop;
+  Real shadow = 1;
+  int layers = 0;
+  vec3 pWorld{0};
+  int triangle = -1;
+};
+
+// Step 1 of a pixel: the nearest mesh on its ray (none without meshes or without a hit).
+template <class ShadowFn>
+MeshShade shadeMesh(const MeshScene* meshes, const RaycastSetup& s, vec3 originWorld, vec3 dirWorld,
+                    ShadowFn& shadowFn) {
+  MeshShade m;
+  MeshHit hit;
+  if (!meshes || !meshes->intersect(originWorld, dirWorld, Real(0), kNoStop, hit)) return m;
+  m.pWorld = originWorld + hit.t * dirWorld;
+  m.shadow = shadowFn(m.pWorld, &m.layers);
+  // The normal as a gradient: shadePhong turns -gradient into the surface normal.
+  vec3 color = shadePhong(s.phong, meshes->meshes()[size_t(hit.mesh)].color, -hit.normalWorld,
+                          s.light.toLight(m.pWorld), -dirWorld, s.light.radiance, m.shadow);
+  m.stop.tStopWorld = hit.t;
+  m.triangle = hit.triangle;
+  m.stop.behind = vec4(color, Real(1));
+  return m;
+}
+
+// Step 3 of a pixel, after its march: a mesh seen through empty space is the pixel's first
+// contributing sample, and the triangle the ray ended at is recorded.
+VS_INLINE void finishPixel(const MeshShade& mesh, PixelResult& r, RayCounters& counters) {
+  if (r.depth < 0 && mesh.stop.behind) {
+    r.depth = mesh.stop.tStopWorld;
+    r.shadowFirst = mesh.shadow;
+    r.layersFirst = Real(mesh.layers);
+    r.firstWorld = mesh.pWorld;
+  }
+  if (mesh.stop.behind) ++counters.meshHits;
+  r.meshTriangle = Real(mesh.triangle);
+}
+
+// One pixel: mesh, march (every evaluated sample shown to `observer`), finish.
+template <class ShadowFn, class Observer = NoMarchObserver>
+PixelResult drivePixel(const RaycastSetup& s, const MeshScene* meshes, vec3 originWorld,
+                       vec3 dirWorld, RayCounters& counters, ShadowFn& shadow,
+                       Observer&& observer = {}) {
+  const MeshShade mesh = shadeMesh(meshes, s, originWorld, dirWorld, shadow);
+  PixelResult r = castRay(s, originWorld, dirWorld, counters, shadow, mesh.stop, observer);
+  finishPixel(mesh, r, counters);
+  return r;
+}
+
+// kRays pixels marched side by side (castRays): the same results as drivePixel on each. The
+// entry point for a faster group march: it must return the same PixelResult for each ray.
+template <int kRays, class ShadowFn>
+void drivePixels(const RaycastSetup& s, const MeshScene* meshes, const vec3* originsWorld,
+                 const vec3* dirsWorld, PixelResult* results, RayCounters& counters,
+                 ShadowFn& shadow) {
+  MeshShade mesh[kRays];
+  RayStop stops[kRays];
+  for (int k = 0; k < kRays; ++k) {
+    mesh[k] = shadeMesh(meshes, s, originsWorld[k], dirsWorld[k], shadow);
+    stops[k] = mesh[k].stop;
+  }
+  castRays<kRays>(s, originsWorld, dirsWorld, results, counters, shadow, stops);
+  for (int k = 0; k < kRays; ++k) finishPixel(mesh[k], results[k], counters);
+}
+
+}  // namespace vs
