@@ -23,12 +23,12 @@ PreparedScene mixedScene() {
 // Every sample the march shows, and the begin/end state.
 struct Recorder : NoMarchObserver {
   std::vector<MarchSample> samples;
-  int begins = 0, ends = 0, end = -1;
+  int begins = 0, ends = 0, endIndex = -1;
   void begin(const RayMarch&) { ++begins; }
   void sample(const MarchSample& m) { samples.push_back(m); }
   void end(const RayMarch& r) {
     ++ends;
-    end = r.i;
+    endIndex = r.i;
   }
 };
 
@@ -55,14 +55,16 @@ TEST(PixelDriver, AnObservedPixelIsTheRenderedPixelBitwise) {
         const PixelResult r = drivePixel(s, p.meshes.get(), o, d, c, shadowFn, rec);
         const float got[] = {float(r.rgba.r), float(r.rgba.g),  float(r.rgba.b), float(r.rgba.a),
                              float(r.depth),  float(r.samples), float(r.opacity)};
-        for (int ch = 0; ch < 7; ++ch)
-          ASSERT_EQ(std::memcmp(&got[ch], &img.at(x, y, ch), sizeof(float)), 0)
+        for (int ch = 0; ch < 7; ++ch) {
+          const float want = img.at(x, y, ch);
+          ASSERT_EQ(std::memcmp(&got[ch], &want, sizeof(float)), 0)
               << img.channels[size_t(ch)] << " at " << x << "," << y;
+        }
         EXPECT_EQ(float(r.meshTriangle), img.at(x, y, img.channelIndex("mesh_triangle")));
         meshPixels += r.meshTriangle >= 0;
         EXPECT_EQ(rec.begins, 1);
         EXPECT_EQ(rec.ends, 1);
-        EXPECT_EQ(rec.end, int(r.samples));
+        EXPECT_EQ(rec.endIndex, int(r.samples));
         EXPECT_EQ(rec.samples.size(), size_t(c.evaluated));
         // Each observed sample's alpha is the one composited: the opacity recurrence
         // a' = a + (1 - a) alpha, replayed from the records, reaches the pixel's opacity.
