@@ -78,8 +78,14 @@ void drivePixels(const RaycastSetup& s, const MeshScene* meshes, const vec3* ori
     mesh[k] = shadeMesh(meshes, s, originsWorld[k], dirsWorld[k], shadow);
     stops[k] = mesh[k].stop;
   }
-  castRays<kRays>(s, originsWorld, dirsWorld, results, counters, shadow, stops);
-  for (int k = 0; k < kRays; ++k) finishPixel(mesh[k], results[k], counters);
+  // The march counts into a local (kept in registers, as before the driver), added once.
+  RayCounters local;
+  castRays<kRays>(s, originsWorld, dirsWorld, results, local, shadow, stops);
+  for (int k = 0; k < kRays; ++k) finishPixel(mesh[k], results[k], local);
+  counters.evaluated += local.evaluated;
+  counters.skipped += local.skipped;
+  counters.shaded += local.shaded;
+  counters.meshHits += local.meshHits;
 }
 
 }  // namespace vs
