@@ -144,17 +144,42 @@ VS_INLINE vec3 samplePosition(const RaycastSetup& s, const RayMarch& r, int i) {
 // Pre-integrated classification of the segment from sample i to sample i + 1: its
 // premultiplied colour and opacity, already corrected for the step. Its back field value is the
 // next segment's front, so a march fetches one value a sample, as the post-classified one does.
-VS_INLINE vec4 classifySegment(const RaycastSetup& s, RayMarch& r, int i, vec3 texCoord) {
-  Real front = r.haveFront ? r.front : sampleVolume(s.volume, texCoord);
+// `front` gets the segment's front field value (the sample's own).
+VS_INLINE vec4 classifySegment(const RaycastSetup& s, RayMarch& r, int i, vec3 texCoord,
+                               Real& front) {
+  front = r.haveFront ? r.front : sampleVolume(s.volume, texCoord);
   r.front = sampleVolume(s.volume, s.texFromWorld(samplePosition(s, r, i + 1)));
   r.haveFront = true;
   return samplePreintegrated(s.preint, front, r.front);
 }
 
+// One evaluated sample as marchStep computed it: what an observer of the march sees.
+struct MarchSample {
+  int i = 0;           // sample index
+  Real t = 0;          // ray parameter t0 + i * dt
+  Real intensity = 0;  // field value
+  vec4 rgba{0};        // transfer function
+  Real alpha = 0;      // opacity-corrected alpha (0 when the transfer alpha is 0)
+  Real shadow = -1;    // shadow factor; -1: not shaded
+  int layers = -1;     // deep shadow map vertices at the first shaded sample's texel; -1: other
+  vec4 dst{0};         // the ray's colour and opacity after the sample
+};
+
+// The march's observer hook: begin (after beginRay), each evaluated sample (not the empty-space
+// jumps), end (before endRay); done() ends the march early (an observer that has seen what it
+// needs). This one does nothing: its empty inline members vanish, so the render path pays
+// nothing for the hook.
+struct NoMarchObserver {
+  VS_INLINE void begin(const RayMarch&) {}
+  VS_INLINE void sample(const MarchSample&) {}
+  VS_INLINE void end(const RayMarch&) {}
+  VS_INLINE bool done() const { return false; }
+};
+
 // One sample (or one jump over an empty block). Returns false when the ray has finished.
-template <class ShadowFn>
+template <class ShadowFn, class Observer = NoMarchObserver>
 VS_INLINE bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counters,
-                         ShadowFn& shadow) {
+                         ShadowFn& shadow, Observer&& observer = {}) {
   if (r.i >= r.n) return false;
   // Step 2: sample position t0 + i * dt (never accumulated, so no drift).
   const int i = r.i++;
@@ -178,20 +203,29 @@ VS_INLINE bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counte
   }
   // Step 3: field value and transfer function (or the segment's pre-integrated values).
   ++counters.evaluated;
+  Real intensity;
   vec4 rgba;
   Real alpha;
   if (s.preint.texels) {
-    rgba = classifySegment(s, r, i, texCoord);
+    rgba = classifySegment(s, r, i, texCoord, intensity);
     alpha = rgba.a;
-    if (alpha <= Real(0)) return r.i < r.n;
-    // The table holds premultiplied colour: its mean colour is what shading lights.
-    rgba = vec4(vec3(rgba) / alpha, alpha);
+    if (alpha <= Real(0)) {
+      observer.sample(MarchSample{i, t, intensity, rgba, Real(0), Real(-1), -1, r.dst});
+      return r.i < r.n;
+    }
   } else {
-    rgba = sampleTransfer(s.transfer, sampleVolume(s.volume, texCoord));
-    if (rgba.a <= Real(0)) return r.i < r.n;
+    intensity = sampleVolume(s.volume, texCoord);
+    rgba = sampleTransfer(s.transfer, intensity);
+    if (rgba.a <= Real(0)) {
+      observer.sample(MarchSample{i, t, intensity, rgba, Real(0), Real(-1), -1, r.dst});
+      return r.i < r.n;
+    }
     // Step 4: opacity correction for the step length.
     alpha = correctOpacity(rgba.a, s.stepRatio);
-    if (alpha <= Real(0)) return r.i < r.n;
+    if (alpha <= Real(0)) {
+      observer.sample(MarchSample{i, t, intensity, rgba, alpha, Real(-1), -1, r.dst});
+      return r.i < r.n;
+    }
   }
   ++counters.shaded;
   // Step 5: shadow factor and shading (shading.model).
@@ -206,10 +240,14 @@ VS_INLINE bool marchStep(const RaycastSetup& s, RayMarch& r, RayCounters& counte
   }
   vec3 gradient =
       needsGradient(s.phong) ? gradientWorld(s.volume, texCoord, s.spacingWorld) : vec3(0);
-  vec3 color = shadeSample(s.phong, vec3(rgba), gradient, s.light.toLight(pWorld), -r.dirWorld,
+  // The pre-integrated table holds premultiplied colour: its mean colour is what shading lights.
+  const vec3 albedo = s.preint.texels ? vec3(rgba) / alpha : vec3(rgba);
+  vec3 color = shadeSample(s.phong, albedo, gradient, s.light.toLight(pWorld), -r.dirWorld,
                            s.light.radiance, shadowFactor);
   // Step 6: front-to-back compositing and early ray termination.
   compositeFrontToBack(r.dst, color, alpha);
+  observer.sample(
+      MarchSample{i, t, intensity, rgba, alpha, shadowFactor, first ? layers : -1, r.dst});
   if (r.dst.a >= s.terminationOpacity) r.n = r.i;
   return r.i < r.n;
 }
@@ -229,14 +267,16 @@ struct RayStop {
   std::optional<vec4> behind;
 };
 
-template <class ShadowFn>
+template <class ShadowFn, class Observer = NoMarchObserver>
 PixelResult castRay(const RaycastSetup& s, vec3 originWorld, vec3 dirWorld, RayCounters& counters,
-                    ShadowFn&& shadow, const RayStop& stop = {}) {
+                    ShadowFn&& shadow, const RayStop& stop = {}, Observer&& observer = {}) {
   RayMarch r;
   beginRay(s, originWorld, dirWorld, r, stop.tStopWorld);
   if (stop.behind) r.behind = *stop.behind;
-  while (marchStep(s, r, counters, shadow)) {
+  observer.begin(r);
+  while (!observer.done() && marchStep(s, r, counters, shadow, observer)) {
   }
+  observer.end(r);
   return endRay(s, r);
 }
 
