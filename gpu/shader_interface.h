@@ -101,7 +101,36 @@ static_assert(std::is_standard_layout_v<FrameBlock>);
   X(float, kInv24, float(vs::kInv24))                                               \
   X(float, kInv120, float(vs::kInv120))                                             \
   X(float, kInv720, float(vs::kInv720))                                             \
-  X(float, kOpaqueDepthLog2, float(vs::kOpaqueDepthLog2))
+  X(float, kOpaqueDepthLog2, float(vs::kOpaqueDepthLog2))                           \
+  VS_TRANSCENDENTAL_CONSTANTS(X)
+
+// transcendental.h's polynomials and range reductions (the shaders' exp2/log2/pow).
+#define VS_TRANSCENDENTAL_CONSTANTS(X)               \
+  X(float, kExp2C1, vs::kExp2Coeffs[0])              \
+  X(float, kExp2C2, vs::kExp2Coeffs[1])              \
+  X(float, kExp2C3, vs::kExp2Coeffs[2])              \
+  X(float, kExp2C4, vs::kExp2Coeffs[3])              \
+  X(float, kExp2C5, vs::kExp2Coeffs[4])              \
+  X(float, kExp2C6, vs::kExp2Coeffs[5])              \
+  X(float, kLog2C1, vs::kLog2Coeffs[0])              \
+  X(float, kLog2C2, vs::kLog2Coeffs[1])              \
+  X(float, kLog2C3, vs::kLog2Coeffs[2])              \
+  X(float, kLog2C4, vs::kLog2Coeffs[3])              \
+  X(float, kLog2C5, vs::kLog2Coeffs[4])              \
+  X(float, kLog2C6, vs::kLog2Coeffs[5])              \
+  X(float, kLog2C7, vs::kLog2Coeffs[6])              \
+  X(float, kLog2C8, vs::kLog2Coeffs[7])              \
+  X(float, kLog2C9, vs::kLog2Coeffs[8])              \
+  X(float, kLog2C10, vs::kLog2Coeffs[9])             \
+  X(float, kExp2Min, vs::kExp2Min)                   \
+  X(float, kExp2Overflow, vs::kExp2Overflow)         \
+  X(float, kDenormalScale, vs::kDenormalScale)       \
+  X(float, kSqrt2, vs::kSqrt2)                       \
+  X(int, kFloatExponentBias, vs::kFloatExponentBias) \
+  X(int, kFloatMantissaBits, vs::kFloatMantissaBits) \
+  X(int, kFloatMantissaMask, vs::kFloatMantissaMask) \
+  X(int, kFloatOneBits, vs::kFloatOneBits)           \
+  X(int, kDenormalScaleLog2, vs::kDenormalScaleLog2)
 
 // The deep shadow map's render targets hold two (distance, alpha) layers each, four targets.
 constexpr int kMaxGpuDeepLayers = 8;

@@ -10,6 +10,7 @@
 #include <cmath>
 
 #include "real.h"
+#include "transcendental.h"
 
 // The march loop's kernels must inline into it whatever else the caller instantiates (the
 // renderer compiles one loop per technique); GCC's heuristics alone stop doing so.
@@ -76,6 +77,7 @@ VS_INLINE vec4 sampleTransfer(const TransferTexture& tf, Real intensity) {
 
 // Where 1 - x or 1 - 2^y would round the low bits of a small x or y away (float keeps 24 bits
 // of 1 - x, so 1 - x == 1 for x below 6e-8), the two functions below switch to their series.
+// Elsewhere they call the project's own exp2/log2 (transcendental.h), bound 2 ulp each.
 constexpr Real kSeriesBelow = Real(1) / Real(16);
 constexpr Real kLn2 = Real(0.693147180559945309);
 constexpr Real kLog2e = Real(1.44269504088896341);
@@ -87,14 +89,14 @@ constexpr Real kInv24 = Real(1) / Real(24), kInv120 = Real(1) / Real(120),
 // log2(1 - a) for a in [0, 1); -inf at a = 1 (the shader returns early there).
 // Below kSeriesBelow: -(a + a^2/2 + ... + a^6/6) / ln 2; the truncation is below a^7/(7(1 - a)),
 // a relative error under 1e-8 (a sixth of a float ulp), so a tiny a keeps all its bits instead
-// of vanishing in 1 - a. Above it, 1 - a is exact to 2^-25 and log2 is the library's.
+// of vanishing in 1 - a. Above it, 1 - a is exact to 2^-25 and log2 is kernelLog2 (2 ulp).
 VS_INLINE Real log2OneMinus(Real a) {
   if (a < kSeriesBelow) {
     Real series =
         a * (Real(1) + a * (Real(0.5) + a * (kInv3 + a * (Real(0.25) + a * (kInv5 + a * kInv6)))));
     return -series * kLog2e;
   }
-  return std::log2(Real(1) - a);
+  return kernelLog2(Real(1) - a);
 }
 
 // 1 - 2^y for y <= 0. Above -kSeriesBelow: -(z + z^2/2! + ... + z^6/6!) with z = y ln 2
@@ -107,7 +109,7 @@ VS_INLINE Real oneMinusExp2(Real y) {
         z * (Real(1) + z * (Real(0.5) + z * (kInv6 + z * (kInv24 + z * (kInv120 + z * kInv720)))));
     return -series;
   }
-  return Real(1) - std::exp2(y);
+  return Real(1) - kernelExp2(y);
 }
 
 // Opacity correction for a step of `stepRatio` reference steps: 1 - (1 - alpha)^stepRatio, as
@@ -131,7 +133,7 @@ VS_INLINE Real opticalDepthLog2(Real alpha, Real stepRatio) {
 
 // Transmittance of an accumulated optical depth (log2 units): 0 once kOpaqueDepthLog2 is reached.
 VS_INLINE Real transmittanceOfDepth(Real depthLog2) {
-  return depthLog2 < kOpaqueDepthLog2 ? std::exp2(-depthLog2) : Real(0);
+  return depthLog2 < kOpaqueDepthLog2 ? kernelExp2(-depthLog2) : Real(0);
 }
 
 // |v| without overflow or underflow in the squares: scaled by the largest component first
@@ -211,9 +213,10 @@ VS_INLINE vec3 shadePhong(const PhongParams& p, vec3 albedo, vec3 gradient, vec3
   }
   vec3 ambient = p.ambient * albedo;
   vec3 diffuse = p.diffuse * nDotL * albedo;
-  // pow() only where it can be non-zero: it is the dearest call in the loop.
+  // pow() only where it can be non-zero: it is the dearest call in the loop. kernelPow is 1 at
+  // shininess 0, as std::pow.
   Real highlight =
-      p.specular > 0 && (rDotV > 0 || p.shininess == 0) ? std::pow(rDotV, p.shininess) : Real(0);
+      p.specular > 0 && (rDotV > 0 || p.shininess == 0) ? kernelPow(rDotV, p.shininess) : Real(0);
   vec3 specular = vec3(p.specular * highlight);
   return ambient + shadow * (diffuse + specular) * lightRadiance;
 }

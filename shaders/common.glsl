@@ -8,7 +8,8 @@
 // `precise` marks every multiply-add chain: it forbids the compiler to fuse a * b + c into one
 // FMA (the CPU is built with -ffp-contract=off) or to reassociate. llvmpipe does not fuse even
 // without it (measured: sample positions and field values bitwise equal), GPUs do.
-// @warning Results are only as close to the CPU as the driver's exp2/log2/pow and division:
+// exp2/log2/pow are the project's own polynomials (exp2Poly, log2Poly, powPoly), not the
+// driver's. @warning Results are only as close to the CPU as the driver's division and sqrt:
 // see the README's list of the remaining differences.
 
 // The textures of the frame (bindings fixed in gpu/gpu_renderer.cpp).
@@ -78,6 +79,55 @@ vec4 sampleTransfer(float intensity) {
   return lerp(texelFetch(uTransfer, j0, 0), texelFetch(uTransfer, j1, 0), f);
 }
 
+// The project's own exp2, log2 and pow (reference/transcendental.h): the same polynomials and
+// range reductions, operation for operation, so the values are the CPU's bits, not the driver's
+// approximations. Bound 2 ulp each (exp2 on [-126, 128), 0 below; log2 on positive normals).
+const uint kInfinityBits = 0x7f800000u, kNegativeInfinityBits = 0xff800000u, kNanBits = 0x7fc00000u;
+
+// 2^x: n = floor(x), f = x - n in [0, 1) (exact), 2^f by the polynomial, 2^n into the exponent.
+float exp2Poly(float x) {
+  if (!(x >= kExp2Min)) return x < kExp2Min ? 0.0 : x;
+  if (x >= kExp2Overflow) return uintBitsToFloat(kInfinityBits);
+  float n = floor(x);
+  precise float f = x - n;
+  precise float p =
+      1.0 + f * (kExp2C1 + f * (kExp2C2 + f * (kExp2C3 + f * (kExp2C4 + f * (kExp2C5 + f * kExp2C6)))));
+  float scale = intBitsToFloat((int(n) + kFloatExponentBias) << kFloatMantissaBits);
+  precise float r = p * scale;
+  return r;
+}
+
+// log2(x): x = m 2^e, m in [sqrt(1/2), sqrt(2)) off the bits, t = m - 1 (exact), e + t Q(t).
+float log2Poly(float x) {
+  if (!(x > 0.0))
+    return x == 0.0 ? uintBitsToFloat(kNegativeInfinityBits) : uintBitsToFloat(kNanBits);
+  if (x == uintBitsToFloat(kInfinityBits)) return x;
+  int bits = floatBitsToInt(x);
+  int e = (bits >> kFloatMantissaBits) - kFloatExponentBias;
+  if ((bits >> kFloatMantissaBits) == 0) {  // denormal (where the GPU keeps them)
+    precise float scaled = x * kDenormalScale;
+    bits = floatBitsToInt(scaled);
+    e = (bits >> kFloatMantissaBits) - kFloatExponentBias - kDenormalScaleLog2;
+  }
+  precise float m = intBitsToFloat((bits & kFloatMantissaMask) | kFloatOneBits);
+  if (m > kSqrt2) {
+    m = m * 0.5;
+    e = e + 1;
+  }
+  precise float t = m - 1.0;
+  precise float r = float(e) + t * (kLog2C1 + t * (kLog2C2 + t * (kLog2C3 + t * (kLog2C4 +
+                    t * (kLog2C5 + t * (kLog2C6 + t * (kLog2C7 + t * (kLog2C8 + t * (kLog2C9 +
+                    t * kLog2C10)))))))));
+  return r;
+}
+
+// x^s = 2^(s log2 x) for x >= 0, 1 for s = 0 (powPoly).
+float powPoly(float x, float s) {
+  if (s == 0.0) return 1.0;
+  precise float y = s * log2Poly(x);
+  return exp2Poly(y);
+}
+
 // log2(1 - a) for a in [0, 1) (reference/common.h log2OneMinus): the series below kSeriesBelow,
 // where 1 - a would round a tiny a away.
 float log2OneMinus(float a) {
@@ -86,7 +136,7 @@ float log2OneMinus(float a) {
     precise float r = -series * kLog2e;
     return r;
   }
-  return log2(1.0 - a);
+  return log2Poly(1.0 - a);
 }
 
 // 1 - 2^y for y <= 0 (oneMinusExp2): the series above -kSeriesBelow.
@@ -96,7 +146,7 @@ float oneMinusExp2(float y) {
     precise float series = z * (1.0 + z * (0.5 + z * (kInv6 + z * (kInv24 + z * (kInv120 + z * kInv720)))));
     return -series;
   }
-  return 1.0 - exp2(y);
+  return 1.0 - exp2Poly(y);
 }
 
 // Opacity correction for a step of `stepRatio` reference steps: 1 - (1 - alpha)^stepRatio. The
@@ -116,7 +166,7 @@ float opticalDepthLog2(float alpha, float stepRatio) {
 
 // Transmittance of an accumulated optical depth: 0 from kOpaqueDepthLog2 on.
 float transmittanceOfDepth(float depthLog2) {
-  return depthLog2 < kOpaqueDepthLog2 ? exp2(-depthLog2) : 0.0;
+  return depthLog2 < kOpaqueDepthLog2 ? exp2Poly(-depthLog2) : 0.0;
 }
 
 // |v| and v / |v| scaled by the largest component first (stableLength, stableNormalize).
@@ -185,10 +235,9 @@ vec3 shadePhong(vec3 albedo, vec3 gradient, vec3 toLight, vec3 toEye, vec3 light
   float ambientK = phong.x, diffuseK = phong.y, specularK = phong.z, shininess = phong.w;
   vec3 ambient = ambientK * albedo;
   vec3 diffuse = diffuseK * nDotL * albedo;
-  // pow(x, 0) is 1 on the CPU; GLSL leaves pow(0, 0) undefined, so it is written out.
-  float highlight = specularK > 0.0 && (rDotV > 0.0 || shininess == 0.0)
-                        ? (shininess == 0.0 ? 1.0 : pow(rDotV, shininess))
-                        : 0.0;
+  // powPoly is 1 at shininess 0, as std::pow (GLSL leaves pow(0, 0) undefined).
+  float highlight =
+      specularK > 0.0 && (rDotV > 0.0 || shininess == 0.0) ? powPoly(rDotV, shininess) : 0.0;
   vec3 specular = vec3(specularK * highlight);
   precise vec3 color = ambient + shadow * (diffuse + specular) * lightRadiance;
   return color;

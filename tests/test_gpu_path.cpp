@@ -8,6 +8,7 @@
 #include "error.h"
 #include "gpu_error.h"
 #include "gpu_renderer.h"
+#include "planted_shaders.h"
 #include "test_util.h"
 
 namespace vs::test {
@@ -204,11 +205,12 @@ TEST_F(GpuCli, ParityReadsTheToleranceBesideTheSceneAndRejectsUnknownKeys) {
 }
 
 TEST_F(GpuCli, ParityToleranceOverridesDecideTheExitCode) {
-  // llvmpipe's exp2/log2 leave differences of ~1e-6 (README): a zero max_abs fails on them.
+  // The CPU and llvmpipe agree to the bit on the built-ins: a planted difference in the
+  // shaders' compositing, which a zero max_abs fails on.
   const std::string args =
       "parity builtin:synthetic --technique rays --set render.width=48 "
-      "--set render.height=48 --out " +
-      dir;
+      "--set render.height=48 --shader-dir " +
+      plantedShaderDir(dir) + " --out " + dir;
   CliRun r = runCli(args + " --set parity.max_abs=0");
   EXPECT_EQ(r.exitCode, 5) << r.output;
   EXPECT_NE(r.output.find("IMAGES DIFFER"), std::string::npos) << r.output;

@@ -8,6 +8,7 @@
 #include "atomic_file.h"
 #include "error.h"
 #include "memory_budget.h"
+#include "planted_shaders.h"
 #include "test_util.h"
 
 namespace vs::test {
@@ -350,9 +351,11 @@ TEST_F(InputErrors, GpuCommandsExitCodes) {
   EXPECT_EQ(runCli("parity").exitCode, 2);
   EXPECT_EQ(
       runCli("parity builtin:synthetic --technique none --out " + dir + small, noGl45).exitCode, 4);
-  // llvmpipe's exp2/log2 leave differences of ~1e-6 (README): a zero max_abs fails on them.
-  CliRun r = runCli("parity builtin:synthetic --technique rays --set parity.max_abs=0 --out " +
-                    dir + " --set render.width=48 --set render.height=48");
+  // A planted difference in the shaders (the CPU and llvmpipe agree to the bit on the
+  // built-ins): a zero max_abs fails on it.
+  CliRun r =
+      runCli("parity builtin:synthetic --technique rays --set parity.max_abs=0 --out " + dir +
+             " --set render.width=48 --set render.height=48 --shader-dir " + plantedShaderDir(dir));
   EXPECT_EQ(r.exitCode, 5) << r.output;
   EXPECT_EQ(runCli("bench-gpu builtin:nothing --technique none").exitCode, 1);
   EXPECT_EQ(runCli("bench-gpu --frames 0").exitCode, 2);
