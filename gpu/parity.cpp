@@ -201,7 +201,8 @@ ShadowDataEvents shadowDataEventPixels(const PreparedScene& p, const ShadowState
   size_t opaqueCellEvents = 0;
   if (opaqueCells)
     for (size_t k = 0; k < gpu.shadowVolume.size(); ++k)
-      opaqueCellEvents += opaqueCellEventDiffers(st.volume.factor[k], gpu.shadowVolume[k]);
+      opaqueCellEvents += st.volume.cellBuilt(k) &&
+                          opaqueCellEventDiffers(st.volume.factor[k], gpu.shadowVolume[k]);
   if (differing == 0 && opaqueCellEvents == 0 && !mapTexels) return {};  // nothing can differ
   const RaycastSetup s = makeRaycastSetup(p);
   const LightSpace& ls = st.lightSpace;
@@ -244,7 +245,8 @@ ShadowDataEvents shadowDataEventPixels(const PreparedScene& p, const ShadowState
           const size_t k = (size_t(z) * cres.y + y) * cres.x + x;
           cell[k] =
               uncachedDiffers(shadowCellWorld(s, cres, x, y, z)) ||
-              (opaqueCells && opaqueCellEventDiffers(st.volume.factor[k], gpu.shadowVolume[k]));
+              (opaqueCells && st.volume.cellBuilt(k) &&
+               opaqueCellEventDiffers(st.volume.factor[k], gpu.shadowVolume[k]));
         }
     });
   }
@@ -683,7 +685,9 @@ std::vector<ShadowDataDiff> compareShadowData(const ShadowState& cpu, const GpuS
   }
   if (!gpu.shadowVolume.empty() && cpu.volume.factor.size() == gpu.shadowVolume.size()) {
     ShadowDataDiff d{"shadow volume"};
+    // A sparse CPU build leaves out cells no sample fetches: only the built ones compare.
     for (size_t k = 0; k < gpu.shadowVolume.size(); ++k) {
+      if (!cpu.volume.cellBuilt(k)) continue;
       float a = cpu.volume.factor[k], b = gpu.shadowVolume[k];
       ++d.texels;
       d.differing += bitsDiffer(a, b);

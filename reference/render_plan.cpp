@@ -5,6 +5,7 @@
 #include "error.h"
 #include "memory_budget.h"
 #include "renderer.h"
+#include "shadow_volume_sparse.h"
 
 namespace vs {
 namespace {
@@ -55,6 +56,17 @@ std::string whyFeelersMarchAll(const RenderPlan& plan, const PreparedScene& p) {
   return "";
 }
 
+// Why the shadow volume computes every cell, or "" when it computes only those a sample in a
+// non-empty block can fetch. A mesh hit inside the box looks the volume up at a surface point
+// that may lie in an empty block, so with meshes every cell is built.
+std::string whyShadowVolumeDense(const RenderPlan& plan, const PreparedScene& p) {
+  if (plan.backend == Backend::Gpu) return "the GPU's compute pass fills every cell";
+  if (!p.skip.valid()) return "render.empty_space_skipping is false";
+  if (!p.scene.render.leaveOut) return "render.leave_out is false";
+  if (p.meshes) return "the scene lists meshes: a mesh hit may look up a cell of an empty block";
+  return "";
+}
+
 // What the technique keeps, from its name and the mode: the one place this is decided.
 void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
   const TechniqueDesc& td = p.scene.technique;
@@ -67,6 +79,8 @@ void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
   plan.shadowMap = t == Technique::ShadowMap;
   plan.deepShadowMap = t == Technique::DeepShadowMap || t == Technique::DeepShadowMapCached;
   plan.shadowVolume = isCached(t);
+  plan.sparseShadowVolume = plan.shadowVolume && whyShadowVolumeDense(plan, p).empty();
+  plan.shadowVolumeReachCells = kTrilinearReachCells;
   plan.feelerSkip = whyFeelersMarchAll(plan, p).empty();
 }
 
@@ -139,7 +153,12 @@ void addTechniqueStages(RenderPlan& plan, const PreparedScene& p) {
     const ivec3 r = plan.shadowVolumeResolution;
     PlanStage s =
         runs("shadow_volume", "the technique caches its factor per cell", cells(r) * kFloatBytes);
-    s.detail = {{"resolution", {r.x, r.y, r.z}}, {"cells", cells(r)}};
+    s.detail = {{"resolution", {r.x, r.y, r.z}},
+                {"cells", cells(r)},
+                {"sparse", plan.sparseShadowVolume},
+                {"sparse_reason", plan.sparseShadowVolume
+                                      ? "only cells a sample in a non-empty block can fetch"
+                                      : whyShadowVolumeDense(plan, p)}};
     plan.stages.push_back(std::move(s));
   } else {
     plan.stages.push_back(
@@ -317,6 +336,12 @@ void recordMeasurements(RenderPlan& plan, const PreparedScene& p, const RenderSt
       s->measuredMs = st.shadowBuildMs;
       break;
     }
+  if (PlanStage* v = plan.stage("shadow_volume"); v && v->runs && st.shadowCellsAll > 0) {
+    const double all = double(st.shadowCellsAll);
+    v->counters["cells_built"] = st.shadowCellsBuilt;
+    v->counters["fraction_built"] = double(st.shadowCellsBuilt) / all;
+    v->counters["readable_share"] = double(st.shadowCellsReadable) / all;
+  }
   if (PlanStage* f = plan.stage("feeler_empty_space"); f && f->runs)
     f->counters = {{"positions_skipped_in_build", st.shadowBuilt ? st.feelerSkippedInBuild : 0},
                    {"positions_skipped_in_frame", st.feelerSkippedInFrame}};

@@ -46,6 +46,10 @@ struct RenderPlan {
   bool meshDepthMap = false, shadowMap = false, deepShadowMap = false, shadowVolume = false;
   // Transmittance feelers (rays, and rays-cached's cells) jump the empty-space grid's blocks.
   bool feelerSkip = false;
+  // The CPU's shadow volume computes only the cells a sample in a non-empty block can fetch
+  // (reference/shadow_volume_sparse.h); `shadowVolumeReachCells` is that footprint's reach.
+  bool sparseShadowVolume = false;
+  int shadowVolumeReachCells = 1;
   ivec3 mapResolution{0};           // of the maps (z = 1)
   ivec3 shadowVolumeResolution{0};  // of the shadow volume
   bool gradient = false;            // the primary march's samples need a gradient (shading)

@@ -195,6 +195,9 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   stats.shadowBuildMs = stats.shadowBuilt ? shadow->buildMs : 0.0;
   stats.shadowBuiltWhat = shadow->builtWhat;
   stats.feelerSkippedInBuild = shadow->feelerSkippedInBuild;
+  stats.shadowCellsAll = shadow->volume.factor.size();
+  stats.shadowCellsBuilt = shadow->shadowCellsBuilt;
+  stats.shadowCellsReadable = shadow->shadowCellsReadable;
   const uint64_t feelerSkippedBefore = shadow->feelerSkippedTotal();
 
   const int tile = rd.tileSize;

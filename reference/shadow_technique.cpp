@@ -5,6 +5,7 @@
 #include "error.h"
 #include "render_plan.h"
 #include "renderer.h"
+#include "shadow_volume_sparse.h"
 
 namespace vs {
 
@@ -164,15 +165,25 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
   }
   if (plan.shadowVolume) {
     const ShadowState& ref = *st;
+    const ivec3 res = plan.shadowVolumeResolution;
+    std::vector<uint8_t> cells;
+    if (plan.sparseShadowVolume)
+      cells = cellsNonEmptyBlocksRead(p.skip, p.volume.dims, res, plan.shadowVolumeReachCells);
     st->volume = buildShadowVolume(
-        s, plan.shadowVolumeResolution, [&](vec3 q) { return uncachedShadow(ref, s, q); },
-        progress);
+        s, res, [&](vec3 q) { return uncachedShadow(ref, s, q); }, progress,
+        plan.sparseShadowVolume ? &cells : nullptr);
     st->volumeTexture = st->volume.texture();
+    st->shadowCellsBuilt =
+        plan.sparseShadowVolume ? countCells(cells) : uint64_t(st->volume.factor.size());
     also("shadow volume");
   }
   st->feelerSkippedInBuild = st->feelerSkippedTotal();
   st->buildMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  // A diagnostic, outside the build's time: what the built fraction is measured against.
+  if (plan.shadowVolume)
+    st->shadowCellsReadable =
+        countCells(cellsAlphaSamplesRead(p.volume, p.table, plan.shadowVolumeResolution));
   return st;
 }
 

@@ -66,6 +66,8 @@ struct ShadowState {
   std::shared_ptr<FeelerSkipCounter> feelerSkips;
   uint64_t feelerSkippedInBuild = 0;  // positions jumped while building the data below
   uint64_t feelerSkippedTotal() const;
+  // Shadow volume cells computed, and those a sample with non-zero alpha can read.
+  uint64_t shadowCellsBuilt = 0, shadowCellsReadable = 0;
   double buildMs = 0;     // time spent building the data above
   std::string builtWhat;  // "shadow map", "deep shadow map", "shadow volume", ...
 };

@@ -8,16 +8,18 @@ namespace vs {
 
 ShadowVolume buildShadowVolume(const RaycastSetup& s, ivec3 res,
                                const std::function<Real(vec3)>& shadowAt,
-                               const ProgressFn& progress) {
+                               const ProgressFn& progress, const std::vector<uint8_t>* cells) {
   ShadowVolume v;
   v.res = res;
-  v.factor.resize(size_t(res.x) * size_t(res.y) * size_t(res.z));
+  v.factor.assign(size_t(res.x) * size_t(res.y) * size_t(res.z), kUnbuiltShadowCell);
+  if (cells) v.built = *cells;
   std::atomic<size_t> slices{0};
   tbb::parallel_for(0, res.z, [&](int z) {
     for (int y = 0; y < res.y; ++y)
-      for (int x = 0; x < res.x; ++x)
-        v.factor[size_t(x) + size_t(res.x) * (size_t(y) + size_t(res.y) * size_t(z))] =
-            float(shadowAt(shadowCellWorld(s, res, x, y, z)));
+      for (int x = 0; x < res.x; ++x) {
+        const size_t k = size_t(x) + size_t(res.x) * (size_t(y) + size_t(res.y) * size_t(z));
+        if (v.cellBuilt(k)) v.factor[k] = float(shadowAt(shadowCellWorld(s, res, x, y, z)));
+      }
     size_t done = ++slices;
     if (progress) progress(done, size_t(res.z));
   });

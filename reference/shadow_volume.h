@@ -4,6 +4,7 @@
 // the cached factor equals the uncached technique's.
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <vector>
 
@@ -12,9 +13,15 @@
 
 namespace vs {
 
+// What a cell left out of a sparse build holds (reference/shadow_volume_sparse.h): no lookup
+// fetches it. Outside S's range [0, 1], so a fetch would show in the pixels.
+constexpr float kUnbuiltShadowCell = -1.0f;
+
 struct ShadowVolume {
   ivec3 res{0};
-  std::vector<float> factor;  // S per cell, x fastest
+  std::vector<float> factor;   // S per cell, x fastest
+  std::vector<uint8_t> built;  // empty: every cell built; else 1 where built
+  bool cellBuilt(size_t k) const { return built.empty() || built[k] != 0; }
   VolumeTexture texture() const {
     VolumeTexture t;
     t.texels = factor.data();
@@ -35,10 +42,12 @@ inline vec3 shadowCellWorld(const RaycastSetup& s, ivec3 res, int x, int y, int 
 // Progress of long builds: (units done, units in all), called from worker threads.
 using ProgressFn = std::function<void(size_t, size_t)>;
 
-// Fills every cell with shadowAt(cell centre), in parallel over slices.
+// Fills every cell with shadowAt(cell centre), in parallel over slices; with `cells` (1 per
+// cell to build, x fastest) only those, the rest kUnbuiltShadowCell.
 ShadowVolume buildShadowVolume(const RaycastSetup& s, ivec3 res,
                                const std::function<Real(vec3)>& shadowAt,
-                               const ProgressFn& progress = {});
+                               const ProgressFn& progress = {},
+                               const std::vector<uint8_t>* cells = nullptr);
 
 VS_INLINE Real shadowVolumeLookup(const VolumeTexture& shadowTexture, const RaycastSetup& s,
                                   vec3 pWorld) {

@@ -305,6 +305,8 @@ TEST(ShadowVolume, CachedTechniquesEqualTheirUncachedTwinsAtCellCentres) {
   PreparedScene p = prepare(blobs(32, 9), rampAlpha(), {0.3, 0.8, 0.5});
   p.scene.technique.shadowVolumeResolution = ivec3(16, 16, 16);
   p.scene.technique.mapResolution = 64;
+  // Every cell: a sparse build leaves out those no sample reads (test_sparse_shadow_volume.cpp).
+  p.scene.render.leaveOut = false;
   RaycastSetup s = makeRaycastSetup(p);
   for (const char* name : {"rays-opaque-cached", "rays-cached", "deep-shadow-map-cached"}) {
     p.scene.technique.name = name;

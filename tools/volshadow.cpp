@@ -87,6 +87,9 @@ json statsJson(const vs::PreparedScene& p, const vs::RenderStats& st) {
           {"mesh_triangles", p.meshes ? p.meshes->triangleCount() : 0},
           {"empty_blocks", p.skip.emptyCount()},
           {"blocks", p.skip.empty.size()},
+          {"shadow_volume_cells", st.shadowCellsAll},
+          {"shadow_volume_cells_built", st.shadowCellsBuilt},
+          {"shadow_volume_cells_readable", st.shadowCellsReadable},
           {"threads", st.threads}};
 }
 

@@ -1,0 +1,183 @@
+// Sparse shadow volumes (issue 14): a cached technique computes only the cells a sample in a
+// non-empty block can fetch. Every output byte matches `render.leave_out=false`, which builds
+// every cell; a footprint without the trilinear reach fetches a cell never built.
+#include <cstdio>
+#include <cstring>
+#include <functional>
+
+#include "render_plan.h"
+#include "shadow_volume_sparse.h"
+#include "test_util.h"
+
+namespace vs::test {
+namespace {
+
+constexpr int kVoxels = 32;
+constexpr int kHalfResolution = kVoxels / 2;  // a shadow cell spans two texels
+constexpr double kWideView = 48.0;            // world units: rays through the empty corners too
+constexpr const char* kCached[] = {"rays-cached", "rays-opaque-cached", "deep-shadow-map-cached"};
+
+// Intensity 0 outside a ball of radius 0.3 of the box, 1 at its centre: the corner and edge
+// blocks are empty under a ramp from alpha 0.
+float ballField(int x, int y, int z) {
+  const glm::dvec3 c(kVoxels * 0.5);
+  const double r = glm::length((glm::dvec3(x, y, z) + 0.5 - c) / double(kVoxels));
+  return float(std::max(0.0, 1.0 - r / 0.3));
+}
+
+// Intensity 1 for texels x <= kSlabLastTexel, 0 beyond: block 0 along x holds material and
+// blocks 1.. are empty, while samples in (kSlabLastTexel, kSlabLastTexel + 1) still have alpha.
+constexpr int kSlabLastTexel = 6;
+float slabField(int x, int, int) { return x <= kSlabLastTexel ? 1.0f : 0.0f; }
+
+PreparedScene litScene(const std::string& technique, float (*field)(int, int, int),
+                       const std::function<void(Scene&)>& edit = {}) {
+  const ivec3 dims(kVoxels);
+  RawGrid grid = makeGrid(dims, [&](int x, int y, int z) { return field(x, y, z); });
+  Scene s = headOnScene(0.0, 16);
+  s.camera.orthoWidth = kWideView;
+  s.shading.enabled = true;
+  s.transfer.keys = {{0.0, {1, 1, 1, 0.0}}, {1.0, {1, 1, 1, 0.8}}};
+  s.technique.name = technique;
+  if (edit) edit(s);
+  return prepareScene(s, grid);
+}
+
+struct Frame {
+  Image image;
+  RenderStats stats;
+};
+
+Frame renderWith(PreparedScene p, bool leaveOut) {
+  p.scene.render.leaveOut = leaveOut;
+  Frame f;
+  f.image = renderPrepared(p, ShadowMode::Discrete, 0, &f.stats);
+  return f;
+}
+
+double counter(const RenderStats& st, const char* name) {
+  return st.plan.stage("shadow_volume")->counters[name].get<double>();
+}
+
+void halfResolution(Scene& s) { s.technique.shadowVolumeResolution = ivec3(kHalfResolution); }
+
+TEST(SparseShadowVolume, EveryOutputByteMatchesTheFullBuild) {
+  for (auto field : {ballField, slabField})
+    for (const char* technique : kCached)
+      for (bool half : {false, true}) {
+        PreparedScene p = litScene(technique, field, half ? halfResolution : nullptr);
+        ASSERT_GT(p.skip.emptyCount(), 0u);
+        Frame on = renderWith(p, true), off = renderWith(p, false);
+        ASSERT_TRUE(on.stats.plan.sparseShadowVolume) << technique;
+        EXPECT_FALSE(off.stats.plan.sparseShadowVolume) << technique;
+        EXPECT_LT(counter(on.stats, "fraction_built"), 1.0) << technique << " half " << half;
+        EXPECT_EQ(counter(off.stats, "fraction_built"), 1.0) << technique;
+        EXPECT_LT(on.stats.shadowCellsBuilt, off.stats.shadowCellsBuilt) << technique;
+        EXPECT_TRUE(imagesIdentical(on.image, off.image, std::string("sparse_") + technique))
+            << technique << " half " << half;
+      }
+}
+
+TEST(SparseShadowVolume, TheBuiltFractionCoversTheReadableShare) {
+  PreparedScene p = litScene("rays-cached", ballField);
+  Frame on = renderWith(p, true);
+  const double built = counter(on.stats, "fraction_built"),
+               readable = counter(on.stats, "readable_share");
+  EXPECT_GT(readable, 0.0);
+  // Every cell a sample of non-zero alpha reads is built (the build is conservative).
+  EXPECT_GE(built, readable);
+  // The mask is exactly the cells built.
+  EXPECT_EQ(on.stats.shadowCellsBuilt,
+            countCells(cellsNonEmptyBlocksRead(p.skip, p.volume.dims, p.volume.dims)));
+}
+
+TEST(SparseShadowVolume, MeshesOrNoEmptySpaceGridBuildEveryCell) {
+  PreparedScene noGrid =
+      litScene("rays-cached", ballField, [](Scene& s) { s.render.emptySpaceSkipping = false; });
+  Frame f = renderWith(noGrid, true);
+  EXPECT_FALSE(f.stats.plan.sparseShadowVolume);
+  EXPECT_EQ(counter(f.stats, "fraction_built"), 1.0);
+  PreparedScene wall = litScene("rays-cached", ballField, [](Scene& s) {
+    MeshDesc m;
+    m.builtin = "plane";
+    s.meshes.push_back(m);
+  });
+  RenderPlan plan = makeRenderPlan(wall, Backend::Cpu, ShadowMode::Discrete);
+  EXPECT_FALSE(plan.sparseShadowVolume);
+  EXPECT_NE(plan.stage("shadow_volume")->detail["sparse_reason"].get<std::string>().find("mesh"),
+            std::string::npos);
+  EXPECT_FALSE(
+      makeRenderPlan(litScene("rays-cached", ballField), Backend::Gpu, ShadowMode::Discrete)
+          .sparseShadowVolume);
+}
+
+// Rays down -z at continuous texel x in (kSlabLastTexel + 0.5, kSlabLastTexel + 1): every
+// shaded sample's shadow lookup at half resolution has base cell 3 and blends cell 4 with a
+// non-zero weight, and cell 4 lies past block 0's last base cell.
+std::vector<PixelResult> slabRays(const RaycastSetup& s, const ShadowState& st) {
+  constexpr int kColumns = 4, kRows = 8;
+  std::vector<PixelResult> out;
+  RayCounters counters;
+  auto lookup = [&](vec3 q, int*) { return shadowVolumeLookup(st.volumeTexture, s, q); };
+  for (int i = 0; i < kColumns; ++i)
+    for (int j = 0; j < kRows; ++j) {
+      const Real u = Real(kSlabLastTexel) + Real(0.55) + Real(0.1) * Real(i);
+      const Real x =
+          s.boxMinWorld.x + (u + Real(0.5)) / Real(kVoxels) * (s.boxMaxWorld.x - s.boxMinWorld.x);
+      const Real y = s.boxMinWorld.y +
+                     (Real(j) + Real(0.5)) / Real(kRows) * (s.boxMaxWorld.y - s.boxMinWorld.y);
+      out.push_back(castRay(s, vec3(x, y, Real(1000)), vec3(0, 0, -1), counters, lookup));
+    }
+  EXPECT_GT(counters.shaded, 0u);
+  return out;
+}
+
+bool sameResult(const PixelResult& a, const PixelResult& b) {
+  return std::memcmp(&a.rgba, &b.rgba, sizeof a.rgba) == 0 &&
+         std::memcmp(&a.shadowFirst, &b.shadowFirst, sizeof a.shadowFirst) == 0;
+}
+
+TEST(SparseShadowVolume, AFootprintWithoutTheTrilinearReachChangesAPixel) {
+  PreparedScene p = litScene("rays-cached", slabField, halfResolution);
+  const RaycastSetup setup = makeRaycastSetup(p);
+  RenderPlan plan = makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete);
+  ASSERT_TRUE(plan.sparseShadowVolume);
+  RenderPlan full = plan, tooSmall = plan;
+  full.sparseShadowVolume = false;
+  tooSmall.shadowVolumeReachCells = 0;
+  const auto stFull = buildShadowState(p, setup, full), stSparse = buildShadowState(p, setup, plan),
+             stSmall = buildShadowState(p, setup, tooSmall);
+  EXPECT_LT(stSmall->shadowCellsBuilt, stSparse->shadowCellsBuilt);
+  const std::vector<PixelResult> a = slabRays(setup, *stFull), b = slabRays(setup, *stSparse),
+                                 c = slabRays(setup, *stSmall);
+  int changedBySmall = 0;
+  for (size_t k = 0; k < a.size(); ++k) {
+    EXPECT_TRUE(sameResult(a[k], b[k])) << "ray " << k;
+    changedBySmall += !sameResult(a[k], c[k]);
+  }
+  EXPECT_GT(changedBySmall, 0);
+}
+
+// The figures README "Render plan" quotes (heavy: run by hand with
+// --gtest_also_run_disabled_tests --gtest_filter='SparseShadowVolume.DISABLED_*'): engine,
+// rays-cached, 64x64 pixels, shadow volume at a quarter of the volume's resolution, two frames
+// with render.leave_out false then true; prints one JSON line per frame.
+TEST(SparseShadowVolume, DISABLED_EngineBuiltFractionAndBuildTime) {
+  PreparedScene p = prepareScene(loadScene("builtin:engine"));
+  p.scene.technique.name = "rays-cached";
+  p.scene.render.width = p.scene.render.height = 64;
+  p.scene.technique.shadowVolumeResolution = p.volume.dims / 4;
+  Image images[2];
+  for (int frame = 0; frame < 4; ++frame) {
+    const bool leaveOut = frame % 2 == 1;
+    Frame f = renderWith(p, leaveOut);
+    images[leaveOut] = f.image;
+    const nlohmann::json& c = f.stats.plan.stage("shadow_volume")->counters;
+    std::printf("{\"leave_out\": %s, \"build_ms\": %.1f, \"counters\": %s}\n",
+                leaveOut ? "true" : "false", f.stats.shadowBuildMs, c.dump().c_str());
+  }
+  EXPECT_TRUE(imagesIdentical(images[1], images[0], "sparse_engine"));
+}
+
+}  // namespace
+}  // namespace vs::test
