@@ -243,10 +243,9 @@ ShadowDataEvents shadowDataEventPixels(const PreparedScene& p, const ShadowState
       for (int y = 0; y < cres.y; ++y)
         for (int x = 0; x < cres.x; ++x) {
           const size_t k = (size_t(z) * cres.y + y) * cres.x + x;
-          cell[k] =
-              uncachedDiffers(shadowCellWorld(s, cres, x, y, z)) ||
-              (opaqueCells && st.volume.cellBuilt(k) &&
-               opaqueCellEventDiffers(st.volume.factor[k], gpu.shadowVolume[k]));
+          cell[k] = uncachedDiffers(shadowCellWorld(s, cres, x, y, z)) ||
+                    (opaqueCells && st.volume.cellBuilt(k) &&
+                     opaqueCellEventDiffers(st.volume.factor[k], gpu.shadowVolume[k]));
         }
     });
   }

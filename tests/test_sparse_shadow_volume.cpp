@@ -2,6 +2,7 @@
 // non-empty block can fetch. Every output byte matches `render.leave_out=false`, which builds
 // every cell; a footprint without the trilinear reach fetches a cell never built.
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <functional>
 
@@ -160,13 +161,15 @@ TEST(SparseShadowVolume, AFootprintWithoutTheTrilinearReachChangesAPixel) {
 
 // The figures README "Render plan" quotes (heavy: run by hand with
 // --gtest_also_run_disabled_tests --gtest_filter='SparseShadowVolume.DISABLED_*'): engine,
-// rays-cached, 64x64 pixels, shadow volume at a quarter of the volume's resolution, two frames
-// with render.leave_out false then true; prints one JSON line per frame.
+// rays-cached, 64x64 pixels, shadow volume at a quarter of the volume's resolution, four frames
+// alternating render.leave_out false and true; prints one JSON line per frame.
 TEST(SparseShadowVolume, DISABLED_EngineBuiltFractionAndBuildTime) {
   PreparedScene p = prepareScene(loadScene("builtin:engine"));
   p.scene.technique.name = "rays-cached";
   p.scene.render.width = p.scene.render.height = 64;
-  p.scene.technique.shadowVolumeResolution = p.volume.dims / 4;
+  // VOLSHADOW_SPARSE_DIVISOR: the shadow volume at dims / divisor (default 4).
+  const char* divisor = std::getenv("VOLSHADOW_SPARSE_DIVISOR");
+  p.scene.technique.shadowVolumeResolution = p.volume.dims / (divisor ? std::atoi(divisor) : 4);
   Image images[2];
   for (int frame = 0; frame < 4; ++frame) {
     const bool leaveOut = frame % 2 == 1;
