@@ -6,6 +6,7 @@
 #include "render_plan.h"
 #include "renderer.h"
 #include "shadow_volume_sweep.h"
+#include "shadow_volume_sparse.h"
 
 namespace vs {
 
@@ -122,9 +123,15 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
 // light sweep with the meshes' factor applied per cell as uncachedShadow applies it.
 ShadowVolume fillShadowVolume(const PreparedScene& p, const RaycastSetup& s, const RenderPlan& plan,
                               const ShadowState& st, const ProgressFn& progress) {
-  if (plan.shadowVolumeBuild == ShadowVolumeBuild::Feelers)
+  if (plan.shadowVolumeBuild == ShadowVolumeBuild::Feelers) {
+    std::vector<uint8_t> cells;
+    if (plan.sparseShadowVolume)
+      cells = cellsNonEmptyBlocksRead(p.skip, p.volume.dims, plan.shadowVolumeResolution,
+                                      plan.shadowVolumeReachCells);
     return buildShadowVolume(
-        s, plan.shadowVolumeResolution, [&](vec3 q) { return uncachedShadow(st, s, q); }, progress);
+        s, plan.shadowVolumeResolution, [&](vec3 q) { return uncachedShadow(st, s, q); }, progress,
+        plan.sparseShadowVolume ? &cells : nullptr);
+  }
   const SweepSetup w = namingFile(p.scene.sourceName, [&] {
     return makeSweepSetup(s, st.lightSpace, st.feeler, st.technique == Technique::RaysOpaqueCached,
                           plan.shadowVolumeResolution);
@@ -171,12 +178,18 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
   if (plan.shadowVolume) {
     st->volume = fillShadowVolume(p, s, plan, *st, progress);
     st->volumeTexture = st->volume.texture();
+    st->shadowCellsBuilt = st->volume.built.empty() ? uint64_t(st->volume.factor.size())
+                                                    : countCells(st->volume.built);
     also(plan.shadowVolumeBuild == ShadowVolumeBuild::Sweep ? "shadow volume (sweep)"
                                                             : "shadow volume");
   }
   st->feelerSkippedInBuild = st->feelerSkippedTotal();
   st->buildMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  // A diagnostic, outside the build's time: what the built fraction is measured against.
+  if (plan.shadowVolume)
+    st->shadowCellsReadable =
+        countCells(cellsAlphaSamplesRead(p.volume, p.table, plan.shadowVolumeResolution));
   return st;
 }
 
