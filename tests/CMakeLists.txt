@@ -1,7 +1,7 @@
 # One GoogleTest binary; each file pins one behaviour and is named after it.
 file(GLOB VOLSHADOW_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 add_executable(volshadow_tests ${VOLSHADOW_TEST_SOURCES})
-target_link_libraries(volshadow_tests PRIVATE volshadow_reference volshadow_gpu volshadow_stress volshadow_sweep OpenVDB::openvdb
+target_link_libraries(volshadow_tests PRIVATE volshadow_reference volshadow_gpu volshadow_stress volshadow_sweep volshadow_sheet OpenVDB::openvdb
   GTest::gtest_main)
 target_compile_definitions(volshadow_tests PRIVATE
   VOLSHADOW_TEST_OUTPUT_DIR="${CMAKE_BINARY_DIR}/test-output"

@@ -22,12 +22,19 @@ if(VOLSHADOW_MPI)
   target_compile_definitions(volshadow_sweep PUBLIC VOLSHADOW_MPI=1)
 endif()
 
+# The contact sheet (every technique, the exact reference, error heat maps): a library, so the
+# tests reach its layout and heat maps. Labels by OpenImageIO's render_text (fonts-dejavu-core).
+add_library(volshadow_sheet STATIC sheet/sheet_layout.cpp sheet/sheet_render.cpp)
+target_include_directories(volshadow_sheet PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/sheet)
+target_link_libraries(volshadow_sheet PUBLIC volshadow_reference volshadow_sweep
+  PRIVATE OpenImageIO::OpenImageIO)
+
 add_executable(volshadow volshadow.cpp gpu_commands.cpp dsm_error_command.cpp double_twin.cpp
-  plan_command.cpp)
+  plan_command.cpp sheet_command.cpp)
 # dsm-error runs its plot script from the source tree.
 target_compile_definitions(volshadow PRIVATE VOLSHADOW_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(volshadow PRIVATE volshadow_reference volshadow_stress volshadow_gpu
-  volshadow_sweep CLI11::CLI11)
+  volshadow_sweep volshadow_sheet CLI11::CLI11)
 
 # The reference in double, one frame to EXR: what `volshadow decompose` compares the float build
 # with (its float error). Beside volshadow, where decompose looks for it by default.

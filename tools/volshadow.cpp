@@ -26,6 +26,7 @@
 #include "plan_command.h"
 #include "renderer.h"
 #include "scene.h"
+#include "sheet_command.h"
 #include "stress.h"
 #include "sweep_cli.h"
 
@@ -567,6 +568,8 @@ int main(int argc, char** argv) {
 
   PlanCommand planCommand;
   addPlanCommand(app, planCommand);
+  SheetCommand sheetCommand;
+  addSheetCommand(app, sheetCommand);
 
   GpuCommandFlags gpuFlags;
   std::string benchScene = "builtin:engine";
@@ -715,6 +718,7 @@ int main(int argc, char** argv) {
     if (render->parsed()) return cmdRender(scene, outputs, sets, flags);
     if (info->parsed()) return cmdInfo(scene, sets);
     if (planCommand.app->parsed()) return runPlanCommand(planCommand);
+    if (sheetCommand.app->parsed()) return runSheetCommand(sheetCommand);
     if (app.got_subcommand("scenes")) return cmdScenes();
     if (decompose->parsed())
       return cmdDecompose(scene, decomposeTechnique, sets, decomposeError, decomposeOut,
@@ -737,10 +741,12 @@ int main(int argc, char** argv) {
     const bool ownScene = render->parsed() || info->parsed() || parity->parsed() ||
                           dsmError->parsed() || sweep->parsed();
     const bool onPlanScene = planCommand.app->parsed();
+    const bool onSheetScene = sheetCommand.app->parsed();
     const bool onBenchScene = bench->parsed() || benchTech->parsed() || benchGpu->parsed();
     const std::string file = sweep->parsed() ? sweepFlags.options.scene
                              : ownScene      ? scene
                              : onPlanScene   ? planCommand.scene
+                             : onSheetScene  ? sheetCommand.scene
                              : onBenchScene  ? benchScene
                                              : "<input>";
     std::fprintf(stderr, "volshadow: error: %s\n", vs::withFile(e, file).what());
