@@ -80,10 +80,11 @@ TEST(ContactSheet, HeatMapOfTheExactReferenceAgainstItselfIsZero) {
   RenderOptions opt;
   opt.mode = ShadowMode::Exact;
   RenderStats st;
-  const PreparedScene p = prepareScene(loadScene(
-      "builtin:synthetic", {{"render.width", "16"}, {"render.height", "16"},
-                            {"technique.name", sheet::kReferenceTechnique},
-                            {"render.exact_error", "1e-2"}}));
+  const PreparedScene p =
+      prepareScene(loadScene("builtin:synthetic", {{"render.width", "16"},
+                                                   {"render.height", "16"},
+                                                   {"technique.name", sheet::kReferenceTechnique},
+                                                   {"render.exact_error", "1e-2"}}));
   const Image ref = renderFrame(p, opt, st);
   const glm::vec3 zero = sheet::heatColour(0.0f);
   const Image self = sheet::heatMap(ref, ref, 1.0);
@@ -101,6 +102,11 @@ TEST(ContactSheet, HeatMapOfTheExactReferenceAgainstItselfIsZero) {
   EXPECT_EQ(one.at(4, 5, 0), zero.r);
 }
 
+// Tiny frames and coarse shadow data: the whole sheet in under a second.
+const std::string kTiny =
+    " --size 16 --exact-size 16 --exact-error 1e-2 --set technique.resolution=32"
+    " --set 'technique.shadow_volume_resolution=[16,16,16]'";
+
 class ContactSheetCli : public ::testing::Test {
  protected:
   void SetUp() override {
@@ -115,8 +121,7 @@ class ContactSheetCli : public ::testing::Test {
 
 TEST_F(ContactSheetCli, WritesEveryTechniqueAndPrintsTheirFiguresAsJson) {
   const std::string out = dir + "/s.png";
-  CliRun r = runCli("sheet builtin:synthetic --size 16 --exact-size 16 --exact-error 1e-2 --out " +
-                    out + " --json");
+  CliRun r = runCli("sheet builtin:synthetic" + kTiny + " --out " + out + " --json");
   ASSERT_EQ(r.exitCode, 0) << r.output;
   const nlohmann::json j = nlohmann::json::parse(r.output);
   ASSERT_EQ(j["techniques"].size(), knownTechniques().size());
@@ -133,15 +138,14 @@ TEST_F(ContactSheetCli, WritesEveryTechniqueAndPrintsTheirFiguresAsJson) {
 }
 
 TEST_F(ContactSheetCli, BadSceneExitsNonZeroNamingItAndWritesNoSheet) {
-  CliRun r = runCli("sheet builtin:nosuchscene --size 16 --exact-size 16 --out " + dir + "/s.png");
+  CliRun r = runCli("sheet builtin:nosuchscene" + kTiny + " --out " + dir + "/s.png");
   EXPECT_EQ(r.exitCode, 1) << r.output;
   EXPECT_NE(r.output.find("nosuchscene"), std::string::npos) << r.output;
   EXPECT_TRUE(folderEmpty());
 }
 
 TEST_F(ContactSheetCli, UnwritableOutExitsNonZeroNamingTheFieldAndWritesNothing) {
-  CliRun r = runCli("sheet builtin:synthetic --size 16 --exact-size 16 --out " + dir +
-                    "/missing/s.png");
+  CliRun r = runCli("sheet builtin:synthetic" + kTiny + " --out " + dir + "/missing/s.png");
   EXPECT_EQ(r.exitCode, 1) << r.output;
   EXPECT_NE(r.output.find("--out"), std::string::npos) << r.output;
   EXPECT_TRUE(folderEmpty());

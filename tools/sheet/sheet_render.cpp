@@ -5,8 +5,8 @@
 #include <cstdio>
 #include <stdexcept>
 
-#include "sheet_layout.h"
 #include "shadow_technique.h"
+#include "sheet_layout.h"
 
 namespace vs::sheet {
 namespace {
@@ -122,8 +122,7 @@ SheetResult renderSheet(const SheetOptions& o, const SheetProgress& progress) {
 
   SheetResult r;
   report("exact reference");
-  r.reference = renderOne(p, o, kReferenceTechnique, o.exactSize, ShadowMode::Exact,
-                          r.referenceMs);
+  r.reference = renderOne(p, o, kReferenceTechnique, o.exactSize, ShadowMode::Exact, r.referenceMs);
   std::vector<Image> frames, small;
   for (const std::string& t : techniques) {
     TechniqueFigures f;
@@ -143,23 +142,22 @@ SheetResult renderSheet(const SheetOptions& o, const SheetProgress& progress) {
 
   SheetContent c;
   c.title = o.scene + ": " + std::to_string(o.size) + " px frames, ms per frame (shadow data + " +
-            "render); heat maps: colour error against the exact reference (" +
-            kReferenceTechnique + ", " + std::to_string(o.exactSize) + " px)";
+            "render); heat maps: colour error against the exact reference (" + kReferenceTechnique +
+            ", " + std::to_string(o.exactSize) + " px)";
   // Its own a-posteriori error estimate (the largest over its pixels), the same in every row.
   const double referenceEstimate =
       r.techniques.empty() ? 0.0 : r.techniques.front().error.referenceColourMax;
-  c.frames.push_back(frameTile(r.reference, "exact reference",
-                               fmt("%.0f ms", r.referenceMs) +
-                                   fmt(", error < %.1g", referenceEstimate)));
-  c.heatMaps.push_back(frameTile(heatLegend(o.size, o.size), "error scale",
-                                 "0 to " + fmt("%.3g", r.heatScale)));
+  c.frames.push_back(
+      frameTile(r.reference, "exact reference",
+                fmt("%.0f ms", r.referenceMs) + fmt(", error < %.1g", referenceEstimate)));
+  c.heatMaps.push_back(
+      frameTile(heatLegend(o.size, o.size), "error scale", "0 to " + fmt("%.3g", r.heatScale)));
   for (size_t i = 0; i < techniques.size(); ++i) {
     const TechniqueFigures& f = r.techniques[i];
     c.frames.push_back(frameTile(frames[i], f.technique, fmt("%.1f ms", f.msPerFrame)));
-    c.heatMaps.push_back(frameTile(heatMap(small[i], r.reference, r.heatScale),
-                                   f.technique,
-                                   "RMSE " + fmt("%.2g", f.error.rmse) + ", max " +
-                                       fmt("%.2g", f.error.maxAbs)));
+    c.heatMaps.push_back(
+        frameTile(heatMap(small[i], r.reference, r.heatScale), f.technique,
+                  "RMSE " + fmt("%.2g", f.error.rmse) + ", max " + fmt("%.2g", f.error.maxAbs)));
   }
   r.sheet = composeSheet(c, o.size);
   return r;

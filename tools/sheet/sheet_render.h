@@ -21,15 +21,15 @@ constexpr const char* kReferenceTechnique = "rays";
 struct SheetOptions {
   std::string scene;
   std::vector<Override> overrides;
-  int size = 128;       // each technique's frame, pixels a side
-  int exactSize = 64;   // the exact reference and the heat maps, pixels a side
+  int size = 128;            // each technique's frame, pixels a side
+  int exactSize = 64;        // the exact reference and the heat maps, pixels a side
   double exactError = 1e-3;  // the reference's requested absolute error (render.exact_error)
   int threads = 0;
 };
 
 struct TechniqueFigures {
   std::string technique;
-  double msPerFrame = 0;  // shadow data built and the frame rendered, at `size`
+  double msPerFrame = 0;      // shadow data built and the frame rendered, at `size`
   sweep::ErrorMetrics error;  // at `exactSize`, against the reference
 };
 
