@@ -21,18 +21,18 @@ namespace vs::gpu {
 // X(C++ type, GLSL type, member): the block `Frame` (binding 0), per frame.
 #define VS_FRAME_BLOCK(X)                                                                        \
   /* The volume and its box (RaycastSetup). */                                                   \
-  X(glm::vec4, vec4, boxMinWorld)    /* xyz */                                                   \
-  X(glm::vec4, vec4, boxMaxWorld)    /* xyz */                                                   \
-  X(glm::vec4, vec4, invExtentWorld) /* xyz */                                                   \
-  X(glm::vec4, vec4, spacingWorld)   /* xyz */                                                   \
-  X(glm::vec4, vec4, dimsReal)       /* xyz: dims as float */                                    \
-  X(glm::ivec4, ivec4, dims)         /* xyz: volume dims, w: transfer table size */              \
-  X(glm::vec4, vec4, march)          /* x: stepWorld, y: stepRatio, z: termination */            \
-  X(glm::vec4, vec4, phong)          /* ambient, diffuse, specular, shininess */                 \
-  X(glm::ivec4, ivec4, flags)        /* x: shading on, y: directional, z: skip, w: model */      \
-  X(glm::vec4, vec4, scattering)     /* x: Henyey-Greenstein g (single scattering) */            \
+  X(glm::vec4, vec4, boxMinWorld)      /* xyz */                                                 \
+  X(glm::vec4, vec4, boxMaxWorld)      /* xyz */                                                 \
+  X(glm::vec4, vec4, invExtentWorld)   /* xyz */                                                 \
+  X(glm::vec4, vec4, spacingWorld)     /* xyz */                                                 \
+  X(glm::vec4, vec4, dimsReal)         /* xyz: dims as float */                                  \
+  X(glm::ivec4, ivec4, dims)           /* xyz: volume dims, w: transfer table size */            \
+  X(glm::vec4, vec4, march)            /* x: stepWorld, y: stepRatio, z: termination */          \
+  X(glm::vec4, vec4, phong)            /* ambient, diffuse, specular, shininess */               \
+  X(glm::ivec4, ivec4, flags)          /* x: shading on, y: directional, z: skip, w: model */    \
+  X(glm::vec4, vec4, scattering)       /* x: Henyey-Greenstein g (single scattering) */          \
   X(glm::ivec4, ivec4, classification) /* x: pre-integrated classification on */                 \
-  X(glm::vec4, vec4, toLightWorld)   /* xyz */                                                   \
+  X(glm::vec4, vec4, toLightWorld)     /* xyz */                                                 \
   X(glm::vec4, vec4, lightPositionWorld)                                                         \
   X(glm::vec4, vec4, lightRadiance)                                                              \
   X(glm::vec4, vec4, background) /* premultiplied */                                             \
@@ -106,7 +106,7 @@ static_assert(std::is_standard_layout_v<FrameBlock>);
   X(float, kOpaqueDepthLog2, float(vs::kOpaqueDepthLog2))                           \
   X(float, kInvFourPi, float(vs::kInvFourPi))                                       \
   X(int, kModelEmissionAbsorption, int(vs::ShadingModel::EmissionAbsorption))       \
-  X(int, kModelSingleScattering, int(vs::ShadingModel::SingleScattering)) \
+  X(int, kModelSingleScattering, int(vs::ShadingModel::SingleScattering))           \
   VS_TRANSCENDENTAL_CONSTANTS(X)
 
 // transcendental.h's polynomials and range reductions (the shaders' exp2/log2/pow).

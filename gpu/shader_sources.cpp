@@ -230,7 +230,9 @@ std::string variantName(const ProgramVariant& v) {
       break;
   }
 
-  if (v.pass == ShaderPass::Raycast || v.pass == ShaderPass::ShadowVolume)
+  // Passes whose source depends on the technique (its lookup, the sweep's opaque variant).
+  if (v.pass == ShaderPass::Raycast || v.pass == ShaderPass::ShadowVolume ||
+      v.pass == ShaderPass::ShadowVolumeSweep || v.pass == ShaderPass::ShadowVolumeGather)
     s += "." + techniqueName(v.technique);
   if (v.trace) s += ".trace";
   if (const char* f = faultDefine(v.fault)) s += std::string(".") + f;

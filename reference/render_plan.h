@@ -55,9 +55,9 @@ struct RenderPlan {
   ivec3 shadowVolumeResolution{0};  // of the shadow volume
   // How the ray techniques fill it (`technique.build`; deep-shadow-map-cached reads its map).
   ShadowVolumeBuild shadowVolumeBuild = ShadowVolumeBuild::Feelers;
-  bool gradient = false;          // the primary march's samples need a gradient (shading)
+  bool gradient = false;               // the primary march's samples need a gradient (shading)
   std::string shadingModel = "phong";  // shading.model; "off" with shading.enabled false
-  std::vector<PlanStage> stages;  // in execution order
+  std::vector<PlanStage> stages;       // in execution order
 
   const PlanStage* stage(const std::string& name) const;  // null when absent
   PlanStage* stage(const std::string& name);

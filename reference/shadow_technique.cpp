@@ -5,8 +5,8 @@
 #include "error.h"
 #include "render_plan.h"
 #include "renderer.h"
-#include "shadow_volume_sweep.h"
 #include "shadow_volume_sparse.h"
+#include "shadow_volume_sweep.h"
 
 namespace vs {
 

@@ -72,8 +72,10 @@ TEST(BuiltinScenes, EachDefaultCastsShadowsThatAreInView) {
     EXPECT_NE(s.technique.name, "none");
     const RawGrid grid = generateBuiltinVolume(s.volume.source.builtin);
     Image img = render(s, grid);
-    o.push_back({"technique.name", "none"});
-    Image unshadowed = render(loadScene("builtin:" + info.name, o), grid);
+    // `none` takes no technique keys: the same frame without the map's resolution.
+    const std::vector<Override> none = {
+        {"render.width", "48"}, {"render.height", "48"}, {"technique.name", "none"}};
+    Image unshadowed = render(loadScene("builtin:" + info.name, none), grid);
     const int op = img.channelIndex("opacity"), sh = img.channelIndex("shadow");
     size_t covered = 0, shadowed = 0;
     double change = 0;

@@ -285,6 +285,8 @@ TEST(ExactShadowsMode, RaysShadowOnAHomogeneousSlabIsTheClosedForm) {
   Scene s = headOnScene(a);
   s.technique.name = "rays";
   s.light.direction = glm::dvec3(0, 0, -1);
+  // Unlit, the plan would leave the shadow out (S 1); the test reads the shadow channel.
+  s.render.leaveOut = false;
   const double expected = std::pow(1 - a, 16);
   Image exactShadows = renderMode(s, g, ShadowMode::ExactShadows);
   Image discrete = renderMode(s, g, ShadowMode::Discrete);

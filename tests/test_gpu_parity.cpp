@@ -84,16 +84,22 @@ TEST_P(GpuParity, EveryChannelWithinTheSceneTolerance) {
 // 128^3 shadow volume through its 256^3 volume costs minutes on each side whatever the image
 // size (at 96x96, measured under load 25: 196 s CPU and 605 s llvmpipe for rays-opaque-cached,
 // 246 s and 845 s for rays-cached; both within tolerance).
+// The other scenes' feeler caches run at the first size only: their cost is the shadow volume's
+// build (a feeler per cell, the same at every image size: engine's rays-cached 85 s of the
+// matrix's 333 s at 64x64 on the 2-core machine), and the second size would repeat it.
 constexpr int kTestedSizes[] = {64, 96};
-bool tooDearForTheSuite(const std::string& scene, const std::string& technique) {
-  return scene == "balls" && (technique == "rays-cached" || technique == "rays-opaque-cached");
+bool feelerCached(const std::string& technique) {
+  return technique == "rays-cached" || technique == "rays-opaque-cached";
+}
+bool tooDearForTheSuite(const std::string& scene, const std::string& technique, int size) {
+  return feelerCached(technique) && (scene == "balls" || size != kTestedSizes[0]);
 }
 std::vector<Case> allCases() {
   std::vector<Case> out;
   for (int size : kTestedSizes)
     for (const char* scene : {"synthetic", "engine", "cloud", "mixed", "balls"})
       for (const std::string& t : knownTechniques())
-        if (!tooDearForTheSuite(scene, t)) out.push_back({scene, t, size});
+        if (!tooDearForTheSuite(scene, t, size)) out.push_back({scene, t, size});
   return out;
 }
 
@@ -153,8 +159,9 @@ TEST(GpuParity, DISABLED_TheOpaqueLightSweepComputePassHoldsToTheReferenceCells)
 }
 
 TEST(ParityOracle, CatchesDroppedOpacityCorrectionAtThatStage) {
-  expectCaught(ciScene("synthetic", "rays"), ShaderFault::NoOpacityCorrection,
-               "opacity correction");
+  // Post-classified: a pre-integrated segment's opacity comes corrected from its table.
+  expectCaught(ciScene("synthetic", "rays", {{"transfer_function.preintegrated", "false"}}),
+               ShaderFault::NoOpacityCorrection, "opacity correction");
 }
 
 TEST(ParityOracle, CatchesADeepShadowLayerOffByOneAtTheShadowLookup) {
@@ -199,11 +206,19 @@ TEST(ParityOracle, NamesAMarchCutShortByTheDriversLoopLimit) {
 }
 
 TEST(ParityOracle, NamesNoStageWhereTheTracesAgree) {
-  PreparedScene p = ciScene("synthetic", "none");
+  // The centre pixel's march traced on both sides (the images themselves may be bitwise equal
+  // since both run the same transcendentals, so no pixel is picked as the worst): samples
+  // recorded, and no stage where they part.
+  PreparedScene p = ciScene("engine", "deep-shadow-map");
+  auto shadow = buildShadowState(p, makeRaycastSetup(p), ShadowMode::Discrete);
   gpu::GpuRenderer gpu;
-  gpu::ParityRun run = gpu::runParity(p, gpu, gpu::ParityTolerance{}, 1);
-  ASSERT_EQ(run.report.localized.size(), 1u);
-  EXPECT_FALSE(run.report.localized[0].found) << run.report.localized[0].detail;
+  gpu::PixelTrace c = gpu::traceCpuPixel(p, *shadow, 0.0, 48, 48);
+  gpu::PixelTrace g = gpu::toPixelTrace(gpu.tracePixel(p, 0.0, 48, 48));
+  ASSERT_FALSE(c.samples.empty());
+  EXPECT_EQ(c.samples.size(), g.samples.size());
+  gpu::Localization l = gpu::compareTraces(c, g);
+  EXPECT_FALSE(l.found) << l.stage << ": " << l.detail;
+  EXPECT_GT(l.compared, 0);
 }
 
 TEST(ParityOracle, CpuTraceReproducesTheRenderedPixel) {

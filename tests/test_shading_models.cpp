@@ -128,8 +128,14 @@ TEST(ShadingModelClosedForm, EmissionAbsorptionIsTheCompositingClosedFormUnshado
     const double err = exact.at(4, 4, exact.channelIndex("exact_error"));
     EXPECT_NEAR(exact.at(4, 4, c), expected, err + kFloatRounding) << c;
   }
-  // The shadow channel still reports the technique's factor (the slab does shadow itself).
-  EXPECT_LT(img.at(4, 4, img.channelIndex("shadow")), 0.5f);
+  // S multiplies nothing here, so the plan leaves the shadow out (the shadow channel holds 1);
+  // with every stage run the channel reports the technique's factor (the slab does shadow
+  // itself) and the colour is the same.
+  EXPECT_EQ(img.at(4, 4, img.channelIndex("shadow")), 1.0f);
+  s.render.leaveOut = false;
+  Image everyStage = render(s, slab());
+  EXPECT_LT(everyStage.at(4, 4, everyStage.channelIndex("shadow")), 0.5f);
+  for (int c = 0; c < 3; ++c) EXPECT_EQ(everyStage.at(4, 4, c), img.at(4, 4, c)) << c;
 }
 
 // A smooth field in perspective with a point light: the discrete march's single scattering

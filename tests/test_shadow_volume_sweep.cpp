@@ -135,8 +135,10 @@ struct Difference {
 };
 Difference sweepAgainstFeelers(const std::string& builtin, const std::string& technique,
                                const std::vector<Override>& extra = {}) {
+  // Every cell of both builds (the feelers' plan would leave out cells no sample reads).
   std::vector<Override> o = {{"technique.name", technique},
-                             {"technique.shadow_volume_resolution", "[24,24,24]"}};
+                             {"technique.shadow_volume_resolution", "[24,24,24]"},
+                             {"render.leave_out", "false"}};
   o.insert(o.end(), extra.begin(), extra.end());
   PreparedScene p = prepareScene(loadScene(builtin, o));
   RaycastSetup s = makeRaycastSetup(p);

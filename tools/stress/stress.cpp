@@ -132,6 +132,9 @@ PreparedScene studyScene(json doc, const RawGrid& grid, const std::string& techn
   for (auto it = params.begin(); it != params.end(); ++it)
     if (techniqueTakes(technique, it.key())) t[it.key()] = *it;
   doc["technique"] = t;
+  // The probes read S where no primary sample may (in empty blocks): every stage runs, so a
+  // sparse shadow volume builds every cell.
+  doc["render"]["leave_out"] = false;
   return prepareScene(parseScene(doc, "stress:study"), grid);
 }
 
