@@ -209,8 +209,8 @@ TEST(PreintegrationConvergence, BothClassificationsConvergeToTheExactIntegral) {
 TEST(PreintegrationPlan, TheTableIsAStageOfTheDiscreteMarchOnly) {
   Scene s = rampScene(0.5);
   PreparedScene p = prepareScene(s, zRamp(0.1, 0.9));
-  const PlanStage* st =
-      makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete).stage("preintegrated_table");
+  const RenderPlan plan = makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete);
+  const PlanStage* st = plan.stage("preintegrated_table");
   ASSERT_NE(st, nullptr);
   EXPECT_TRUE(st->runs);
   EXPECT_EQ(st->memoryBytes, uint64_t(kTableSize) * kTableSize * sizeof(glm::vec4));
