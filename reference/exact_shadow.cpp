@@ -16,6 +16,12 @@ constexpr double kTruncationShare = 0.5;
 // Bisection depth of one smooth run: 2^-40 of a cell is far below double's resolution of a
 // path, so a run that still misses its budget there is reported with its estimate.
 constexpr int kMaxDepth = 40;
+// An opaque run that ends within this many texels of a path's start is the start point's
+// rounding, not material: a surface point found by solving the cubic for the transfer kink lies
+// within about 1e-15 of a cell (plus the world position's rounding, 1e-16 relative), and a
+// light path leaving it at a grazing angle theta meets the kink again after that distance over
+// cos(theta); 1e-9 texels covers cos(theta) down to about 1e-5.
+constexpr double kSurfaceContactTexels = 1e-9;
 
 struct PathInTexels {
   dvec3 uO, uD;  // u(t) = uO + t uD, texel centres at integers
@@ -130,6 +136,8 @@ Estimate exactTransmittance(const RaycastSetup& s, const ExactSetup& e, dvec3 pW
   const double stopBelow = kTruncationShare * error;
   const double budgetPerWorld = lengthWorld > 0 ? kQuadratureShare * error / lengthWorld : 0.0;
   const PathInTexels path = toTexels(s, pWorld, dirWorld);
+  const double texelsPerWorld = glm::length(path.uD);
+  const double contactWorld = texelsPerWorld > 0 ? kSurfaceContactTexels / texelsPerWorld : 0.0;
   walkCells(s, path.uO, path.uD, 0.0, lengthWorld, true, [&](const CellRun& run) {
     return forEachSmoothRun(run, e.kinks.alpha, [&](double a, double b) {
       ++counters.runs;
@@ -137,6 +145,10 @@ Estimate exactTransmittance(const RaycastSetup& s, const ExactSetup& e, dvec3 pW
       const double aMid = alphaAt(s.transfer, run.field(0.5 * (a + b)));
       counters.evaluations += 3;
       if (aMid >= 1) {
+        // A path that starts on a surface (a primary ray's entry into alpha = 1, found to
+        // rounding) may begin with a sliver of it: that sliver is the start point's rounding,
+        // and the surface's S is the limit from outside, so it counts as no length.
+        if (b <= contactWorld) return true;
         opaque = true;  // alpha is linear in the field here: 1 over the whole run
         return false;
       }

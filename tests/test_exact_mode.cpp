@@ -79,6 +79,56 @@ TEST(ExactMode, ShadowedSlabGivesItsClosedFormAndTheEstimateBoundsTheError) {
   }
 }
 
+// An opaque wall behind a soft face, lit through that face from the camera's side. The field is
+// 0 for texels x < 16 and 1 from 16 (linear in between), the table (5 entries at 0, 0.25, ..., 1)
+// has alpha 0 up to 0.25, rising linearly to 1 at 0.75 and 1 above: along x, alpha rises from 0
+// to 1 over u in [15.25, 15.75] (half a texel), whose optical depth is F = 0.5 G(1) = 0.5, and
+// the wall's surface is at u = 15.75. The light is along -x; a ray of direction d (cos = d.x,
+// k = 1 / cos) sees T = e^{-k F(xi)} and S = e^{-F(xi)} at depth xi into the face, the
+// gradient along x (n.L = 1) and white colour, so with no specular
+//   C = ambient + diffuse (k / (k + 1) (1 - e^{-(k + 1) F}) + e^{-(k + 1) F}),
+// the last term the surface's, with S there the limit from outside, e^{-F}. The rays are
+// oblique, so the surface point found on each lies on either side of the kink by rounding.
+TEST(ExactMode, AnOpaqueSurfaceLitThroughItsFaceIsTheClosedFormOnEveryPixel) {
+  constexpr int kPixels = 12;
+  const RawGrid g = makeGrid({32, 16, 16}, [](int x, int, int) { return x < 16 ? 0.0f : 1.0f; });
+  Scene s = headOnScene(0.0, kPixels);
+  s.transfer.keys = {
+      {0.0, {1, 1, 1, 0}}, {0.25, {1, 1, 1, 0}}, {0.75, {1, 1, 1, 1}}, {1.0, {1, 1, 1, 1}}};
+  s.transfer.tableSize = 5;
+  s.camera.position = glm::dvec3(-1000, 37, 23);
+  s.camera.orthoWidth = 8;
+  s.shading.enabled = true;
+  s.shading.ambient = 0.25;
+  s.shading.diffuse = 0.75;
+  s.shading.specular = 0;
+  s.technique.name = "rays";
+  s.light.direction = glm::dvec3(-1, 0, 0);
+  PreparedScene p = prepareScene(s, g);
+  const Image img = renderPrepared(p, ShadowMode::Exact);
+  const Camera cam = makeCamera(s.camera, p.volume.extentWorld(), kPixels, kPixels, 0);
+  const double F = 0.5;
+  const int ec = img.channelIndex("exact_error");
+  int wrong = 0;
+  for (int y = 0; y < kPixels; ++y)
+    for (int x = 0; x < kPixels; ++x) {
+      vec3 o, d;
+      cam.generateRay(x, y, o, d);
+      const double k = 1 / double(d.x),
+                   expected = s.shading.ambient +
+                              s.shading.diffuse * (k / (k + 1) * -std::expm1(-(k + 1) * F) +
+                                                   std::exp(-(k + 1) * F));
+      const double err = img.at(x, y, ec);
+      EXPECT_LE(err, kRequested) << x << "," << y;
+      EXPECT_NEAR(img.at(x, y, 0), expected, err + kFloatRounding) << x << "," << y;
+      // The check can fail: a surface left in its own shadow (S = 0 there) is darker by
+      // diffuse e^{-(k + 1) F}, about 0.28.
+      const double selfShadowed = expected - s.shading.diffuse * std::exp(-(k + 1) * F);
+      wrong += std::abs(img.at(x, y, 0) - selfShadowed) <= err + kFloatRounding;
+    }
+  EXPECT_EQ(wrong, 0);
+}
+
 // A ray along +x through a 32 x 4 x 4 volume (spacing 1, box x in [-16, 16]; texel i at
 // x = i - 15.5), from x0 to x1, with the exact transmittance to `error`.
 struct XPath {
