@@ -6,6 +6,7 @@
 #include "image_io.h"
 #include "sheet_layout.h"
 #include "sheet_render.h"
+#include "sweep_heat_map.h"
 #include "test_util.h"
 
 namespace vs::test {
@@ -86,8 +87,8 @@ TEST(ContactSheet, HeatMapOfTheExactReferenceAgainstItselfIsZero) {
                                                    {"technique.name", sheet::kReferenceTechnique},
                                                    {"render.exact_error", "1e-2"}}));
   const Image ref = renderFrame(p, opt, st);
-  const glm::vec3 zero = sheet::heatColour(0.0f);
-  const Image self = sheet::heatMap(ref, ref, 1.0);
+  const glm::vec3 zero = sweep::heatColour(0.0f);
+  const Image self = sweep::heatMap(ref, ref, 1.0);
   for (size_t i = 0; i < self.pixels.size(); i += 4) {
     ASSERT_EQ(self.pixels[i], zero.r) << i;
     ASSERT_EQ(self.pixels[i + 1], zero.g) << i;
@@ -97,8 +98,8 @@ TEST(ContactSheet, HeatMapOfTheExactReferenceAgainstItselfIsZero) {
   // The map is not zero whatever it is given: a pixel off by the scale takes the ramp's top.
   Image off = ref;
   off.at(3, 5, 0) += 0.5f;
-  const Image one = sheet::heatMap(off, ref, 0.5);
-  EXPECT_EQ(one.at(3, 5, 0), sheet::heatColour(1.0f).r);
+  const Image one = sweep::heatMap(off, ref, 0.5);
+  EXPECT_EQ(one.at(3, 5, 0), sweep::heatColour(1.0f).r);
   EXPECT_EQ(one.at(4, 5, 0), zero.r);
 }
 

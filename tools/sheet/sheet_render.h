@@ -48,12 +48,8 @@ using SheetProgress = std::function<void(int, int, const std::string&)>;
 // the sheet. Throws InputError for a bad scene or override.
 SheetResult renderSheet(const SheetOptions& options, const SheetProgress& progress = {});
 
-// The heat ramp (inferno, 5 stops) at v in [0, 1] as linear RGB.
-glm::vec3 heatColour(float v);
-// Per pixel the largest abs colour difference of frame and reference, coloured on [0, scale]
-// (scale <= 0: every pixel the ramp's bottom). Throws std::invalid_argument on a size mismatch.
-Image heatMap(const Image& frame, const Image& reference, double scale);
-// A horizontal bar of the ramp, 0 on the left and the top of the scale on the right.
+// A horizontal bar of the heat ramp (sweep::heatColour, the heat maps' colours), 0 on the left and
+// the top of the scale on the right.
 Image heatLegend(int width, int height);
 
 }  // namespace vs::sheet
