@@ -187,6 +187,11 @@ VolumeDesc parseVolume(Reader r) {
   return d;
 }
 
+// Transparent below 0.2, then a white ramp to opaque at 1 (README: transfer_function.keys).
+std::vector<TransferKey> defaultTransferKeys() {
+  return {{0.0, {1, 1, 1, 0}}, {0.2, {1, 1, 1, 0}}, {1.0, {1, 1, 1, 1}}};
+}
+
 TransferFunction parseTransfer(Reader r) {
   TransferFunction tf;
   tf.tableSize = r.integer("table_size", 256, 2, 65536);
@@ -195,7 +200,13 @@ TransferFunction parseTransfer(Reader r) {
     r.fail("table_size", "with preintegrated: true at most " +
                              std::to_string(kMaxPreintegratedTableSize) +
                              " (the pre-integrated table is table_size^2 entries)");
-  if (!r.has("keys")) r.fail("keys", "missing: a transfer function needs at least one key");
+  // An object without keys (`--set transfer_function.preintegrated=true` on a scene that
+  // names no transfer function) keeps the default keys.
+  if (!r.has("keys")) {
+    tf.keys = defaultTransferKeys();
+    r.finish();
+    return tf;
+  }
   const json& keys = r.raw("keys");
   std::string keysField = r.field("keys");
   if (!keys.is_array() || keys.empty())
@@ -627,8 +638,7 @@ Scene parseScene(const json& doc, const std::string& sourceName) {
     s.transfer =
         parseTransfer(Reader(top.raw("transfer_function"), "transfer_function", s.sourceName));
   } else {
-    // Default: transparent below 0.2, then a white ramp to opaque at 1.
-    s.transfer.keys = {{0.0, {1, 1, 1, 0}}, {0.2, {1, 1, 1, 0}}, {1.0, {1, 1, 1, 1}}};
+    s.transfer.keys = defaultTransferKeys();
   }
   if (top.has("camera")) s.camera = parseCamera(Reader(top.raw("camera"), "camera", s.sourceName));
   if (top.has("light")) s.light = parseLight(Reader(top.raw("light"), "light", s.sourceName));

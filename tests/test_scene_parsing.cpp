@@ -55,6 +55,23 @@ TEST(SceneParsing, OverridesSetAnyValue) {
   EXPECT_FALSE(s.render.emptySpaceSkipping);
 }
 
+TEST(SceneParsing, ATransferFunctionWithoutKeysKeepsTheDefaultKeys) {
+  // `--set transfer_function.preintegrated=true` on a scene that names no transfer function.
+  json d = minimal();
+  d["transfer_function"] = {{"preintegrated", true}};
+  const Scene s = parseScene(d, "scene.json");
+  const Scene plain = parseScene(minimal(), "scene.json");
+  EXPECT_TRUE(s.transfer.preintegrated);
+  ASSERT_EQ(s.transfer.keys.size(), plain.transfer.keys.size());
+  for (size_t i = 0; i < s.transfer.keys.size(); ++i) {
+    EXPECT_EQ(s.transfer.keys[i].intensity, plain.transfer.keys[i].intensity);
+    EXPECT_EQ(s.transfer.keys[i].rgba, plain.transfer.keys[i].rgba);
+  }
+  // Its other keys are still read strictly.
+  d["transfer_function"]["colour"] = 1;
+  expectFieldError(d, "transfer_function.colour", "");
+}
+
 TEST(SceneParsing, BadOverridesNameTheField) {
   EXPECT_THROW(parseOverride("render.width"), InputError);
   try {

@@ -37,16 +37,17 @@ void writeTinyScene(const std::string& dir) {
   std::ofstream(dir + "/" + kTinyScene) << "{\"volume\": {\"file\": \"" << kTinyVolume << "\"}}";
 }
 
-// Two points of `none` at 16x16, one timed frame.
+// Two points of `none` at 16x16, one timed frame (the classification held at the scene's).
 std::string tinySweep(const std::string& dir) {
   return "sweep " + dir + "/" + kTinyScene +
-         " --technique none --vary render.step=0.5,1 --size 16x16 --frames 1";
+         " --technique none --vary render.step=0.5,1 --vary transfer_function.preintegrated=false"
+         " --size 16x16 --frames 1";
 }
 // Two points of a shadow technique (the front is among shadow techniques).
 std::string tinyShadowSweep(const std::string& dir) {
   return "sweep " + dir + "/" + kTinyScene +
          " --technique rays-opaque --vary render.step=0.5,1 --vary technique.feeler_step=0.5 "
-         "--size 16x16 --frames 1";
+         "--vary transfer_function.preintegrated=false --size 16x16 --frames 1";
 }
 
 std::string readFile(const std::string& path) {
@@ -340,6 +341,68 @@ TEST_F(Sweep, TheOpaqueTechniquesColourReferenceIsTheirExactImage) {
             std::vector<std::string>({"reference opaque exact",
                                       "reference opaque exact-shadows render.step=0.5",
                                       "reference opaque exact-shadows render.step=1.0"}));
+}
+
+// Pre-integration is an axis of every default grid with a step, crossed with the step so the
+// front shows the step each classification needs; exact mode ignores both (one reference).
+TEST_F(Sweep, ThePreintegrationAxisIsCrossedWithTheStepOnTheDefaultGrid) {
+  CliRun list =
+      runCli("sweep " + dir + "/" + kTinyScene +
+             " --technique none --size 16x16 --frames 1 --list-jobs --json --out " + dir + "/jobs");
+  ASSERT_EQ(list.exitCode, 0) << list.output;
+  const json jobs = json::parse(list.output);
+  std::vector<std::string> points, exact;
+  for (const auto& job : jobs["jobs"]) {
+    const std::string d = job["describe"];
+    if (job["kind"] == "point") points.push_back(d);
+    if (d.find(" exact-shadows") == std::string::npos && job["kind"] == "reference")
+      exact.push_back(d);
+  }
+  // The scene is post-classified at step 0.5: its base point, the steps, the other
+  // classification at the scene's step, then at the other steps.
+  EXPECT_EQ(points, std::vector<std::string>(
+                        {"none (scene values)", "none render.step=0.25", "none render.step=1",
+                         "none transfer_function.preintegrated=true",
+                         "none render.step+transfer_function.preintegrated=0.25+true",
+                         "none render.step+transfer_function.preintegrated=1+true"}));
+  EXPECT_EQ(exact, std::vector<std::string>({"reference none exact"}));
+}
+
+TEST_F(Sweep, APreintegratedPointRendersDifferentlyFromItsPostClassifiedTwin) {
+  const std::string out = dir + "/out";
+  CliRun r = runCli("sweep " + dir + "/" + kTinyScene +
+                    " --technique none --vary render.step=1 --vary "
+                    "transfer_function.preintegrated=false,true --size 16x16 --frames 1 --json "
+                    "--no-plot --out " +
+                    out);
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  // The scene's point (step 0.5, post-classified) and its classification axis come too.
+  const json j = json::parse(r.output);
+  json post, pre;
+  for (const auto& row : j["rows"])
+    if (row["params"]["render.step"] == 1.0)
+      (row["params"]["transfer_function.preintegrated"] == true ? pre : post) = row;
+  ASSERT_FALSE(pre.is_null());
+  ASSERT_FALSE(post.is_null());
+  EXPECT_EQ(pre["colour_reference"]["key"], post["colour_reference"]["key"]);
+  // The frames themselves differ, not only their names.
+  const Image a = readImage(out + "/" + post["images"]["frame"].get<std::string>());
+  const Image b = readImage(out + "/" + pre["images"]["frame"].get<std::string>());
+  double largest = 0;
+  for (size_t i = 0; i < a.pixels.size(); ++i)
+    largest = std::max(largest, double(std::abs(a.pixels[i] - b.pixels[i])));
+  EXPECT_GT(largest, 1e-3);
+  EXPECT_NE(pre["metrics"]["colour_rmse"], post["metrics"]["colour_rmse"]);
+  // One exact reference serves both: the flag changes no pixel of exact mode.
+  const auto load = [&](const char* flag) {
+    return prepareScene(
+        loadScene(dir + "/" + kTinyScene, {{"render.width", "16"},
+                                           {"render.height", "16"},
+                                           {"transfer_function.preintegrated", flag}}));
+  };
+  EXPECT_TRUE(imagesIdentical(renderPrepared(load("true"), ShadowMode::Exact),
+                              renderPrepared(load("false"), ShadowMode::Exact),
+                              "sweep_exact_preintegrated"));
 }
 
 TEST_F(Sweep, JobsOneByOneAndMergeGiveTheRowsOfOneRun) {

@@ -14,6 +14,8 @@ using nlohmann::json;
 
 const std::string kCommandLine = "<command line>";
 const std::string kStep = "render.step";
+// The primary march's classification: every technique takes it (it is no technique key).
+const std::string kPreintegrated = "transfer_function.preintegrated";
 const std::string kTechniquePrefix = "technique.";
 
 Axis axis(const std::string& key, std::vector<std::string> values) { return {key, values}; }
@@ -25,7 +27,7 @@ std::string shadowVolumeAt(glm::ivec3 dims, int divisor) {
 }
 
 bool takes(const std::string& technique, const std::string& key) {
-  if (key == kStep) return true;
+  if (key == kStep || key == kPreintegrated) return true;
   return key.rfind(kTechniquePrefix, 0) == 0 &&
          techniqueTakes(technique, key.substr(kTechniquePrefix.size()));
 }
@@ -100,14 +102,48 @@ int addReference(Plan& plan, const PreparedScene& base, const Scene& pointScene,
   if (form == ExactForm::Opaque) technique["tau"] = pointScene.technique.tau;
   j["technique"] = technique;
   j["mode"] = shadowModeName(mode);
-  // Exact mode integrates the continuous ray: render.step changes no pixel of it.
-  if (mode == ShadowMode::Exact) j["render"].erase("step");
+  // Exact mode integrates the continuous ray: neither render.step nor the classification of
+  // the discrete march changes a pixel of it.
+  if (mode == ShadowMode::Exact) {
+    j["render"].erase("step");
+    j["transfer_function"].erase("preintegrated");
+  }
   r.canonical = j.dump();
   r.key = hashText(r.canonical);
   for (size_t i = 0; i < plan.references.size(); ++i)
     if (plan.references[i].key == r.key) return int(i);
   plan.references.push_back(std::move(r));
   return int(plan.references.size() - 1);
+}
+
+// One point of a grid: the keys it sets apart from the scene's values (none: the base point).
+struct GridPoint {
+  std::string axis, value;  // the keys and values joined by kJoin, as the rows name them
+  std::vector<Override> overrides;
+};
+const std::string kJoin = "+";
+
+const Axis* findAxis(const std::vector<Axis>& axes, const std::string& key) {
+  auto it = std::find_if(axes.begin(), axes.end(), [&](const Axis& a) { return a.key == key; });
+  return it == axes.end() ? nullptr : &*it;
+}
+
+// The base point, each axis's values one at a time, then the step crossed with the
+// classification (a pre-integrated march at each step, so the front shows which step each
+// classification needs for an error). A crossed point equal to an earlier one (a value that is
+// the scene's) has the same key and is dropped by makePlan, so it keeps the simpler name.
+std::vector<GridPoint> gridOf(const std::vector<Axis>& axes) {
+  std::vector<GridPoint> grid = {{}};
+  for (const auto& a : axes)
+    for (const auto& v : a.values) grid.push_back({a.key, v, {{a.key, v}}});
+  const Axis* step = findAxis(axes, kStep);
+  const Axis* classification = findAxis(axes, kPreintegrated);
+  if (step && classification)
+    for (const auto& c : classification->values)
+      for (const auto& s : step->values)
+        grid.push_back(
+            {kStep + kJoin + kPreintegrated, s + kJoin + c, {{kStep, s}, {kPreintegrated, c}}});
+  return grid;
 }
 
 std::string formatValue(const json& v) {
@@ -151,6 +187,7 @@ std::string Plan::describeJob(size_t job) const {
 
 const std::vector<std::string>& sweepKeys() {
   static const std::vector<std::string> keys = {kStep,
+                                                kPreintegrated,
                                                 "technique.feeler_step",
                                                 "technique.resolution",
                                                 "technique.pcf",
@@ -168,6 +205,8 @@ const std::vector<std::string>& sweepKeys() {
 
 std::vector<Axis> defaultAxes(const std::string& technique, glm::ivec3 dims) {
   const Axis step = axis(kStep, {"0.25", "0.5", "1"});
+  // Crossed with the step (gridOf): pre-integration's gain is the larger step it affords.
+  const Axis classification = axis(kPreintegrated, {"false", "true"});
   const Axis shadowVolume = axis("technique.shadow_volume_resolution",
                                  {shadowVolumeAt(dims, 4), shadowVolumeAt(dims, 2)});
   // By the technique's row: a cached technique's cost and error are the shadow volume's.
@@ -179,15 +218,15 @@ std::vector<Axis> defaultAxes(const std::string& technique, glm::ivec3 dims) {
   if (info.cached) return {shadowVolume};
   switch (info.lookup) {
     case ShadowLookup::One:
-      return {step};
+      return {step, classification};
     case ShadowLookup::FeelerOpaque:
     case ShadowLookup::FeelerTransmittance:
-      return {step, axis("technique.feeler_step", {"0.25", "0.5", "1", "2"})};
+      return {step, classification, axis("technique.feeler_step", {"0.25", "0.5", "1", "2"})};
     case ShadowLookup::ShadowMap:
-      return {step, axis("technique.resolution", {"128", "256", "512", "1024"}),
+      return {step, classification, axis("technique.resolution", {"128", "256", "512", "1024"}),
               axis("technique.pcf", {"1", "3", "5"})};
     case ShadowLookup::DeepShadowMap:
-      return {step, axis("technique.layers", {"1", "2", "4", "8"}),
+      return {step, classification, axis("technique.layers", {"1", "2", "4", "8"}),
               axis("technique.epsilon", {"0", "1e-4", "1e-3", "1e-2", "0.1"}),
               axis("technique.max_segment_samples", {"16", "64", "255"}),
               axis("technique.resolution", {"128", "256", "512"}),
@@ -268,17 +307,14 @@ Plan makePlan(const Options& options, const PreparedScene& base) {
       else
         axes.push_back(a);
     }
-    std::vector<std::pair<std::string, std::string>> grid = {{"", ""}};  // the base point first
-    for (const auto& a : axes)
-      for (const auto& v : a.values) grid.push_back({a.key, v});
     const ExactForm form = exactForm(t);
-    for (const auto& [key, value] : grid) {
+    for (const GridPoint& g : gridOf(axes)) {
       PointJob p;
       p.technique = t;
-      p.axis = key;
-      p.value = value;
+      p.axis = g.axis;
+      p.value = g.value;
       std::vector<Override> ov = overridesFor(options, t);
-      if (!key.empty()) ov.push_back({key, value});
+      ov.insert(ov.end(), g.overrides.begin(), g.overrides.end());
       p.scene = loadScene(options.scene, ov);
       p.colourReference = addReference(plan, base, p.scene, form, colourReferenceMode(form));
       p.shadowReference = addReference(plan, base, p.scene, form, ShadowMode::ExactShadows);
