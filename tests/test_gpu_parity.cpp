@@ -1,13 +1,16 @@
 // The GPU path against the CPU reference, pixel by pixel: every technique on every built-in at
-// its default settings, at 64x64 and 96x96, within the scene's parity tolerance; and the
-// oracle can fail: deliberately wrong shader variants are caught, with the stage named.
+// its default settings, at 64x64 and 96x96, within the scene's parity tolerance; every shading
+// model and both classifications on every built-in (a covering design); and the oracle can
+// fail: deliberately wrong shader variants are caught, with the stage named.
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 #include <xmmintrin.h>
 
 #include <atomic>
+#include <set>
 
 #include "parity.h"
+#include "preintegrated_refresh.h"
 #include "test_util.h"
 
 namespace vs::test {
@@ -279,6 +282,109 @@ TEST(GpuParityShading, EachShadingModelHoldsToParityOnSynthetic) {
     largest = std::max(largest, double(std::abs(gpuImages[0].pixels[i] - gpuImages[2].pixels[i])));
   EXPECT_GT(largest, 0.05);
 }
+
+// Pre-integration and each shading model on every built-in, by a covering design instead of
+// the cross product (README, Parity, "Shading models and pre-integration on every built-in"):
+// each scene runs each model with two techniques, one pre-integrated and one post-classified,
+// the techniques rotating so that every technique meets every model and both classifications
+// somewhere. The cross product is `tools/parity-sizes --models`.
+// Small enough for the suite (llvmpipe's shader compiles are most of a run's time): the frame,
+// the maps and the shadow volumes (the feeler caches' build is a feeler per cell).
+constexpr int kSize = 16;
+constexpr int kMapResolution = 32;
+constexpr const char* kShadowVolume = "[8,8,8]";
+constexpr int kTechniquesPerCell = 2;  // per (scene, model): one pre-integrated, one not
+// Single scattering's g, forward on the even scenes and backward on the odd ones (g != 0: the
+// Henyey-Greenstein path, not the isotropic constant).
+constexpr double kForward = 0.6, kBackward = -0.4;
+
+// balls third: its cells then hold techniques whose light paths are short at these sizes (its
+// 256^3 volume makes feelers from every sample the dearest runs of the design).
+const std::vector<std::string> kScenes = {"synthetic", "cloud", "balls", "engine", "mixed"};
+const std::vector<std::string> kModels = {"phong", "emission-absorption", "single-scattering"};
+
+struct ModelRun {
+  std::string scene, model, technique;
+  double anisotropy = 0;
+  bool preintegrated = false;
+};
+
+// Scene s, model m, slot k: technique (6 s + 2 m + k) mod 8, so the 30 runs pass through the
+// technique list almost four times and (with 8 and 6 both even) each technique lands on every
+// model; pre-integrated where k + s is even, so each (scene, model) cell and each technique has
+// both classifications.
+std::vector<ModelRun> design() {
+  const std::vector<std::string>& techniques = knownTechniques();
+  std::vector<ModelRun> out;
+  for (size_t s = 0; s < kScenes.size(); ++s)
+    for (size_t m = 0; m < kModels.size(); ++m)
+      for (size_t k = 0; k < size_t(kTechniquesPerCell); ++k) {
+        const size_t j = (s * kModels.size() + m) * kTechniquesPerCell + k;
+        out.push_back({kScenes[s], kModels[m], techniques[j % techniques.size()],
+                       s % 2 == 0 ? kForward : kBackward, (k + s) % 2 == 0});
+      }
+  return out;
+}
+
+std::vector<Override> overridesOf(const ModelRun& r) {
+  std::vector<Override> o = {
+      {"render.width", std::to_string(kSize)},
+      {"render.height", std::to_string(kSize)},
+      {"technique.name", r.technique},
+      {"shading.model", "\"" + r.model + "\""},
+      {"shading.anisotropy", std::to_string(r.anisotropy)},
+      {"transfer_function.preintegrated", r.preintegrated ? "true" : "false"}};
+  if (techniqueTakes(r.technique, "resolution"))
+    o.push_back({"technique.resolution", std::to_string(kMapResolution)});
+  if (techniqueTakes(r.technique, "shadow_volume_resolution"))
+    o.push_back({"technique.shadow_volume_resolution", kShadowVolume});
+  return o;
+}
+
+std::string nameOf(const ModelRun& r) {
+  return r.scene + "_" + r.model + "_" + r.technique + (r.preintegrated ? "_preint" : "_post");
+}
+
+TEST(GpuParityModelsDesign, EveryTechniqueMeetsEveryModelAndBothClassifications) {
+  std::set<std::pair<std::string, std::string>> techniqueModel, techniqueClass, sceneModelClass;
+  for (const ModelRun& r : design()) {
+    techniqueModel.insert({r.technique, r.model});
+    techniqueClass.insert({r.technique, r.preintegrated ? "pre" : "post"});
+    sceneModelClass.insert({r.scene + "/" + r.model, r.preintegrated ? "pre" : "post"});
+  }
+  const size_t t = knownTechniques().size();
+  EXPECT_EQ(techniqueModel.size(), t * kModels.size());
+  EXPECT_EQ(techniqueClass.size(), t * 2);
+  EXPECT_EQ(sceneModelClass.size(), kScenes.size() * kModels.size() * 2);
+}
+
+class GpuParityModels : public ::testing::TestWithParam<std::string> {};
+
+// One scene's runs share its prepared volume (the built-ins' procedural volumes and balls'
+// 256^3 cost more to make than to render at 32^2) and one GL context; each run swaps in its
+// scene and rebuilds the pre-integrated table where the classification changes.
+TEST_P(GpuParityModels, EachModelAndClassificationWithinTheSceneTolerance) {
+  std::vector<ModelRun> runs;
+  for (const ModelRun& r : design())
+    if (r.scene == GetParam()) runs.push_back(r);
+  ASSERT_EQ(runs.size(), kModels.size() * kTechniquesPerCell);
+  const std::string scene = "builtin:" + GetParam();
+  PreparedScene p = prepareScene(loadScene(scene, overridesOf(runs[0])));
+  gpu::GpuRenderer gpu;
+  for (const ModelRun& r : runs) {
+    p.scene = loadScene(scene, overridesOf(r));
+    refreshPreintegratedTable(p);
+    ASSERT_EQ(p.preint.valid(), r.preintegrated) << nameOf(r);
+    gpu::ParityRun run = gpu::runParity(p, gpu, gpu::parityToleranceFor(scene), 1);
+    EXPECT_TRUE(withinTolerance(run, nameOf(r)));
+    EXPECT_LT(run.report.worstAbs, 1e-3) << nameOf(r);
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(BuiltinScenes, GpuParityModels, ::testing::ValuesIn(kScenes),
+                         [](const ::testing::TestParamInfo<std::string>& info) {
+                           return info.param;
+                         });
 
 }  // namespace
 }  // namespace vs::test
