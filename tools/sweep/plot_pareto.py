@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """Draws a sweep's Pareto plot: colour RMSE against ms per frame (data rebuilt every frame),
-log-log, one series per technique, the front as a step line.
+log-log, one series per technique (and per classification where the sweep has both: the
+pre-integrated points as triangles), the front as a step line.
 
 Usage: plot_pareto.py sweep.csv pareto.png [title]   (run with /usr/bin/python3: Debian's
 python3-matplotlib; `volshadow sweep` calls it at the merge)."""
@@ -13,6 +14,24 @@ matplotlib.use("Agg")  # no display: write the file only
 import matplotlib.pyplot as plt  # noqa: E402
 
 ERROR, TIME = "colour_rmse", "ms_total"
+CLASSIFICATION = "transfer_function.preintegrated"  # a sweep key: "true" or "false"
+
+
+def series(rows):
+    """(label, marker, rows) per technique, split by classification where both occur."""
+    both = len({r.get(CLASSIFICATION, "") for r in rows}) > 1
+    out = []
+    for technique in dict.fromkeys(r["technique"] for r in rows):
+        mine = [r for r in rows if r["technique"] == technique]
+        if not both:
+            out.append((technique, "o", mine))
+            continue
+        for value, name, marker in (("false", "post-classified", "o"),
+                                    ("true", "pre-integrated", "^")):
+            part = [r for r in mine if r.get(CLASSIFICATION) == value]
+            if part:
+                out.append((f"{technique}, {name}", marker, part))
+    return out
 
 
 def main(argv):
@@ -29,10 +48,9 @@ def main(argv):
     # A log axis cannot show 0: an exact match sits a decade under the least error drawn.
     floor = min(positive) / 10 if positive else 1e-12
     fig, ax = plt.subplots(figsize=(7.5, 5.0), dpi=120)
-    for technique in dict.fromkeys(r["technique"] for r in rows):
-        pts = [(float(r[TIME]), max(float(r[ERROR]), floor)) for r in rows
-               if r["technique"] == technique]
-        ax.scatter([p[0] for p in pts], [p[1] for p in pts], label=technique, s=22)
+    for label, marker, part in series(rows):
+        pts = [(float(r[TIME]), max(float(r[ERROR]), floor)) for r in part]
+        ax.scatter([p[0] for p in pts], [p[1] for p in pts], label=label, marker=marker, s=22)
     front = sorted((float(r[TIME]), max(float(r[ERROR]), floor)) for r in rows
                    if r["pareto"] == "1")
     if front:

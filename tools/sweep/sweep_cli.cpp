@@ -11,7 +11,8 @@ CLI::App* addSweepCommand(CLI::App& app, CliFlags& f) {
   sub->add_option("scene", o.scene, "scene JSON file or builtin:<name>")->required();
   sub->add_option("--technique", o.technique, "technique name or all")->capture_default_str();
   sub->add_option("--vary", o.vary,
-                  "replace a default grid: key=v1,v2,... (render.step or technique.<key>; "
+                  "replace a default grid: key=v1,v2,... (render.step, "
+                  "transfer_function.preintegrated or technique.<key>; "
                   "vectors as AxBxC; repeatable)");
   sub->add_option("--set", o.sets, "override a scene value for every point: key=value");
   sub->add_option("--size", o.size, "image size WxH (default: the scene's)");
