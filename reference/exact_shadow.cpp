@@ -54,37 +54,70 @@ void lightPathExact(const RaycastSetup& s, const LightSpace& ls, dvec3 p, dvec3&
   }
 }
 
+// Rounding of the integrand, for the bisection's floor: the field along a run is a cubic in
+// double (Horner on [0, 1], its coefficients expanded from float texels: a few ulp of the sum of
+// their magnitudes), alpha is linear in it on a smooth run, and sigma = -ln(1 - alpha) turns an
+// alpha error d into d / (1 - alpha), which grows without bound as alpha nears 1.
+constexpr double kEpsilon = 0x1p-52;
+constexpr double kFieldRoundingUlps = 8;  // the cubic's expansion and Horner, over [0, 1]
+constexpr double kAlphaRoundingUlps = 2;  // the table's linear filter, a + w (c - a)
+// A rule's estimate |K7 - G3| cannot resolve below the rounding of both rules' sums: a
+// sub-interval whose estimate is within this factor of that noise is accepted (its estimate is
+// still added to the reported error).
+constexpr double kNoiseFloorFactor = 2;
+
 // Optical depth over one smooth run, accumulated into `tau` with its estimate in `tauError`;
-// `allowed` is the run's optical-depth budget, shared in proportion to v.
+// `allowed` is the run's optical-depth budget, shared in proportion to v. The budget shrinks
+// with the run's length while the integrand's rounding does not: on a run that ends a 1e-9 from
+// a surface (alpha = 1 - 1e-9) the rounding alone misses a length-proportional budget at every
+// depth, and bisection without a floor goes on to kMaxDepth everywhere (2^40 evaluations).
 struct DepthIntegrator {
   const RaycastSetup& s;
   const ExactSetup& e;
   const CellRun& run;
   const RunMap& map;
   ExactCounters& counters;
+  double alphaPerField = 0;  // alpha's slope in the field on this run (linear between kinks)
 
-  double sigmaDt(double v) const {
-    ++counters.evaluations;
-    const double t = map.t(v);
-    return extinction(alphaAt(s.transfer, run.field(t)), e.referenceStepWorld) * map.dtdv(v);
+  double fieldRounding() const {
+    const Cubic& q = run.q;
+    return kFieldRoundingUlps * kEpsilon *
+           (std::abs(q.c[0]) + std::abs(q.c[1]) + std::abs(q.c[2]) + std::abs(q.c[3]));
   }
-  // Returns K7 over [v0, v1], the estimate |K7 - G3| in `error`.
-  double rule(double v0, double v1, double& error) const {
+  // sigma dt/dv at v, and in `noise` a bound on its rounding.
+  double sigmaDt(double v, double alphaRounding, double& noise) const {
+    ++counters.evaluations;
+    const double t = map.t(v), dtdv = map.dtdv(v);
+    const double alpha = alphaAt(s.transfer, run.field(t));
+    const double sigma = extinction(alpha, e.referenceStepWorld);
+    const double oneMinus = std::max(1 - std::min(alpha, kAlphaCap), kEpsilon);
+    noise =
+        (alphaRounding / (oneMinus * e.referenceStepWorld) + 2 * kEpsilon * sigma) * std::abs(dtdv);
+    return sigma * dtdv;
+  }
+  // Returns K7 over [v0, v1], the estimate |K7 - G3| in `error` and the rounding of both rules'
+  // sums in `noise`.
+  double rule(double v0, double v1, double& error, double& noise) const {
     using R = GaussKronrod7;
     const double h = 0.5 * (v1 - v0), m = 0.5 * (v0 + v1);
-    double k = 0, g = 0;
+    const double alphaRounding =
+        kEpsilon * kAlphaRoundingUlps + std::abs(alphaPerField) * fieldRounding();
+    double k = 0, g = 0, n = 0;
     for (int i = 0; i < R::kNodes; ++i) {
-      double f = sigmaDt(m + h * R::node[i]);
+      double fNoise;
+      double f = sigmaDt(m + h * R::node[i], alphaRounding, fNoise);
       k += R::kronrod[i] * f;
       g += R::gauss[i] * f;
+      n += (R::kronrod[i] + R::gauss[i]) * fNoise;
     }
     error = h * std::abs(k - g);
+    noise = h * n;
     return h * k;
   }
   void integrate(double v0, double v1, double allowed, double& tau, double& tauError,
                  int depth) const {
-    double err, value = rule(v0, v1, err);
-    if (err <= allowed * (v1 - v0) || depth >= kMaxDepth) {
+    double err, noise, value = rule(v0, v1, err, noise);
+    if (err <= allowed * (v1 - v0) || err <= kNoiseFloorFactor * noise || depth >= kMaxDepth) {
       tau += value;
       tauError += err;
       return;
@@ -158,7 +191,9 @@ Estimate exactTransmittance(const RaycastSetup& s, const ExactSetup& e, dvec3 pW
         // The run's share of the budget, loosened by 1 / T: an optical-depth error d moves
         // the final T by at most T_final d <= T_here d.
         const RunMap map = runMap(a, b, aA, aB);
-        const DepthIntegrator integ{s, e, run, map, counters};
+        const double fA = run.field(a), fB = run.field(b);
+        const double alphaPerField = fB != fA ? (aB - aA) / (fB - fA) : 0.0;
+        const DepthIntegrator integ{s, e, run, map, counters, alphaPerField};
         integ.integrate(0, 1, budgetPerWorld * (b - a) / std::exp(-tau), tau, tauError, 0);
       }
       if (std::exp(-tau) < stopBelow) {

@@ -251,6 +251,33 @@ TEST(ExactStiffness, LightPathCostIsBoundedAsAlphaGoesToOne) {
   EXPECT_GT(mild, 0u);
 }
 
+// A light path that starts a distance d in front of an opaque wall (stepPath(1): alpha rises to
+// 1 at u = 15.75, world x = 0.25) costs no more as d shrinks, whether it runs into the wall
+// (T = 0) or away from it through the ramp (tau = 0.5 G(1 - 2d), alpha there is 1 - 2d). The
+// primary ray's nodes approach its surface this way; without the bisection's rounding floor, the
+// run of length d into the wall missed its length-proportional budget on rounding alone at
+// every depth (about 4e6 evaluations at d = 1e-8, 2e8 at 1e-9).
+TEST(ExactStiffness, ALightPathNextToASurfaceCostsNoMoreThanOneFarFromIt) {
+  auto x = stepPath(1.0);
+  auto outward = [&](double d, ExactCounters* c) {
+    return along(*x, {0.25 - d, 0.2, 0.1}, {-1, 0, 0}, 10, kRequested, c);
+  };
+  ExactCounters farCounters;
+  outward(0.1, &farCounters);
+  const double far = double(farCounters.evaluations);
+  EXPECT_GT(far, 0);
+  for (double d : {1e-2, 1e-4, 1e-6, 1e-8, 1e-10}) {
+    ExactCounters in, out;
+    const Estimate intoWall = along(*x, {0.25 - d, 0.2, 0.1}, {1, 0, 0}, 5, kRequested, &in);
+    EXPECT_EQ(intoWall.value, 0.0) << d;
+    EXPECT_LE(double(in.evaluations), kFewTimes * far) << d;
+    const Estimate away = outward(d, &out);
+    EXPECT_NEAR(away.value, std::exp(-0.5 * G(1 - 2 * d)), away.error + 1e-15) << d;
+    EXPECT_LE(away.error, kRequested) << d;
+    EXPECT_LE(double(out.evaluations), kFewTimes * far) << d;
+  }
+}
+
 TEST(ExactStiffness, PrimaryRayCostIsBoundedAsAlphaGoesToOne) {
   RawGrid g = makeGrid({16, 16, 16}, [](int, int, int) { return 0.5f; });
   uint64_t mild = 0;
