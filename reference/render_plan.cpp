@@ -56,14 +56,13 @@ std::string whyFeelersMarchAll(const RenderPlan& plan, const PreparedScene& p) {
   return "";
 }
 
-// Why the shadow volume computes every cell, or "" when it computes only those a sample in a
-// non-empty block can fetch. A mesh hit inside the box looks the volume up at a surface point
-// that may lie in an empty block, so with meshes every cell is built.
+// Why the shadow volume computes every cell, or "" when it computes only those a sample that
+// asks for S can fetch. A mesh hit inside the box looks the volume up at a surface point whose
+// alpha may be 0, so with meshes every cell is built.
 std::string whyShadowVolumeDense(const RenderPlan& plan, const PreparedScene& p) {
   if (plan.backend == Backend::Gpu) return "the GPU's compute pass fills every cell";
-  if (!p.skip.valid()) return "render.empty_space_skipping is false";
   if (!p.scene.render.leaveOut) return "render.leave_out is false";
-  if (p.meshes) return "the scene lists meshes: a mesh hit may look up a cell of an empty block";
+  if (p.meshes) return "the scene lists meshes: a mesh hit may look up a cell of alpha 0";
   if (plan.shadowVolumeBuild == ShadowVolumeBuild::Sweep)
     return "the light sweep fills every cell: each one's value feeds the next slice";
   return "";
@@ -87,6 +86,9 @@ void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
     plan.shadowVolumeBuild =
         namingFile(p.scene.sourceName, [&] { return parseShadowVolumeBuild(td.build); });
   plan.sparseShadowVolume = plan.shadowVolume && whyShadowVolumeDense(plan, p).empty();
+  // A pre-integrated sample asks for S when its segment to the next sample has alpha.
+  plan.shadowVolumeSegmentTexels =
+      p.preint.valid() ? segmentReachTexels(p.scene.render.stepVoxels) : 0;
   plan.shadowVolumeReachCells = kTrilinearReachCells;
 }
 
@@ -193,9 +195,12 @@ void addTechniqueStages(RenderPlan& plan, const PreparedScene& p) {
     s.detail = {{"resolution", {r.x, r.y, r.z}},
                 {"cells", cells(r)},
                 {"sparse", plan.sparseShadowVolume},
-                {"sparse_reason", plan.sparseShadowVolume
-                                      ? "only cells a sample in a non-empty block can fetch"
-                                      : whyShadowVolumeDense(plan, p)}};
+                {"sparse_reason",
+                 !plan.sparseShadowVolume ? whyShadowVolumeDense(plan, p)
+                 : plan.shadowVolumeSegmentTexels == 0
+                     ? "only cells a sample of non-zero alpha can fetch"
+                     : "only cells a sample whose pre-integrated segment has non-zero alpha "
+                       "can fetch"}};
     if (plan.technique != Technique::DeepShadowMapCached) {
       s.detail["build"] = shadowVolumeBuildName(plan.shadowVolumeBuild);
       s.detail["samples_per_cell_estimate"] = samplesPerCellEstimate(plan, p);

@@ -47,9 +47,12 @@ struct RenderPlan {
   bool meshDepthMap = false, shadowMap = false, deepShadowMap = false, shadowVolume = false;
   // Transmittance feelers (rays, and rays-cached's cells) jump the empty-space grid's blocks.
   bool feelerSkip = false;
-  // The CPU's shadow volume computes only the cells a sample in a non-empty block can fetch
-  // (reference/shadow_volume_sparse.h); `shadowVolumeReachCells` is that footprint's reach.
+  // The CPU's shadow volume computes only the cells a sample asking for S can fetch
+  // (reference/shadow_volume_sparse.h): `shadowVolumeSegmentTexels` widens each sample's
+  // texels by a pre-integrated segment's reach (0: post-classified), `shadowVolumeReachCells`
+  // is the lookup's trilinear reach.
   bool sparseShadowVolume = false;
+  int shadowVolumeSegmentTexels = 0;
   int shadowVolumeReachCells = 1;
   ivec3 mapResolution{0};           // of the maps (z = 1)
   ivec3 shadowVolumeResolution{0};  // of the shadow volume

@@ -126,8 +126,8 @@ ShadowVolume fillShadowVolume(const PreparedScene& p, const RaycastSetup& s, con
   if (plan.shadowVolumeBuild == ShadowVolumeBuild::Feelers) {
     std::vector<uint8_t> cells;
     if (plan.sparseShadowVolume)
-      cells = cellsNonEmptyBlocksRead(p.skip, p.volume.dims, plan.shadowVolumeResolution,
-                                      plan.shadowVolumeReachCells);
+      cells = cellsAlphaSamplesRead(p.volume, p.table, plan.shadowVolumeResolution,
+                                    plan.shadowVolumeSegmentTexels, plan.shadowVolumeReachCells);
     return buildShadowVolume(
         s, plan.shadowVolumeResolution, [&](vec3 q) { return uncachedShadow(st, s, q); }, progress,
         plan.sparseShadowVolume ? &cells : nullptr);
@@ -186,10 +186,14 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
   st->feelerSkippedInBuild = st->feelerSkippedTotal();
   st->buildMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-  // A diagnostic, outside the build's time: what the built fraction is measured against.
+  // A diagnostic, outside the build's time: what the built fraction is measured against (the
+  // cells built, when the build's mask is the post-classified one).
   if (plan.shadowVolume)
     st->shadowCellsReadable =
-        countCells(cellsAlphaSamplesRead(p.volume, p.table, plan.shadowVolumeResolution));
+        plan.sparseShadowVolume && plan.shadowVolumeSegmentTexels == 0 &&
+                plan.shadowVolumeReachCells == kTrilinearReachCells
+            ? st->shadowCellsBuilt
+            : countCells(cellsAlphaSamplesRead(p.volume, p.table, plan.shadowVolumeResolution));
   return st;
 }
 

@@ -13,6 +13,9 @@ namespace {
 // Equal resolutions compute the same float as the volume's coordinate, with no error.
 constexpr double kMapSlackCells = 1.0 / 64.0;
 
+// The float rounding of a step's per-axis length in texels, relative (a few ulp of it).
+constexpr double kStepRoundingSlack = 1e-6;
+
 struct Range {
   int lo = 0, hi = -1;  // inclusive
 };
@@ -20,27 +23,12 @@ struct Range {
 // Continuous coordinate u (centres at integers) at resolution `from` to resolution `to`.
 double remap(double u, int from, int to) { return (u + 0.5) * double(to) / double(from) - 0.5; }
 
-// Shadow cells fetched by samples of block k along one axis (dims d, res r).
-Range blockCells(int k, int blocks, int blockSize, int d, int r, int reach) {
-  const double eps = r == d ? 0.0 : kMapSlackCells;
-  Range c;
-  // The grid clamps positions outside it into its edge blocks: their cells run to the edges.
-  c.lo = k == 0 ? 0 : int(std::floor(remap(double(k * blockSize), d, r) - eps));
-  // Samples lie below (k + 1) B: the last base cell is ceil(u) - 1, the reach fetches past it.
-  c.hi = k == blocks - 1
-             ? r - 1
-             : int(std::ceil(remap(double((k + 1) * blockSize), d, r) + eps)) - 1 + reach;
-  c.lo = std::clamp(c.lo, 0, r - 1);
-  c.hi = std::clamp(c.hi, 0, r - 1);
-  return c;
-}
-
 // Volume trilinear cells (cell i between texels i and i + 1, n of them) whose positions fetch
-// shadow cell c along one axis: positions u with c - 1 <= u < c + 1 at resolution r.
-Range readerCells(int c, int r, int d, int n) {
+// shadow cell c along one axis: positions u with c - reach <= u < c + 1 at resolution r.
+Range readerCells(int c, int r, int d, int n, int reach) {
   const double eps = r == d ? 0.0 : kMapSlackCells;
   Range v;
-  v.lo = std::clamp(int(std::floor(remap(double(c - 1), r, d) - eps)), 0, n - 1);
+  v.lo = std::clamp(int(std::floor(remap(double(c - reach), r, d) - eps)), 0, n - 1);
   v.hi = std::clamp(int(std::ceil(remap(double(c + 1), r, d) + eps)) - 1, 0, n - 1);
   return v;
 }
@@ -49,18 +37,52 @@ size_t at(ivec3 n, int x, int y, int z) {
   return size_t(x) + size_t(n.x) * (size_t(y) + size_t(n.y) * size_t(z));
 }
 
-// Whether a sample between texels (x..x+1, y..y+1, z..z+1) can have non-zero alpha.
-uint8_t cellCanShow(const Volume& v, const TransferTable& t, int x, int y, int z) {
-  float lo = 1e30f, hi = -1e30f;
-  for (int dz = 0; dz < 2; ++dz)
-    for (int dy = 0; dy < 2; ++dy)
-      for (int dx = 0; dx < 2; ++dx) {
-        const float s = v.at(std::min(x + dx, v.dims.x - 1), std::min(y + dy, v.dims.y - 1),
-                             std::min(z + dz, v.dims.z - 1));
-        lo = std::min(lo, s);
-        hi = std::max(hi, s);
+// In place along `axis`: each line's element c becomes the min (lo) and max (hi) of the line's
+// elements c - w .. c + 1 + w (clamped to the line): over three axes, the value range of the
+// texels of trilinear cell c widened by w.
+void windowRangeAxis(std::vector<float>& lo, std::vector<float>& hi, ivec3 d, int axis, int w) {
+  const ivec3 other = axis == 0 ? ivec3(1, 2, 0) : axis == 1 ? ivec3(0, 2, 1) : ivec3(0, 1, 2);
+  const int len = d[axis], lines1 = d[other.x], lines2 = d[other.y];
+  tbb::parallel_for(0, lines2, [&](int b) {
+    std::vector<float> lineLo(static_cast<size_t>(len)), lineHi(static_cast<size_t>(len));
+    for (int a = 0; a < lines1; ++a) {
+      ivec3 p(0);
+      p[other.x] = a;
+      p[other.y] = b;
+      for (int k = 0; k < len; ++k) {
+        p[axis] = k;
+        lineLo[size_t(k)] = lo[at(d, p.x, p.y, p.z)];
+        lineHi[size_t(k)] = hi[at(d, p.x, p.y, p.z)];
       }
-  return t.maxAlphaOver(lo, hi) > 0.0f ? 1 : 0;
+      for (int c = 0; c < len; ++c) {
+        float l = lineLo[size_t(c)], h = lineHi[size_t(c)];
+        for (int k = std::max(c - w, 0); k <= std::min(c + 1 + w, len - 1); ++k) {
+          l = std::min(l, lineLo[size_t(k)]);
+          h = std::max(h, lineHi[size_t(k)]);
+        }
+        p[axis] = c;
+        lo[at(d, p.x, p.y, p.z)] = l;
+        hi[at(d, p.x, p.y, p.z)] = h;
+      }
+    }
+  });
+}
+
+// 1 for each trilinear volume cell (n = dims - 1 per axis, at least 1) where a sample asking
+// for S can lie.
+std::vector<uint8_t> cellsThatCanShow(const Volume& v, const TransferTable& t, int w) {
+  std::vector<float> lo = v.intensity, hi = v.intensity;
+  for (int a = 0; a < 3; ++a) windowRangeAxis(lo, hi, v.dims, a, w);
+  const ivec3 n = glm::max(v.dims - 1, ivec3(1));
+  std::vector<uint8_t> show(size_t(n.x) * n.y * n.z);
+  tbb::parallel_for(0, n.z, [&](int z) {
+    for (int y = 0; y < n.y; ++y)
+      for (int x = 0; x < n.x; ++x) {
+        const size_t k = at(v.dims, x, y, z);
+        show[at(n, x, y, z)] = t.maxAlphaOver(lo[k], hi[k]) > 0.0f ? 1 : 0;
+      }
+  });
+  return show;
 }
 
 // One separable pass: out[.., c, ..] = OR of in[.., i, ..] over i in ranges[c] along `axis`.
@@ -84,38 +106,18 @@ std::vector<uint8_t> dilateAxis(const std::vector<uint8_t>& in, ivec3 nIn, int a
 
 }  // namespace
 
-std::vector<uint8_t> cellsNonEmptyBlocksRead(const EmptySpaceGrid& g, ivec3 dims, ivec3 res,
-                                             int reach) {
-  std::vector<uint8_t> mask(size_t(res.x) * res.y * res.z, 0);
-  std::vector<Range> axis[3];
-  for (int a = 0; a < 3; ++a)
-    for (int k = 0; k < g.blocks[a]; ++k)
-      axis[a].push_back(blockCells(k, g.blocks[a], g.blockSize, dims[a], res[a], reach));
-  // Serial: blocks' boxes overlap, and a byte written from two threads is a data race.
-  for (int bz = 0; bz < g.blocks.z; ++bz)
-    for (int by = 0; by < g.blocks.y; ++by)
-      for (int bx = 0; bx < g.blocks.x; ++bx) {
-        if (g.isEmpty(ivec3(bx, by, bz))) continue;
-        const Range &rx = axis[0][size_t(bx)], &ry = axis[1][size_t(by)], &rz = axis[2][size_t(bz)];
-        for (int z = rz.lo; z <= rz.hi; ++z)
-          for (int y = ry.lo; y <= ry.hi; ++y)
-            std::fill_n(mask.begin() + ptrdiff_t(at(res, rx.lo, y, z)), rx.hi - rx.lo + 1,
-                        uint8_t(1));
-      }
-  return mask;
+int segmentReachTexels(double stepVoxels) {
+  return int(std::floor(stepVoxels * (1.0 + kStepRoundingSlack))) + 1;
 }
 
-std::vector<uint8_t> cellsAlphaSamplesRead(const Volume& v, const TransferTable& t, ivec3 res) {
-  const ivec3 n = glm::max(v.dims - 1, ivec3(1));  // trilinear cells per axis
-  std::vector<uint8_t> show(size_t(n.x) * n.y * n.z);
-  tbb::parallel_for(0, n.z, [&](int z) {
-    for (int y = 0; y < n.y; ++y)
-      for (int x = 0; x < n.x; ++x) show[at(n, x, y, z)] = cellCanShow(v, t, x, y, z);
-  });
-  ivec3 cur = n;
+std::vector<uint8_t> cellsAlphaSamplesRead(const Volume& v, const TransferTable& t, ivec3 res,
+                                           int segmentTexels, int lookupReach) {
+  std::vector<uint8_t> show = cellsThatCanShow(v, t, segmentTexels);
+  ivec3 cur = glm::max(v.dims - 1, ivec3(1));
   for (int a = 0; a < 3; ++a) {
     std::vector<Range> ranges;
-    for (int c = 0; c < res[a]; ++c) ranges.push_back(readerCells(c, res[a], v.dims[a], n[a]));
+    for (int c = 0; c < res[a]; ++c)
+      ranges.push_back(readerCells(c, res[a], v.dims[a], cur[a], lookupReach));
     ivec3 next;
     show = dilateAxis(show, cur, a, ranges, next);
     cur = next;
