@@ -75,11 +75,13 @@ int buildDeepShadowTexel(const RaycastSetup& s, const LightSpace& ls, const Feel
                          Real tStopWorld) {
   GreedyPolyline greedy(p, out);
   bool full = false;
-  walkDeepShadowTexel(s, f, texelSpan(s, ls, f, res, i, j, tStopWorld),
-                      [&](Real t, Real alpha, bool aboveTau) {
-                        full = !greedy.push(t, alpha, aboveTau);
-                        return !full;
-                      });
+  walkDeepShadowTexel(
+      s, f, texelSpan(s, ls, f, res, i, j, tStopWorld),
+      [&](Real t, Real alpha, bool aboveTau) {
+        full = !greedy.push(t, alpha, aboveTau);
+        return !full;
+      },
+      f.thresholdSkip);
   return full ? greedy.count() : greedy.finish();
 }
 

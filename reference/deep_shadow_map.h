@@ -60,19 +60,39 @@ VS_INLINE TexelSpan texelSpan(const RaycastSetup& s, const LightSpace& ls, const
 // Walks the texel's ray as the map build samples it: visit(t, alpha, aboveTau) for every feeler
 // sample of its span in order, t its light distance, alpha the opacity in front of it, aboveTau
 // whether its intensity reaches tau; stops early when visit returns false. Samples at or past
-// tStopWorld (an opaque mesh) are not on the ray.
+// tStopWorld (an opaque mesh) are not on the ray. With `beforeHit` (f.thresholdSkip: blocks
+// below tau of alpha 0), the samples before the first one reaching tau that lie in its blocks
+// are not visited: only for a visitor that does nothing with them (GreedyPolyline, whose
+// polyline starts at the first hit), since they leave alpha unchanged.
 template <class Visit>
 void walkDeepShadowTexel(const RaycastSetup& s, const FeelerSetup& f, const TexelSpan& span,
-                         Visit&& visit) {
+                         Visit&& visit, const EmptySpaceGrid* beforeHit = nullptr) {
   Real alpha = 0;  // opacity in front of the current sample
+  bool hit = false;
+  uint64_t jumped = 0;
+  const vec3 uO = s.texFromWorld(span.originWorld) * s.dimsReal - Real(0.5);
+  const vec3 uD = span.dirWorld * s.invExtentWorld * s.dimsReal;
   for (int k = 0; k < span.n; ++k) {
     Real t = span.tEntry + Real(k) * f.stepWorld;
-    Real intensity = sampleVolume(s.volume, s.texFromWorld(span.originWorld + t * span.dirWorld));
-    if (!visit(t, alpha, intensity >= f.tau)) return;
+    vec3 texCoord = s.texFromWorld(span.originWorld + t * span.dirWorld);
+    if (beforeHit && !hit) {
+      const int next = std::min(jumpPastBlock(*beforeHit, texCoord * s.dimsReal - Real(0.5), uO, uD,
+                                              span.tEntry, f.stepWorld, k),
+                                span.n);
+      if (next > k) {
+        jumped += uint64_t(next - k);
+        k = next - 1;
+        continue;
+      }
+    }
+    Real intensity = sampleVolume(s.volume, texCoord);
+    hit = hit || intensity >= f.tau;
+    if (!visit(t, alpha, intensity >= f.tau)) break;
     // Accumulate this sample's absorption for the samples behind it.
     Real a = sampleTransfer(s.transfer, intensity).a;
     if (a > Real(0)) alpha += (Real(1) - alpha) * correctOpacity(a, f.stepRatio);
   }
+  if (beforeHit) countTexelSkips(f, jumped, span.n);
 }
 
 // The paper's greedy epsilon build, fed one sample at a time (the description at the top of

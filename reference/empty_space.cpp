@@ -5,12 +5,12 @@
 #include <algorithm>
 
 namespace vs {
+namespace {
 
-size_t EmptySpaceGrid::emptyCount() const {
-  return size_t(std::count(empty.begin(), empty.end(), uint8_t(1)));
-}
-
-EmptySpaceGrid buildEmptySpaceGrid(const Volume& v, const TransferTable& table, int blockSize) {
+// Marks each block by `skippable(vmin, vmax)` over the value range of its texels widened by one
+// (see buildEmptySpaceGrid in the header).
+template <class Skippable>
+EmptySpaceGrid buildBlockGrid(const Volume& v, int blockSize, Skippable&& skippable) {
   EmptySpaceGrid g;
   g.blockSize = blockSize;
   g.invBlockSize = Real(1) / Real(blockSize);
@@ -31,10 +31,29 @@ EmptySpaceGrid buildEmptySpaceGrid(const Volume& v, const TransferTable& table, 
               vmax = std::max(vmax, s);
             }
         g.empty[size_t(bx) + size_t(g.blocks.x) * (size_t(by) + size_t(g.blocks.y) * bz)] =
-            table.maxAlphaOver(vmin, vmax) == 0.0f ? 1 : 0;
+            skippable(vmin, vmax) ? 1 : 0;
       }
   });
   return g;
+}
+
+}  // namespace
+
+size_t EmptySpaceGrid::emptyCount() const {
+  return size_t(std::count(empty.begin(), empty.end(), uint8_t(1)));
+}
+
+EmptySpaceGrid buildEmptySpaceGrid(const Volume& v, const TransferTable& table, int blockSize) {
+  return buildBlockGrid(
+      v, blockSize, [&](float vmin, float vmax) { return table.maxAlphaOver(vmin, vmax) == 0.0f; });
+}
+
+EmptySpaceGrid buildBelowTauGrid(const Volume& v, const TransferTable& table, Real tau,
+                                 bool alphaZeroToo, int blockSize) {
+  return buildBlockGrid(v, blockSize, [&](float vmin, float vmax) {
+    return sampleUpperBound(vmin, vmax) < double(tau) &&
+           (!alphaZeroToo || table.maxAlphaOver(vmin, vmax) == 0.0f);
+  });
 }
 
 }  // namespace vs

@@ -37,4 +37,11 @@ struct EmptySpaceGrid {
 EmptySpaceGrid buildEmptySpaceGrid(const Volume& volume, const TransferTable& table,
                                    int blockSize = 8);
 
+// The same blocks marked when no trilinear sample of their widened texels reaches `tau`
+// (sampleUpperBound: the texels' maximum plus the interpolation's float overshoot, below tau),
+// and with `alphaZeroToo` also only where the alpha is 0: the blocks the light rays that test
+// intensity against tau may jump (FeelerSetup::thresholdSkip).
+EmptySpaceGrid buildBelowTauGrid(const Volume& volume, const TransferTable& table, Real tau,
+                                 bool alphaZeroToo, int blockSize = 8);
+
 }  // namespace vs

@@ -50,7 +50,27 @@ std::string whyFeelersMarchAll(const RenderPlan& plan, const PreparedScene& p) {
     return "the GPU's feelers fetch every sample (shaders/shadow_rays.glsl): the same S";
   if (t != Technique::Rays && t != Technique::RaysCached)
     return "the technique's light rays test intensity against tau, which a block of alpha 0 "
-           "may reach";
+           "may reach (threshold_empty_space jumps the blocks below tau)";
+  if (!p.skip.valid()) return "render.empty_space_skipping is false";
+  if (!p.scene.render.leaveOut) return "render.leave_out is false";
+  return "";
+}
+
+// Why the technique's light rays that test intensity against tau fetch every sample, or ""
+// when they jump the blocks below tau. A deep shadow map compressed other than greedily keeps
+// every sample of a texel's ray, so only the greedy build (whose polyline starts at the first
+// hit) jumps, and only before that hit.
+std::string whyThresholdRaysMarchAll(const RenderPlan& plan, const PreparedScene& p) {
+  const TechniqueInfo& info = techniqueInfo(plan.technique);
+  if (plan.technique == Technique::None) return "no light rays";
+  if (info.lookup != ShadowLookup::FeelerOpaque && info.map == MapData::None)
+    return "no light ray of the technique tests tau (its feelers sum alpha: feeler_empty_space)";
+  if (plan.backend == Backend::Gpu)
+    return "the GPU's light rays and map passes fetch every sample (shaders/shadow_rays.glsl): "
+           "the same result";
+  const std::string& compression = p.scene.technique.compression;
+  if (info.map == MapData::DeepShadowMap && compression != "greedy")
+    return "technique.compression " + compression + " keeps every sample of a texel's ray";
   if (!p.skip.valid()) return "render.empty_space_skipping is false";
   if (!p.scene.render.leaveOut) return "render.leave_out is false";
   return "";
@@ -81,6 +101,7 @@ void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
   plan.deepShadowMap = info.map == MapData::DeepShadowMap;
   plan.shadowVolume = info.cached;
   plan.feelerSkip = whyFeelersMarchAll(plan, p).empty();
+  plan.thresholdSkip = whyThresholdRaysMarchAll(plan, p).empty();
   if (info.cached && (info.lookup == ShadowLookup::FeelerOpaque ||
                       info.lookup == ShadowLookup::FeelerTransmittance))
     plan.shadowVolumeBuild =
@@ -239,6 +260,31 @@ void addFeelerSkip(RenderPlan& plan, const PreparedScene& p) {
                                  : "every sample's feeler jumps blocks whose alpha is 0"));
 }
 
+void addThresholdSkip(RenderPlan& plan, const PreparedScene& p) {
+  if (!plan.thresholdSkip) {
+    const std::string none = whyNoTechniqueData(plan, p.scene);
+    plan.stages.push_back(
+        leftOut("threshold_empty_space", none.empty() ? whyThresholdRaysMarchAll(plan, p) : none));
+    return;
+  }
+  const TechniqueInfo& info = techniqueInfo(plan.technique);
+  const bool deep = info.map == MapData::DeepShadowMap;
+  const std::string rays = info.map == MapData::ShadowMap ? "the shadow map's texel rays"
+                           : deep ? "the deep shadow map's texel rays, up to their first hit,"
+                           : plan.shadowVolume ? "the shadow volume's cell feelers"
+                                               : "every sample's feeler";
+  const std::string texels =
+      info.map == MapData::None ? "" : "; a texel ray that meets no other block fetches no sample";
+  const ivec3 blocks = (p.volume.dims + p.skip.blockSize - 1) / p.skip.blockSize;
+  PlanStage s = runs(
+      "threshold_empty_space",
+      rays + " jump blocks where no sample reaches tau" + (deep ? " and alpha is 0" : "") + texels,
+      cells(blocks));
+  s.detail = {
+      {"block_size", p.skip.blockSize}, {"tau", p.scene.technique.tau}, {"alpha_zero_too", deep}};
+  plan.stages.push_back(std::move(s));
+}
+
 void addPrimaryMarch(RenderPlan& plan, const PreparedScene& p) {
   const ShadingDesc& sh = p.scene.shading;
   // Only Phong reads a normal (common.h: needsGradient).
@@ -371,6 +417,7 @@ RenderPlan makeRenderPlan(const PreparedScene& p, Backend backend, ShadowMode mo
   addVolumeStages(plan, p);
   addTechniqueStages(plan, p);
   addFeelerSkip(plan, p);
+  addThresholdSkip(plan, p);
   addShadowFactor(plan, p);
   addPrimaryMarch(plan, p);
   if (backend == Backend::Gpu) addGpuPasses(plan, p);
@@ -402,6 +449,10 @@ void recordMeasurements(RenderPlan& plan, const PreparedScene& p, const RenderSt
   if (PlanStage* f = plan.stage("feeler_empty_space"); f && f->runs)
     f->counters = {{"positions_skipped_in_build", st.shadowBuilt ? st.feelerSkippedInBuild : 0},
                    {"positions_skipped_in_frame", st.feelerSkippedInFrame}};
+  if (PlanStage* f = plan.stage("threshold_empty_space"); f && f->runs)
+    f->counters = {{"positions_skipped_in_build", st.shadowBuilt ? st.feelerSkippedInBuild : 0},
+                   {"positions_skipped_in_frame", st.feelerSkippedInFrame},
+                   {"texels_without_samples", st.shadowBuilt ? st.texelsWithoutSamples : 0}};
   if (PlanStage* m = plan.stage("primary_march")) {
     m->measuredMs = st.renderMs;
     m->counters = {{"rays", st.rays},

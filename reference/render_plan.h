@@ -47,6 +47,10 @@ struct RenderPlan {
   bool meshDepthMap = false, shadowMap = false, deepShadowMap = false, shadowVolume = false;
   // Transmittance feelers (rays, and rays-cached's cells) jump the empty-space grid's blocks.
   bool feelerSkip = false;
+  // The light rays that test intensity against tau (opaque feelers, the maps' texel rays) jump
+  // blocks where no sample reaches tau (the deep shadow map's, before its first hit: and of
+  // alpha 0); a map texel whose ray meets no other block stores its answer without a sample.
+  bool thresholdSkip = false;
   // The CPU's shadow volume computes only the cells a sample asking for S can fetch
   // (reference/shadow_volume_sparse.h): `shadowVolumeSegmentTexels` widens each sample's
   // texels by a pre-integrated segment's reach (0: post-classified), `shadowVolumeReachCells`

@@ -188,6 +188,7 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   stats.shadowBuildMs = stats.shadowBuilt ? shadow->buildMs : 0.0;
   stats.shadowBuiltWhat = shadow->builtWhat;
   stats.feelerSkippedInBuild = shadow->feelerSkippedInBuild;
+  stats.texelsWithoutSamples = shadow->texelsWithoutSamples;
   stats.shadowCellsAll = shadow->volume.factor.size();
   stats.shadowCellsBuilt = shadow->shadowCellsBuilt;
   stats.shadowCellsReadable = shadow->shadowCellsReadable;

@@ -71,6 +71,7 @@ struct RenderStats {
   std::string shadowBuiltWhat;    // "shadow map", "deep shadow map + shadow volume", ...
   // Feeler sample positions jumped in empty blocks: building the data, and in the frame's march.
   uint64_t feelerSkippedInBuild = 0, feelerSkippedInFrame = 0;
+  uint64_t texelsWithoutSamples = 0;  // map texels answered without a sample (threshold jumps)
   // Shadow volume cells: in all, computed, and readable by a sample of non-zero alpha.
   uint64_t shadowCellsAll = 0, shadowCellsBuilt = 0, shadowCellsReadable = 0;
   // Exact modes: the a-posteriori error estimates over the pixels (max and mean).

@@ -14,11 +14,27 @@ Real shadowMapTexelDepth(const RaycastSetup& s, const LightSpace& ls, const Feel
     return Real(kNoHit);
   Real tEntry = std::max(tNear, Real(0));
   const int n = sampleCount(tEntry, tFar, f.stepWorld);
-  // Step 2: the first sample at or above the threshold.
+  // Step 2: the first sample at or above the threshold, jumping the blocks below tau (their
+  // samples cannot be it). A ray that meets none that reaches tau fetches no sample at all.
+  uint64_t jumped = 0;
+  const vec3 uO = s.texFromWorld(originWorld) * s.dimsReal - Real(0.5);
+  const vec3 uD = dirWorld * s.invExtentWorld * s.dimsReal;
   for (int k = 0; k < n; ++k) {
     Real t = tEntry + Real(k) * f.stepWorld;
-    if (sampleVolume(s.volume, s.texFromWorld(originWorld + t * dirWorld)) >= f.tau) return t;
+    vec3 texCoord = s.texFromWorld(originWorld + t * dirWorld);
+    if (f.thresholdSkip) {
+      const int next = std::min(jumpPastBlock(*f.thresholdSkip, texCoord * s.dimsReal - Real(0.5),
+                                              uO, uD, tEntry, f.stepWorld, k),
+                                n);
+      if (next > k) {
+        jumped += uint64_t(next - k);
+        k = next - 1;
+        continue;
+      }
+    }
+    if (sampleVolume(s.volume, texCoord) >= f.tau) return countTexelSkips(f, jumped, n), t;
   }
+  countTexelSkips(f, jumped, n);
   return Real(kNoHit);
 }
 

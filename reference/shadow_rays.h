@@ -27,6 +27,17 @@ namespace vs {
 // integer sum, the same in any order).
 using FeelerSkipCounter = tbb::enumerable_thread_specific<uint64_t>;
 
+// For light-ray samples at t0 + k dt (k from 0) with texel coordinates uO + t uD: the index of
+// the first sample past the exit of the grid's block holding sample k (at texel coordinate u)
+// when that block is marked, else k. The samples jumped lie inside the block, up to their
+// rounding, which the grid's one-texel widening covers.
+VS_INLINE int jumpPastBlock(const EmptySpaceGrid& g, vec3 u, vec3 uO, vec3 uD, Real t0, Real dt,
+                            int k) {
+  const ivec3 b = g.blockOf(u);
+  if (!g.isEmpty(b)) return k;
+  return std::max(k + 1, firstSampleAfter(blockExit(g, b, uO, uD), t0, dt));
+}
+
 struct FeelerSetup {
   Real offsetWorld = 1;  // distance from the sample to the first feeler sample
   Real stepWorld = 1;    // dt_s
@@ -36,6 +47,12 @@ struct FeelerSetup {
   // render plan's `feeler_empty_space`. Null: every sample is fetched.
   const EmptySpaceGrid* skip = nullptr;
   FeelerSkipCounter* skipped = nullptr;  // where the jumped positions are counted (may be null)
+  // The light rays that test intensity against tau (opaque feelers, the maps' texel rays) jump
+  // the blocks of this grid, where no sample reaches tau (the deep shadow map's: and none has
+  // alpha): the render plan's `threshold_empty_space`. Null: every sample is fetched. Their
+  // jumped positions go to `skipped`.
+  const EmptySpaceGrid* thresholdSkip = nullptr;
+  FeelerSkipCounter* texelsWithoutSamples = nullptr;  // map texels whose every sample was jumped
 };
 
 VS_INLINE Real feelerFirst(const FeelerSetup& f, Real startWorld) {
@@ -51,6 +68,13 @@ VS_INLINE void countFeelerSkips(const FeelerSetup& f, uint64_t jumped) {
   if (f.skipped && jumped) f.skipped->local() += jumped;
 }
 
+// A map texel's ray of n samples, `jumped` of them jumped: counted, and the texel counted as
+// answered without a sample when it had samples and every one was jumped.
+VS_INLINE void countTexelSkips(const FeelerSetup& f, uint64_t jumped, int n) {
+  countFeelerSkips(f, jumped);
+  if (f.texelsWithoutSamples && n > 0 && jumped == uint64_t(n)) ++f.texelsWithoutSamples->local();
+}
+
 VS_INLINE Real shadowRayOpaque(const RaycastSetup& s, const LightSpace& ls, const FeelerSetup& f,
                                vec3 pWorld) {
   // Step 1: the light path from the sample.
@@ -59,11 +83,29 @@ VS_INLINE Real shadowRayOpaque(const RaycastSetup& s, const LightSpace& ls, cons
   ls.lightPath(s, pWorld, dirWorld, startWorld, lengthWorld);
   const Real first = feelerFirst(f, startWorld);
   const int n = feelerSampleCount(f, first, lengthWorld);
-  // Step 2: march to the first sample at or above the threshold.
+  // Step 2: march to the first sample at or above the threshold. No sample of a block below
+  // tau reaches it: the jump over the rest of the block changes nothing.
+  uint64_t jumped = 0;
+  const vec3 uO = s.texFromWorld(pWorld) * s.dimsReal - Real(0.5);
+  const vec3 uD = dirWorld * s.invExtentWorld * s.dimsReal;
   for (int j = 1; j <= n; ++j) {
-    vec3 qWorld = pWorld + (first + Real(j - 1) * f.stepWorld) * dirWorld;
-    if (sampleVolume(s.volume, s.texFromWorld(qWorld)) >= f.tau) return Real(0);
+    const Real t = first + Real(j - 1) * f.stepWorld;
+    vec3 texCoord = s.texFromWorld(pWorld + t * dirWorld);
+    if (f.thresholdSkip) {
+      // Sample j sits at index j - 1 from `first`.
+      const int next =
+          std::min(1 + jumpPastBlock(*f.thresholdSkip, texCoord * s.dimsReal - Real(0.5), uO, uD,
+                                     first, f.stepWorld, j - 1),
+                   n + 1);
+      if (next > j) {
+        jumped += uint64_t(next - j);
+        j = next - 1;
+        continue;
+      }
+    }
+    if (sampleVolume(s.volume, texCoord) >= f.tau) return countFeelerSkips(f, jumped), Real(0);
   }
+  countFeelerSkips(f, jumped);
   return Real(1);
 }
 

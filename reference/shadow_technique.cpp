@@ -105,11 +105,22 @@ std::shared_ptr<ShadowState> shadowParameters(const PreparedScene& p, const Rayc
   st->deep.compression = parseDeepCompression(td.compression);
   st->pcf = td.pcf;
   st->biasWorld = Real(td.biasVoxels * voxel);
+  if (plan.feelerSkip || plan.thresholdSkip) {
+    st->feelerSkips = std::make_shared<FeelerSkipCounter>(uint64_t(0));
+    st->feeler.skipped = st->feelerSkips.get();
+  }
   if (plan.feelerSkip) {
     st->feelerGrid = std::make_shared<const EmptySpaceGrid>(p.skip);
-    st->feelerSkips = std::make_shared<FeelerSkipCounter>(uint64_t(0));
     st->feeler.skip = st->feelerGrid.get();
-    st->feeler.skipped = st->feelerSkips.get();
+  }
+  if (plan.thresholdSkip) {
+    // A deep shadow map's samples before the first hit add their alpha: only alpha 0 is jumped.
+    const bool alphaZeroToo = techniqueInfo(plan.technique).map == MapData::DeepShadowMap;
+    st->thresholdGrid = std::make_shared<const EmptySpaceGrid>(
+        buildBelowTauGrid(p.volume, p.table, st->feeler.tau, alphaZeroToo, p.skip.blockSize));
+    st->texelSkips = std::make_shared<FeelerSkipCounter>(uint64_t(0));
+    st->feeler.thresholdSkip = st->thresholdGrid.get();
+    st->feeler.texelsWithoutSamples = st->texelSkips.get();
   }
   return st;
 }
@@ -184,6 +195,9 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
                                                             : "shadow volume");
   }
   st->feelerSkippedInBuild = st->feelerSkippedTotal();
+  if (st->texelSkips)
+    st->texelsWithoutSamples =
+        st->texelSkips->combine([](uint64_t a, uint64_t b) { return a + b; });
   st->buildMs =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   // A diagnostic, outside the build's time: what the built fraction is measured against (the

@@ -55,6 +55,12 @@ struct ShadowState {
   std::shared_ptr<FeelerSkipCounter> feelerSkips;
   uint64_t feelerSkippedInBuild = 0;  // positions jumped while building the data below
   uint64_t feelerSkippedTotal() const;
+  // The tau-testing light rays' blocks below tau (and, for a deep shadow map, of alpha 0) and
+  // the count of map texels they answered without a sample; null unless the plan's
+  // threshold_empty_space runs.
+  std::shared_ptr<const EmptySpaceGrid> thresholdGrid;
+  std::shared_ptr<FeelerSkipCounter> texelSkips;
+  uint64_t texelsWithoutSamples = 0;  // in the build of the maps above
   // Shadow volume cells computed, and those a sample with non-zero alpha can read.
   uint64_t shadowCellsBuilt = 0, shadowCellsReadable = 0;
   double buildMs = 0;     // time spent building the data above

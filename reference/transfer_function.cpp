@@ -35,6 +35,10 @@ constexpr double kSampleRangeSlack = 64.0 * FLT_EPSILON;
 
 }  // namespace
 
+double sampleUpperBound(float lo, float hi) {
+  return double(hi) + kSampleRangeSlack * (double(hi) - double(lo));
+}
+
 std::vector<glm::vec4> TransferFunction::buildTable() const {
   std::vector<glm::vec4> table(std::max(size_t(std::max(tableSize, 0)), kMinTableSize));
   const double last = double(table.size() - 1);

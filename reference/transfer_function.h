@@ -31,6 +31,10 @@ struct TransferFunction {
 };
 
 // The table as the renderer (and the GPU 1D texture) holds it.
+// The largest value a trilinear sample interpolated from texels in [lo, hi] can take, its float
+// rounding included (kSampleRangeSlack in the .cpp).
+double sampleUpperBound(float lo, float hi);
+
 struct TransferTable {
   std::vector<glm::vec4> entries;
   int size() const { return int(entries.size()); }

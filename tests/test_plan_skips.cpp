@@ -221,7 +221,7 @@ TEST(PlanSkips, FeelerJumpsGiveEveryPointsTransmittanceBitwise) {
   EXPECT_GT(changedByWrongGrid, 0);
 }
 
-TEST(PlanSkips, OpaqueLightRaysAndTheGpuFetchEverySample) {
+TEST(PlanSkips, TauTestingLightRaysAndTheGpuJumpNoAlphaZeroBlock) {
   for (const char* technique : {"rays-opaque", "shadow-map", "deep-shadow-map"}) {
     RenderPlan plan = makeRenderPlan(litBall(technique), Backend::Cpu, ShadowMode::Discrete);
     EXPECT_FALSE(plan.feelerSkip) << technique;
@@ -241,6 +241,98 @@ TEST(PlanSkips, TheGpuPlanRunsNoShadowPassWhenNothingItScalesIsLit) {
     EXPECT_FALSE(plan.stage(pass)->runs) << pass;
   EXPECT_TRUE(plan.stage("gpu_pass:mesh_camera")->runs);
   EXPECT_NE(plan.stage("gpu_pass:raycast")->reason.find("raycast/none"), std::string::npos);
+}
+
+// The tau-testing light rays (issue 14): the opaque feelers and the maps' texel rays jump the
+// blocks no sample of which reaches tau (the deep shadow map's: and of alpha 0, up to the first
+// hit), with every output byte unchanged.
+constexpr const char* kThresholdTechniques[] = {"rays-opaque", "rays-opaque-cached", "shadow-map",
+                                                "deep-shadow-map", "deep-shadow-map-cached"};
+
+// A small light-space map keeps the map builds cheap; its corner texels still miss the ball.
+constexpr int kSmallMap = 64;
+void smallMap(Scene& s) { s.technique.mapResolution = kSmallMap; }
+
+const nlohmann::json& thresholdCounters(const RenderStats& st) {
+  return st.plan.stage("threshold_empty_space")->counters;
+}
+
+uint64_t thresholdCounter(const RenderStats& st, const char* name) {
+  return thresholdCounters(st)[name].get<uint64_t>();
+}
+
+TEST(PlanSkips, ThresholdLightRaysJumpBlocksBelowTauWithTheSameBits) {
+  for (const char* technique : kThresholdTechniques) {
+    PreparedScene p = litBall(technique, smallMap);
+    Frame on = renderWith(p, true), off = renderWith(p, false);
+    ASSERT_TRUE(on.stats.plan.stage("threshold_empty_space")->runs) << technique;
+    EXPECT_FALSE(off.stats.plan.stage("threshold_empty_space")->runs) << technique;
+    const bool uncached = std::string(technique) == "rays-opaque";
+    EXPECT_GT(thresholdCounter(
+                  on.stats, uncached ? "positions_skipped_in_frame" : "positions_skipped_in_build"),
+              0u)
+        << technique;
+    // The maps' texel rays through the empty corners fetch nothing at all.
+    const bool map = std::string(technique).find("map") != std::string::npos;
+    EXPECT_EQ(thresholdCounter(on.stats, "texels_without_samples") > 0, map) << technique;
+    EXPECT_TRUE(imagesIdentical(on.image, off.image, std::string("threshold_") + technique))
+        << technique;
+  }
+}
+
+// The plan's grid, none, and a grid that wrongly calls every block skippable (the control: it
+// jumps real occluders and must change the result), on each tau-testing light ray.
+TEST(PlanSkips, ThresholdJumpsGiveEveryPointAndTexelTheSameBits) {
+  for (const char* technique : {"rays-opaque", "shadow-map", "deep-shadow-map"}) {
+    PreparedScene p = litBall(technique, smallMap);
+    const RaycastSetup setup = makeRaycastSetup(p);
+    std::shared_ptr<ShadowState> st =
+        buildShadowState(p, setup, makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete));
+    ASSERT_NE(st->feeler.thresholdSkip, nullptr) << technique;
+    FeelerSetup none = st->feeler;
+    none.thresholdSkip = nullptr;
+    EmptySpaceGrid allSkippable = *st->feeler.thresholdSkip;
+    std::fill(allSkippable.empty.begin(), allSkippable.empty.end(), uint8_t(1));
+    FeelerSetup wrong = none;
+    wrong.thresholdSkip = &allSkippable;
+    auto outcome = [&](const FeelerSetup& f) -> std::vector<float> {
+      const std::string t = technique;
+      if (t == "shadow-map") return buildShadowMap(setup, st->lightSpace, f, st->map.res).depth;
+      if (t == "deep-shadow-map") {
+        const DeepShadowMap m =
+            buildDeepShadowMap(setup, st->lightSpace, f, st->deep, st->deepMap.res);
+        std::vector<float> v(m.count.begin(), m.count.end());
+        for (const glm::vec2& x : m.vertices) v.insert(v.end(), {x.x, x.y});
+        return v;
+      }
+      constexpr int kPointsPerAxis = 12;
+      std::vector<float> v;
+      for (int z = 0; z < kPointsPerAxis; ++z)
+        for (int y = 0; y < kPointsPerAxis; ++y)
+          for (int x = 0; x < kPointsPerAxis; ++x) {
+            const vec3 u = (vec3(Real(x), Real(y), Real(z)) + Real(0.5)) / Real(kPointsPerAxis);
+            const vec3 q = setup.boxMinWorld + u * (setup.boxMaxWorld - setup.boxMinWorld);
+            v.push_back(float(shadowRayOpaque(setup, st->lightSpace, f, q)));
+          }
+      return v;
+    };
+    const std::vector<float> full = outcome(none), jumped = outcome(st->feeler);
+    ASSERT_EQ(full.size(), jumped.size());
+    EXPECT_EQ(std::memcmp(full.data(), jumped.data(), full.size() * sizeof(float)), 0) << technique;
+    EXPECT_NE(outcome(wrong), full) << technique;
+    EXPECT_GT(st->feelerSkippedTotal(), 0u) << technique;
+  }
+}
+
+TEST(PlanSkips, TheGpuAndTheOtherCompressionsFetchEveryThresholdSample) {
+  EXPECT_FALSE(
+      makeRenderPlan(litBall("shadow-map"), Backend::Gpu, ShadowMode::Discrete).thresholdSkip);
+  RenderPlan avsm =
+      makeRenderPlan(litBall("deep-shadow-map", [](Scene& s) { s.technique.compression = "avsm"; }),
+                     Backend::Cpu, ShadowMode::Discrete);
+  EXPECT_FALSE(avsm.thresholdSkip);
+  EXPECT_NE(avsm.stage("threshold_empty_space")->reason.find("avsm"), std::string::npos);
+  EXPECT_FALSE(makeRenderPlan(litBall("rays"), Backend::Cpu, ShadowMode::Discrete).thresholdSkip);
 }
 
 }  // namespace
