@@ -50,20 +50,39 @@ std::string whyFeelersMarchAll(const RenderPlan& plan, const PreparedScene& p) {
     return "the GPU's feelers fetch every sample (shaders/shadow_rays.glsl): the same S";
   if (t != Technique::Rays && t != Technique::RaysCached)
     return "the technique's light rays test intensity against tau, which a block of alpha 0 "
-           "may reach";
+           "may reach (threshold_empty_space jumps the blocks below tau)";
   if (!p.skip.valid()) return "render.empty_space_skipping is false";
   if (!p.scene.render.leaveOut) return "render.leave_out is false";
   return "";
 }
 
-// Why the shadow volume computes every cell, or "" when it computes only those a sample in a
-// non-empty block can fetch. A mesh hit inside the box looks the volume up at a surface point
-// that may lie in an empty block, so with meshes every cell is built.
-std::string whyShadowVolumeDense(const RenderPlan& plan, const PreparedScene& p) {
-  if (plan.backend == Backend::Gpu) return "the GPU's compute pass fills every cell";
+// Why the technique's light rays that test intensity against tau fetch every sample, or ""
+// when they jump the blocks below tau. A deep shadow map compressed other than greedily keeps
+// every sample of a texel's ray, so only the greedy build (whose polyline starts at the first
+// hit) jumps, and only before that hit.
+std::string whyThresholdRaysMarchAll(const RenderPlan& plan, const PreparedScene& p) {
+  const TechniqueInfo& info = techniqueInfo(plan.technique);
+  if (plan.technique == Technique::None) return "no light rays";
+  if (info.lookup != ShadowLookup::FeelerOpaque && info.map == MapData::None)
+    return "no light ray of the technique tests tau (its feelers sum alpha: feeler_empty_space)";
+  if (plan.backend == Backend::Gpu)
+    return "the GPU's light rays and map passes fetch every sample (shaders/shadow_rays.glsl): "
+           "the same result";
+  const std::string& compression = p.scene.technique.compression;
+  if (info.map == MapData::DeepShadowMap && compression != "greedy")
+    return "technique.compression " + compression + " keeps every sample of a texel's ray";
   if (!p.skip.valid()) return "render.empty_space_skipping is false";
   if (!p.scene.render.leaveOut) return "render.leave_out is false";
-  if (p.meshes) return "the scene lists meshes: a mesh hit may look up a cell of an empty block";
+  return "";
+}
+
+// Why the shadow volume computes every cell, or "" when it computes only those a sample that
+// asks for S can fetch. A mesh hit inside the box looks the volume up at a surface point whose
+// alpha may be 0, so with meshes every cell is built.
+std::string whyShadowVolumeDense(const RenderPlan& plan, const PreparedScene& p) {
+  if (plan.backend == Backend::Gpu) return "the GPU's compute pass fills every cell";
+  if (!p.scene.render.leaveOut) return "render.leave_out is false";
+  if (p.meshes) return "the scene lists meshes: a mesh hit may look up a cell of alpha 0";
   if (plan.shadowVolumeBuild == ShadowVolumeBuild::Sweep)
     return "the light sweep fills every cell: each one's value feeds the next slice";
   return "";
@@ -82,11 +101,15 @@ void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
   plan.deepShadowMap = info.map == MapData::DeepShadowMap;
   plan.shadowVolume = info.cached;
   plan.feelerSkip = whyFeelersMarchAll(plan, p).empty();
+  plan.thresholdSkip = whyThresholdRaysMarchAll(plan, p).empty();
   if (info.cached && (info.lookup == ShadowLookup::FeelerOpaque ||
                       info.lookup == ShadowLookup::FeelerTransmittance))
     plan.shadowVolumeBuild =
         namingFile(p.scene.sourceName, [&] { return parseShadowVolumeBuild(td.build); });
   plan.sparseShadowVolume = plan.shadowVolume && whyShadowVolumeDense(plan, p).empty();
+  // A pre-integrated sample asks for S when its segment to the next sample has alpha.
+  plan.shadowVolumeSegmentTexels =
+      p.preint.valid() ? segmentReachTexels(p.scene.render.stepVoxels) : 0;
   plan.shadowVolumeReachCells = kTrilinearReachCells;
 }
 
@@ -193,9 +216,12 @@ void addTechniqueStages(RenderPlan& plan, const PreparedScene& p) {
     s.detail = {{"resolution", {r.x, r.y, r.z}},
                 {"cells", cells(r)},
                 {"sparse", plan.sparseShadowVolume},
-                {"sparse_reason", plan.sparseShadowVolume
-                                      ? "only cells a sample in a non-empty block can fetch"
-                                      : whyShadowVolumeDense(plan, p)}};
+                {"sparse_reason",
+                 !plan.sparseShadowVolume ? whyShadowVolumeDense(plan, p)
+                 : plan.shadowVolumeSegmentTexels == 0
+                     ? "only cells a sample of non-zero alpha can fetch"
+                     : "only cells a sample whose pre-integrated segment has non-zero alpha "
+                       "can fetch"}};
     if (plan.technique != Technique::DeepShadowMapCached) {
       s.detail["build"] = shadowVolumeBuildName(plan.shadowVolumeBuild);
       s.detail["samples_per_cell_estimate"] = samplesPerCellEstimate(plan, p);
@@ -232,6 +258,31 @@ void addFeelerSkip(RenderPlan& plan, const PreparedScene& p) {
                              plan.shadowVolume
                                  ? "the shadow volume's cell feelers jump blocks whose alpha is 0"
                                  : "every sample's feeler jumps blocks whose alpha is 0"));
+}
+
+void addThresholdSkip(RenderPlan& plan, const PreparedScene& p) {
+  if (!plan.thresholdSkip) {
+    const std::string none = whyNoTechniqueData(plan, p.scene);
+    plan.stages.push_back(
+        leftOut("threshold_empty_space", none.empty() ? whyThresholdRaysMarchAll(plan, p) : none));
+    return;
+  }
+  const TechniqueInfo& info = techniqueInfo(plan.technique);
+  const bool deep = info.map == MapData::DeepShadowMap;
+  const std::string rays = info.map == MapData::ShadowMap ? "the shadow map's texel rays"
+                           : deep ? "the deep shadow map's texel rays, up to their first hit,"
+                           : plan.shadowVolume ? "the shadow volume's cell feelers"
+                                               : "every sample's feeler";
+  const std::string texels =
+      info.map == MapData::None ? "" : "; a texel ray that meets no other block fetches no sample";
+  const ivec3 blocks = (p.volume.dims + p.skip.blockSize - 1) / p.skip.blockSize;
+  PlanStage s = runs(
+      "threshold_empty_space",
+      rays + " jump blocks where no sample reaches tau" + (deep ? " and alpha is 0" : "") + texels,
+      cells(blocks));
+  s.detail = {
+      {"block_size", p.skip.blockSize}, {"tau", p.scene.technique.tau}, {"alpha_zero_too", deep}};
+  plan.stages.push_back(std::move(s));
 }
 
 void addPrimaryMarch(RenderPlan& plan, const PreparedScene& p) {
@@ -366,6 +417,7 @@ RenderPlan makeRenderPlan(const PreparedScene& p, Backend backend, ShadowMode mo
   addVolumeStages(plan, p);
   addTechniqueStages(plan, p);
   addFeelerSkip(plan, p);
+  addThresholdSkip(plan, p);
   addShadowFactor(plan, p);
   addPrimaryMarch(plan, p);
   if (backend == Backend::Gpu) addGpuPasses(plan, p);
@@ -397,6 +449,10 @@ void recordMeasurements(RenderPlan& plan, const PreparedScene& p, const RenderSt
   if (PlanStage* f = plan.stage("feeler_empty_space"); f && f->runs)
     f->counters = {{"positions_skipped_in_build", st.shadowBuilt ? st.feelerSkippedInBuild : 0},
                    {"positions_skipped_in_frame", st.feelerSkippedInFrame}};
+  if (PlanStage* f = plan.stage("threshold_empty_space"); f && f->runs)
+    f->counters = {{"positions_skipped_in_build", st.shadowBuilt ? st.feelerSkippedInBuild : 0},
+                   {"positions_skipped_in_frame", st.feelerSkippedInFrame},
+                   {"texels_without_samples", st.shadowBuilt ? st.texelsWithoutSamples : 0}};
   if (PlanStage* m = plan.stage("primary_march")) {
     m->measuredMs = st.renderMs;
     m->counters = {{"rays", st.rays},
