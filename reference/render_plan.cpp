@@ -462,6 +462,11 @@ void recordMeasurements(RenderPlan& plan, const PreparedScene& p, const RenderSt
                    {"mesh_hits", st.meshHits}};
     // Each shaded sample and each mesh hit calls the technique's lookup once (marchStep,
     // shadeMesh); the continuous march counts no shaded samples.
+    // The exact modes' light paths, by the kind the technique's exact form integrates.
+    if (plan.mode != ShadowMode::Discrete) {
+      m->counters["exact_transmittance_paths"] = st.exactTransmittancePaths;
+      m->counters["exact_opaque_paths"] = st.exactOpaquePaths;
+    }
     if (plan.mode != ShadowMode::Exact)
       m->counters["shadow_lookups"] =
           plan.technique == Technique::None ? 0 : st.samplesShaded + st.meshHits;

@@ -214,7 +214,12 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   // (dc/dS times the opacity of the samples it shades) stays within the requested error.
   const double colourPerShadow = colourBounds(setup).perShadow;
   const double shadowError = exactSetup.error / std::max(1.0, colourPerShadow);
+  // Counted per call: an exact light path costs thousands of integrand evaluations, one
+  // relaxed increment is nothing beside it.
+  std::atomic<uint64_t> exactPaths{0};
+  const ExactForm exactForm = exactFormOf(shadow->technique);
   auto exactShadowAt = [&](glm::dvec3 q, double err) {
+    if (exactForm != ExactForm::None) exactPaths.fetch_add(1, std::memory_order_relaxed);
     return exactShadow(*shadow, setup, q, err);
   };
 
@@ -356,6 +361,8 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   stats.exactErrorMax = e.colourMax;
   stats.exactErrorMean = stats.rays ? e.colourSum / double(stats.rays) : 0.0;
   stats.exactBudgetPixels = e.budgetPixels;
+  (exactForm == ExactForm::Opaque ? stats.exactOpaquePaths : stats.exactTransmittancePaths) =
+      exactPaths.load();
   stats.shadowErrorMax = e.shadowMax;
   stats.shadowErrorMean = stats.rays ? e.shadowSum / double(stats.rays) : 0.0;
   recordMeasurements(plan, p, stats);

@@ -79,6 +79,10 @@ struct RenderStats {
   // Exact mode, 0/1 shadows: pixels whose refinement budget ran out before their bound met the
   // requested error (their estimate says how far it is).
   uint64_t exactBudgetPixels = 0;
+  // Exact modes: the exact light paths integrated (the technique's exact form: transmittance for
+  // the semi-transparent ones, the field's crossings of tau for the opaque ones); 0 of both when
+  // the plan leaves the shadow out, and only the technique's own kind otherwise.
+  uint64_t exactTransmittancePaths = 0, exactOpaquePaths = 0;
   // The plan the frame executed, with its measured times and counters.
   RenderPlan plan;
   // Fetched samples per second (what the CPU actually evaluated).

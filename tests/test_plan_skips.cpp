@@ -149,6 +149,11 @@ TEST(PlanSkips, ExactShadowsModeLeavesOutTheExactFactorWithTheSameColours) {
         off = renderWith(p, false, ShadowMode::ExactShadows);
   EXPECT_TRUE(on.stats.plan.shadowLeftOut);
   EXPECT_EQ(shadowLookups(on.stats), 0u);
+  EXPECT_EQ(on.stats.exactOpaquePaths + on.stats.exactTransmittancePaths, 0u);
+  EXPECT_GT(off.stats.exactTransmittancePaths, 0u);
+  EXPECT_EQ(off.stats.exactOpaquePaths, 0u);
+  const nlohmann::json& c = on.stats.plan.stage("primary_march")->counters;
+  EXPECT_EQ(c["exact_transmittance_paths"].get<uint64_t>(), 0u);
   // shadow_error: the first sample's factor is exactly 1, with no error.
   std::set<std::string> except = kShadowChannels;
   except.insert("shadow_error");
@@ -163,6 +168,11 @@ TEST(PlanSkips, ExactModeLeavesOutTheOpaqueFactorWithTheSameColours) {
   });
   Frame on = renderWith(p, true, ShadowMode::Exact), off = renderWith(p, false, ShadowMode::Exact);
   EXPECT_TRUE(on.stats.plan.shadowLeftOut);
+  // No exact light path with the skip; without it only the technique's own kind (the factor of
+  // the first sample, the shadow channel's).
+  EXPECT_EQ(on.stats.exactOpaquePaths + on.stats.exactTransmittancePaths, 0u);
+  EXPECT_GT(off.stats.exactOpaquePaths, 0u);
+  EXPECT_EQ(off.stats.exactTransmittancePaths, 0u);
   std::set<std::string> except = kShadowChannels;
   except.insert("shadow_error");
   EXPECT_TRUE(sameChannels(on.image, off.image, except));
