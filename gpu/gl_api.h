@@ -16,6 +16,10 @@ namespace vs::gpu {
   X(GetString, PFNGLGETSTRINGPROC)                             \
   X(GetIntegerv, PFNGLGETINTEGERVPROC)                         \
   X(GetError, PFNGLGETERRORPROC)                               \
+  X(IsTexture, PFNGLISTEXTUREPROC)                             \
+  X(IsBuffer, PFNGLISBUFFERPROC)                               \
+  X(IsProgram, PFNGLISPROGRAMPROC)                             \
+  X(IsFramebuffer, PFNGLISFRAMEBUFFERPROC)                     \
   X(Enable, PFNGLENABLEPROC)                                   \
   X(Disable, PFNGLDISABLEPROC)                                 \
   X(CullFace, PFNGLCULLFACEPROC)                               \

@@ -151,33 +151,16 @@ VolumeFormat parseVolumeFormat(const std::string& name) {
 GpuRenderer::GpuRenderer(const GpuOptions& options)
     : options_(options), ctx_(createGlContext(options.backend)) {
   const GlApi& gl = ctx_->gl();
+  // What every frame uses; the rest is created when a frame's plan first uses it
+  // (createPlanObjects, tracePixel).
   gl.GenVertexArrays(1, &vao_);
   gl.GenBuffers(1, &ubo_);
   gl.BindBuffer(GL_UNIFORM_BUFFER, ubo_);
   gl.BufferData(GL_UNIFORM_BUFFER, sizeof(FrameBlock), nullptr, GL_DYNAMIC_DRAW);
-  gl.GenBuffers(1, &traceBuffer_);
-  gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, traceBuffer_);
-  gl.BufferData(GL_SHADER_STORAGE_BUFFER,
-                sizeof(TraceHeader) + sizeof(TraceRecord) * size_t(kMaxTraceRecords), nullptr,
-                GL_DYNAMIC_READ);
   volumeTex_ = makeTexture(GL_TEXTURE_3D);
   transferTex_ = makeTexture(GL_TEXTURE_1D);
-  preintTex_ = makeTexture(GL_TEXTURE_2D);
-  skipTex_ = makeTexture(GL_TEXTURE_3D);
-  shadowMapTex_ = makeTexture(GL_TEXTURE_2D);
-  deepLayersTex_ = makeTexture(GL_TEXTURE_2D_ARRAY);
-  deepCountTex_ = makeTexture(GL_TEXTURE_2D);
-  shadowVolumeTex_ = makeTexture(GL_TEXTURE_3D);
-  sweptFieldTex_ = makeTexture(GL_TEXTURE_3D);
-  meshTrianglesTex_ = makeTexture(GL_TEXTURE_2D);
-  meshHitTex_ = makeTexture(GL_TEXTURE_2D);
-  meshDepthTex_ = makeTexture(GL_TEXTURE_2D);
-  cameraDepthTex_ = makeTexture(GL_TEXTURE_2D);
-  mapDepthTex_ = makeTexture(GL_TEXTURE_2D);
   for (GLuint& t : frameTargets_) t = makeTexture(GL_TEXTURE_2D);
   gl.GenFramebuffers(1, &frameFbo_);
-  gl.GenFramebuffers(1, &mapFbo_);
-  gl.GenFramebuffers(1, &meshFbo_);
   gl.PixelStorei(GL_UNPACK_ALIGNMENT, 1);
   gl.PixelStorei(GL_PACK_ALIGNMENT, 1);
   ctx_->check("creating the GPU renderer");
@@ -193,11 +176,59 @@ GpuRenderer::~GpuRenderer() {
                        meshDepthTex_,    cameraDepthTex_,  mapDepthTex_,      preintTex_,
                        sweptFieldTex_};
   gl.DeleteTextures(GLsizei(std::size(textures)), textures);
+  // Names never created are 0, which glDelete* ignores.
   GLuint fbos[] = {frameFbo_, mapFbo_, meshFbo_};
   gl.DeleteFramebuffers(3, fbos);
   GLuint buffers[] = {ubo_, traceBuffer_};
   gl.DeleteBuffers(2, buffers);
   gl.DeleteVertexArrays(1, &vao_);
+}
+
+void GpuRenderer::ensureTexture(GLuint& t, GLenum target) {
+  if (t == 0) t = makeTexture(target);
+}
+
+void GpuRenderer::ensureFramebuffer(GLuint& f) {
+  if (f == 0) ctx_->gl().GenFramebuffers(1, &f);
+}
+
+void GpuRenderer::createPlanObjects(const RenderPlan& plan, const PreparedScene& p) {
+  ctx_->gl().ActiveTexture(GL_TEXTURE0 + kUnitScratch);
+  if (p.skip.valid()) ensureTexture(skipTex_, GL_TEXTURE_3D);
+  if (p.preint.valid()) ensureTexture(preintTex_, GL_TEXTURE_2D);
+  if (p.meshes) {
+    ensureTexture(meshTrianglesTex_, GL_TEXTURE_2D);
+    ensureTexture(meshHitTex_, GL_TEXTURE_2D);
+    ensureTexture(cameraDepthTex_, GL_TEXTURE_2D);
+    ensureFramebuffer(meshFbo_);
+  }
+  if (plan.meshDepthMap) {
+    ensureTexture(meshDepthTex_, GL_TEXTURE_2D);
+    ensureTexture(mapDepthTex_, GL_TEXTURE_2D);
+  }
+  if (plan.shadowMap) ensureTexture(shadowMapTex_, GL_TEXTURE_2D);
+  if (plan.deepShadowMap) {
+    ensureTexture(deepLayersTex_, GL_TEXTURE_2D_ARRAY);
+    ensureTexture(deepCountTex_, GL_TEXTURE_2D);
+  }
+  if (plan.meshDepthMap || plan.shadowMap || plan.deepShadowMap) ensureFramebuffer(mapFbo_);
+  if (plan.shadowVolume) ensureTexture(shadowVolumeTex_, GL_TEXTURE_3D);
+  if (plan.shadowVolume && plan.shadowVolumeBuild == ShadowVolumeBuild::Sweep)
+    ensureTexture(sweptFieldTex_, GL_TEXTURE_3D);
+  ctx_->gl().ActiveTexture(GL_TEXTURE0);
+}
+
+GlObjectCounts GpuRenderer::countGlObjects(GLuint maxName) const {
+  ctx_->makeCurrent();
+  const GlApi& gl = ctx_->gl();
+  GlObjectCounts n;
+  for (GLuint name = 1; name <= maxName; ++name) {
+    n.textures += gl.IsTexture(name) ? 1 : 0;
+    n.buffers += gl.IsBuffer(name) ? 1 : 0;
+    n.programs += gl.IsProgram(name) ? 1 : 0;
+    n.framebuffers += gl.IsFramebuffer(name) ? 1 : 0;
+  }
+  return n;
 }
 
 GLuint GpuRenderer::makeTexture(GLenum target) {
@@ -234,11 +265,16 @@ void GpuRenderer::upload(const PreparedScene& p) {
   // Step 1: the volume, an R32F (or R16F) 3D texture, when its contents changed.
   uint64_t h = hashBytes(v.intensity.data(), v.intensity.size() * sizeof(float)) ^
                uint64_t(v.dims.x) * 73856093u ^ uint64_t(v.dims.y) * 19349663u ^
-               uint64_t(v.dims.z) * 83492791u ^ uint64_t(options_.volumeFormat);
+               uint64_t(v.dims.z) * 83492791u ^ uint64_t(options_.volumeFormat) ^
+               hashBytes(&v.windowLo, sizeof v.windowLo) ^
+               hashBytes(&v.windowDims, sizeof v.windowDims);
   if (uploadedVolume_ != v.intensity.data() || h != volumeHash_) {
+    // The shaders' fetch takes no window (shaders/common.glsl): a cropped volume goes up whole.
+    const std::vector<float> whole = v.cropped() ? uncroppedIntensity(v) : std::vector<float>();
     gl.BindTexture(GL_TEXTURE_3D, volumeTex_);
     gl.TexImage3D(GL_TEXTURE_3D, 0, options_.volumeFormat == VolumeFormat::R16F ? GL_R16F : GL_R32F,
-                  v.dims.x, v.dims.y, v.dims.z, 0, GL_RED, GL_FLOAT, v.intensity.data());
+                  v.dims.x, v.dims.y, v.dims.z, 0, GL_RED, GL_FLOAT,
+                  v.cropped() ? whole.data() : v.intensity.data());
     uploadedVolume_ = v.intensity.data();
     volumeHash_ = h;
   }
@@ -251,27 +287,27 @@ void GpuRenderer::upload(const PreparedScene& p) {
     uploadedTable_ = p.table.entries.data();
     tableHash_ = h;
   }
-  // Step 2b: the pre-integrated table, an RGBA32F 2D texture (1x1 when off: never read).
-  static const glm::vec4 kNoPreint(0.0f);
-  const glm::vec4* preint = p.preint.valid() ? p.preint.entries.data() : &kNoPreint;
-  const int preintSize = p.preint.valid() ? p.preint.size : 1;
-  h = hashBytes(preint, size_t(preintSize) * size_t(preintSize) * sizeof(glm::vec4)) ^
-      uint64_t(preintSize);
-  if (uploadedPreint_ != preint || h != preintHash_) {
+  // Step 2b: the pre-integrated table, an RGBA32F 2D texture (none when off: never read).
+  const glm::vec4* preint = p.preint.valid() ? p.preint.entries.data() : nullptr;
+  const int preintSize = p.preint.valid() ? p.preint.size : 0;
+  h = preint ? hashBytes(preint, size_t(preintSize) * size_t(preintSize) * sizeof(glm::vec4)) ^
+                   uint64_t(preintSize)
+             : 0;
+  if (preint && (uploadedPreint_ != preint || h != preintHash_)) {
     gl.BindTexture(GL_TEXTURE_2D, preintTex_);
     gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, preintSize, preintSize, 0, GL_RGBA, GL_FLOAT,
                   preint);
     uploadedPreint_ = preint;
     preintHash_ = h;
   }
-  // Step 3: the empty-space grid, an R8UI 3D texture of one texel a block (1x1x1 when off).
-  static const uint8_t kNotEmpty = 0;
-  const void* skipData =
-      p.skip.valid() ? static_cast<const void*>(p.skip.empty.data()) : &kNotEmpty;
+  // Step 3: the empty-space grid, an R8UI 3D texture of one texel a block (none when off: the
+  // shader reads it only with flags.z).
+  const void* skipData = p.skip.valid() ? static_cast<const void*>(p.skip.empty.data()) : nullptr;
   ivec3 blocks = p.skip.valid() ? p.skip.blocks : ivec3(1);
-  h = hashBytes(skipData, size_t(blocks.x) * blocks.y * blocks.z) ^ uint64_t(blocks.x) << 40 ^
-      uint64_t(blocks.y) << 20 ^ uint64_t(blocks.z);
-  if (uploadedSkip_ != skipData || h != skipHash_) {
+  h = skipData ? hashBytes(skipData, size_t(blocks.x) * blocks.y * blocks.z) ^
+                     uint64_t(blocks.x) << 40 ^ uint64_t(blocks.y) << 20 ^ uint64_t(blocks.z)
+               : 0;
+  if (skipData && (uploadedSkip_ != skipData || h != skipHash_)) {
     gl.BindTexture(GL_TEXTURE_3D, skipTex_);
     gl.TexImage3D(GL_TEXTURE_3D, 0, GL_R8UI, blocks.x, blocks.y, blocks.z, 0, GL_RED_INTEGER,
                   GL_UNSIGNED_BYTE, skipData);
@@ -279,7 +315,7 @@ void GpuRenderer::upload(const PreparedScene& p) {
     skipHash_ = h;
   }
   // Step 4: the meshes' triangles, four RGBA32F texels each (v0, v1, v2, albedo).
-  if (p.meshes.get() != uploadedMeshes_) {
+  if (p.meshes && p.meshes.get() != uploadedMeshes_) {
     std::vector<glm::vec4> texels;
     if (p.meshes)
       for (const TriangleMesh& m : p.meshes->meshes())
@@ -513,9 +549,6 @@ void GpuRenderer::ensureTargets(int width, int height) {
     gl.BindTexture(GL_TEXTURE_2D, t);
     gl.TexImage2D(GL_TEXTURE_2D, 0, GL_RGBA32F, width, height, 0, GL_RGBA, GL_FLOAT, nullptr);
   }
-  // The meshes' camera pass: the visible triangle per pixel, and its depth buffer.
-  meshTargets(gl, meshFbo_, meshHitTex_, cameraDepthTex_, width, height);
-  checkFramebuffer(gl, "mesh camera pass");
   gl.BindFramebuffer(GL_FRAMEBUFFER, frameFbo_);
   for (int k = 0; k < 3; ++k)
     gl.FramebufferTexture2D(GL_FRAMEBUFFER, GLenum(GL_COLOR_ATTACHMENT0 + k), GL_TEXTURE_2D,
@@ -526,11 +559,27 @@ void GpuRenderer::ensureTargets(int width, int height) {
   targetHeight_ = height;
 }
 
+void GpuRenderer::ensureMeshCameraTargets(int width, int height) {
+  if (width == meshTargetWidth_ && height == meshTargetHeight_) return;
+  const GlApi& gl = ctx_->gl();
+  gl.ActiveTexture(GL_TEXTURE0 + kUnitScratch);
+  // The meshes' camera pass: the visible triangle per pixel, and its depth buffer.
+  meshTargets(gl, meshFbo_, meshHitTex_, cameraDepthTex_, width, height);
+  checkFramebuffer(gl, "mesh camera pass");
+  // Unit kUnitMeshHit reads the triangle target.
+  gl.ActiveTexture(GL_TEXTURE0 + kUnitMeshHit);
+  gl.BindTexture(GL_TEXTURE_2D, meshHitTex_);
+  gl.ActiveTexture(GL_TEXTURE0);
+  meshTargetWidth_ = width;
+  meshTargetHeight_ = height;
+}
+
 void GpuRenderer::raycastPass(const FrameBlock& b, Technique technique, bool trace,
                               ShaderFault fault) {
   const GlApi& gl = ctx_->gl();
   ensureTargets(b.viewport.x, b.viewport.y);
   const bool meshes = b.meshParams.x != 0;
+  if (meshes) ensureMeshCameraTargets(b.viewport.x, b.viewport.y);
   if (meshes) {
     // The meshes first, as renderer.cpp's shadeMesh: the triangle each pixel's ray ends at.
     gl.BindFramebuffer(GL_FRAMEBUFFER, meshFbo_);
@@ -653,7 +702,8 @@ FrameBlock GpuRenderer::beginFrame(const PreparedScene& p, double azimuthOffsetD
   std::shared_ptr<ShadowState> st = gpuShadowParameters(p, setup, stats.plan);
   technique = st->technique;
   checkGpuLimits(p, gl);
-  checkMemory(estimateRenderMemory(p.scene, p.volume.dims, false, true), p.scene.sourceName);
+  checkMemory(estimateRenderMemory(p.scene, memoryNeedsOf(stats.plan, p)), p.scene.sourceName);
+  createPlanObjects(stats.plan, p);
   upload(p);
   FrameBlock block = frameBlock(p, setup, *st, azimuthOffsetDeg);
   // Step 1: uniforms and textures of the frame.
@@ -744,12 +794,12 @@ GpuShadowData GpuRenderer::lastShadowData() const {
   const Technique t = lastTechnique_;
   const size_t texels = size_t(lastMapRes_) * size_t(lastMapRes_);
   gl.ActiveTexture(GL_TEXTURE0 + kUnitScratch);
-  if (techniqueInfo(t).map == MapData::ShadowMap) {
+  if (techniqueInfo(t).map == MapData::ShadowMap && shadowMapTex_) {
     d.shadowMap.resize(texels);
     gl.BindTexture(GL_TEXTURE_2D, shadowMapTex_);
     gl.GetTexImage(GL_TEXTURE_2D, 0, GL_RED, GL_FLOAT, d.shadowMap.data());
   }
-  if (techniqueInfo(t).map == MapData::DeepShadowMap) {
+  if (techniqueInfo(t).map == MapData::DeepShadowMap && deepLayersTex_) {
     d.deepLayers.resize(texels * size_t(kMaxGpuDeepLayers / 2));
     gl.BindTexture(GL_TEXTURE_2D_ARRAY, deepLayersTex_);
     gl.GetTexImage(GL_TEXTURE_2D_ARRAY, 0, GL_RGBA, GL_FLOAT, d.deepLayers.data());
@@ -762,7 +812,7 @@ GpuShadowData GpuRenderer::lastShadowData() const {
     gl.BindTexture(GL_TEXTURE_2D, meshDepthTex_);
     gl.GetTexImage(GL_TEXTURE_2D, 0, GL_RED, GL_FLOAT, d.meshDepth.data());
   }
-  if (isCached(t)) {
+  if (isCached(t) && shadowVolumeTex_) {
     ivec3 r = lastShadowVolumeRes_;
     d.shadowVolume.resize(size_t(r.x) * size_t(r.y) * size_t(r.z));
     gl.BindTexture(GL_TEXTURE_3D, shadowVolumeTex_);
@@ -788,6 +838,7 @@ GpuTrace GpuRenderer::tracePixel(const PreparedScene& p, double azimuthOffsetDeg
   gl.BindBuffer(GL_UNIFORM_BUFFER, ubo_);
   gl.BufferData(GL_UNIFORM_BUFFER, sizeof(FrameBlock), &block, GL_DYNAMIC_DRAW);
   std::vector<uint8_t> zeros(sizeof(TraceHeader) + sizeof(TraceRecord) * size_t(kMaxTraceRecords));
+  if (traceBuffer_ == 0) gl.GenBuffers(1, &traceBuffer_);  // only a localising run traces
   gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, traceBuffer_);
   gl.BufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(zeros.size()), zeros.data(), GL_DYNAMIC_READ);
   gl.BindBufferBase(GL_SHADER_STORAGE_BUFFER, kTraceBinding, traceBuffer_);

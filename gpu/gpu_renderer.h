@@ -58,6 +58,11 @@ struct GpuShadowData {
   std::vector<float> meshDepth;     // [j][i] the meshes' light-space depth map (with meshes)
 };
 
+// GL objects alive in a renderer's context (GpuRenderer::countGlObjects).
+struct GlObjectCounts {
+  int textures = 0, buffers = 0, programs = 0, framebuffers = 0;
+};
+
 class GpuRenderer {
  public:
   explicit GpuRenderer(const GpuOptions& options = {});
@@ -82,6 +87,9 @@ class GpuRenderer {
   void compileAll();
   // Compiles and links one variant (throws GpuError as compileAll does).
   void compile(const ProgramVariant& variant);
+  // The textures, buffers, programs and framebuffers alive in this renderer's context, by
+  // asking GL of every name 1..maxName (glIsTexture, ...): what the frames so far created.
+  GlObjectCounts countGlObjects(GLuint maxName = 4096) const;
 
  private:
   const GlProgram& program(const ProgramVariant& v);
@@ -99,7 +107,14 @@ class GpuRenderer {
   void sweepShadowVolume(const ShadowState& shadow, const SweepSetup& sweep, ShaderFault fault);
   void raycastPass(const FrameBlock& block, Technique technique, bool trace, ShaderFault fault);
   GLuint makeTexture(GLenum target);
+  void ensureTexture(GLuint& texture, GLenum target);  // creates it unless it exists
+  void ensureFramebuffer(GLuint& framebuffer);
+  // The textures and framebuffers the plan uses beyond the constructor's (volume, transfer
+  // table, frame targets): no mesh textures without meshes, no map or shadow-volume texture
+  // the plan leaves out, no pre-integration or empty-space texture unless used.
+  void createPlanObjects(const RenderPlan& plan, const PreparedScene& prepared);
   void ensureTargets(int width, int height);
+  void ensureMeshCameraTargets(int width, int height);
 
   GpuOptions options_;
   std::unique_ptr<GlContext> ctx_;
@@ -114,7 +129,7 @@ class GpuRenderer {
   int meshTriangles_ = 0;
   bool lastMeshMap_ = false;  // the last frame built a mesh depth map
   const void* uploadedMeshes_ = nullptr;
-  int targetWidth_ = 0, targetHeight_ = 0;
+  int targetWidth_ = 0, targetHeight_ = 0, meshTargetWidth_ = 0, meshTargetHeight_ = 0;
   // What the volume textures hold (re-uploaded when the prepared scene's data changes).
   const void* uploadedVolume_ = nullptr;
   const void* uploadedTable_ = nullptr;

@@ -20,12 +20,36 @@
 namespace vs {
 
 // A 3D float texture: x fastest, sampled with the texel-centre convention and clamp-to-edge.
+// It may store only a window of its texels (a volume cropped to its content,
+// reference/volume_crop.h): texel coordinates are those of the whole `dims`, and an index
+// clamps into the window [lo, hi], whose border holds what the whole texture holds beyond it.
 struct VolumeTexture {
-  const float* texels = nullptr;
-  ivec3 dims{0};
-  vec3 size{0};  // dims as Real
-  int64_t strideY = 0, strideZ = 0;
+  const float* texels = nullptr;     // the window's first texel
+  ivec3 dims{0};                     // the whole texture
+  vec3 size{0};                      // dims as Real
+  int64_t strideY = 0, strideZ = 0;  // of the window
+  ivec3 lo{0}, hi{0};                // the window, whole-texture indices; [0, dims - 1] uncropped
+  int64_t origin = 0;                // lo.x + lo.y strideY + lo.z strideZ
 };
+
+// A texture of `dims` texels storing the window lo .. lo + windowDims - 1 (the whole of it
+// when lo is 0 and windowDims is dims).
+inline VolumeTexture makeVolumeTexture(const float* texels, ivec3 dims, ivec3 lo,
+                                       ivec3 windowDims) {
+  VolumeTexture t;
+  t.texels = texels;
+  t.dims = dims;
+  t.size = vec3(dims);
+  t.strideY = windowDims.x;
+  t.strideZ = int64_t(windowDims.x) * windowDims.y;
+  t.lo = lo;
+  t.hi = lo + windowDims - 1;
+  t.origin = int64_t(lo.x) + int64_t(lo.y) * t.strideY + int64_t(lo.z) * t.strideZ;
+  return t;
+}
+inline VolumeTexture makeVolumeTexture(const float* texels, ivec3 dims) {
+  return makeVolumeTexture(texels, dims, ivec3(0), dims);
+}
 
 // A 1D RGBA float texture.
 struct TransferTexture {
@@ -36,8 +60,10 @@ struct TransferTexture {
 VS_INLINE Real lerp(Real a, Real b, Real t) { return a + t * (b - a); }
 VS_INLINE vec4 lerp(vec4 a, vec4 b, Real t) { return a + t * (b - a); }
 
+// Texel (x, y, z) of the whole texture, inside the window [lo, hi].
 VS_INLINE Real texelFetch(const VolumeTexture& tex, int x, int y, int z) {
-  return Real(tex.texels[int64_t(x) + int64_t(y) * tex.strideY + int64_t(z) * tex.strideZ]);
+  return Real(
+      tex.texels[int64_t(x) + int64_t(y) * tex.strideY + int64_t(z) * tex.strideZ - tex.origin]);
 }
 
 // Trilinear interpolation at `texCoord` in [0,1]^3; texel (i,j,k) sits at ((i,j,k)+0.5)/dims.
@@ -48,12 +74,12 @@ VS_INLINE Real sampleVolume(const VolumeTexture& tex, vec3 texCoord) {
   vec3 base = glm::floor(u);
   vec3 f = u - base;
   int x0 = int(base.x), y0 = int(base.y), z0 = int(base.z);
-  // Step 2: clamp the 2x2x2 footprint to the texture.
-  int x1 = std::clamp(x0 + 1, 0, tex.dims.x - 1), y1 = std::clamp(y0 + 1, 0, tex.dims.y - 1),
-      z1 = std::clamp(z0 + 1, 0, tex.dims.z - 1);
-  x0 = std::clamp(x0, 0, tex.dims.x - 1);
-  y0 = std::clamp(y0, 0, tex.dims.y - 1);
-  z0 = std::clamp(z0, 0, tex.dims.z - 1);
+  // Step 2: clamp the 2x2x2 footprint to the texture (its stored window).
+  int x1 = std::clamp(x0 + 1, tex.lo.x, tex.hi.x), y1 = std::clamp(y0 + 1, tex.lo.y, tex.hi.y),
+      z1 = std::clamp(z0 + 1, tex.lo.z, tex.hi.z);
+  x0 = std::clamp(x0, tex.lo.x, tex.hi.x);
+  y0 = std::clamp(y0, tex.lo.y, tex.hi.y);
+  z0 = std::clamp(z0, tex.lo.z, tex.hi.z);
   // Step 3: lerp along x, then y, then z.
   Real c00 = lerp(texelFetch(tex, x0, y0, z0), texelFetch(tex, x1, y0, z0), f.x);
   Real c10 = lerp(texelFetch(tex, x0, y1, z0), texelFetch(tex, x1, y1, z0), f.x);
@@ -184,12 +210,13 @@ VS_INLINE vec3 gradientWorld(const VolumeTexture& tex, vec3 texCoord, vec3 spaci
   vec3 u = texCoord * tex.size - Real(0.5);
   vec3 base = glm::floor(u);
   vec3 f = u - base;
-  // Step 1: clamped texel offsets of the footprint, base - 1 .. base + 2 on each axis.
+  // Step 1: clamped texel offsets of the footprint, base - 1 .. base + 2 on each axis (into the
+  // stored window: the origin goes with x).
   int64_t ox[4], oy[4], oz[4];
   for (int k = 0; k < 4; ++k) {
-    ox[k] = std::clamp(int(base.x) - 1 + k, 0, tex.dims.x - 1);
-    oy[k] = std::clamp(int(base.y) - 1 + k, 0, tex.dims.y - 1) * tex.strideY;
-    oz[k] = std::clamp(int(base.z) - 1 + k, 0, tex.dims.z - 1) * tex.strideZ;
+    ox[k] = std::clamp(int(base.x) - 1 + k, tex.lo.x, tex.hi.x) - tex.origin;
+    oy[k] = std::clamp(int(base.y) - 1 + k, tex.lo.y, tex.hi.y) * tex.strideY;
+    oz[k] = std::clamp(int(base.z) - 1 + k, tex.lo.z, tex.hi.z) * tex.strideZ;
   }
   // Step 2: trilinear interpolation of the 2x2x2 cell with corner (i,j,k) of the footprint,
   // lerping along x, then y, then z, as sampleVolume does.

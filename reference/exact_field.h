@@ -17,10 +17,10 @@ inline double fieldAtTexel(const VolumeTexture& tex, glm::dvec3 u) {
   glm::dvec3 b = glm::floor(u), f = u - b;
   const int x0 = int(b.x), y0 = int(b.y), z0 = int(b.z);
   auto t = [&](int x, int y, int z) {
-    x = std::clamp(x, 0, tex.dims.x - 1);
-    y = std::clamp(y, 0, tex.dims.y - 1);
-    z = std::clamp(z, 0, tex.dims.z - 1);
-    return double(tex.texels[int64_t(x) + int64_t(y) * tex.strideY + int64_t(z) * tex.strideZ]);
+    x = std::clamp(x, tex.lo.x, tex.hi.x);
+    y = std::clamp(y, tex.lo.y, tex.hi.y);
+    z = std::clamp(z, tex.lo.z, tex.hi.z);
+    return double(texelFetch(tex, x, y, z));
   };
   auto l = [](double a, double c, double w) { return a + w * (c - a); };
   double c00 = l(t(x0, y0, z0), t(x0 + 1, y0, z0), f.x);
@@ -56,10 +56,10 @@ struct Cubic {
 // from the cell's 8 texels; no field evaluations.
 inline Cubic cellCubic(const VolumeTexture& tex, ivec3 cell, glm::dvec3 uA, glm::dvec3 uB) {
   auto t = [&](int i, int j, int k) {
-    int x = std::clamp(cell.x + i, 0, tex.dims.x - 1),
-        y = std::clamp(cell.y + j, 0, tex.dims.y - 1),
-        z = std::clamp(cell.z + k, 0, tex.dims.z - 1);
-    return double(tex.texels[int64_t(x) + int64_t(y) * tex.strideY + int64_t(z) * tex.strideZ]);
+    int x = std::clamp(cell.x + i, tex.lo.x, tex.hi.x),
+        y = std::clamp(cell.y + j, tex.lo.y, tex.hi.y),
+        z = std::clamp(cell.z + k, tex.lo.z, tex.hi.z);
+    return double(texelFetch(tex, x, y, z));
   };
   const glm::dvec3 p = uA - glm::dvec3(cell), d = uB - uA;  // local weight = p + x d per axis
   // Along x: e_jk(x) = c0jk + X (c1jk - c0jk), linear in x.

@@ -138,13 +138,38 @@ uint64_t deepShadowVerticesBound(const Scene& s, ivec3 dims) {
 }
 }  // namespace
 
+MemoryNeeds sceneMemoryNeeds(const Scene& s, ivec3 dims, bool exact, bool gpu) {
+  MemoryNeeds n;
+  n.volumeDims = n.storedDims = dims;
+  n.gpu = gpu;
+  // The scene was validated: its technique has a row.
+  const TechniqueInfo& info = *findTechnique(s.technique.name);
+  if (exact || info.lookup == ShadowLookup::One) return n;
+  n.meshDepthMap = !s.meshes.empty();
+  n.shadowMap = info.map == MapData::ShadowMap;
+  n.deepShadowMap = info.map == MapData::DeepShadowMap;
+  n.shadowVolume = info.cached;
+  n.sweep = s.technique.build == "sweep" && info.map == MapData::None;
+  return n;
+}
+
 std::vector<MemoryItem> estimateRenderMemory(const Scene& s, ivec3 dims, bool exact, bool gpu) {
+  return estimateRenderMemory(s, sceneMemoryNeeds(s, dims, exact, gpu));
+}
+
+std::vector<MemoryItem> estimateRenderMemory(const Scene& s, const MemoryNeeds& needs) {
   std::vector<MemoryItem> items;
+  const ivec3 dims = needs.volumeDims, stored = needs.storedDims;
+  const bool gpu = needs.gpu;
   const uint64_t vox = voxels(dims);
   const uint64_t pixels = uint64_t(s.render.width) * uint64_t(s.render.height);
   const std::string size = fmt::format("{}x{}", s.render.width, s.render.height);
-  items.push_back(
-      {"volume", fmt::format("volume of {}x{}x{} voxels", dims.x, dims.y, dims.z), vox * kFloat});
+  items.push_back({"volume",
+                   stored == dims
+                       ? fmt::format("volume of {}x{}x{} voxels", dims.x, dims.y, dims.z)
+                       : fmt::format("volume of {}x{}x{} voxels cropped from {}x{}x{}", stored.x,
+                                     stored.y, stored.z, dims.x, dims.y, dims.z),
+                   voxels(stored) * kFloat});
   items.push_back({"render.width", "frame of " + size + " pixels, 11 channels",
                    pixels * kFrameChannels * kFloat * kWriteCopies});
   items.push_back({"transfer_function.table_size", "transfer table",
@@ -157,22 +182,21 @@ std::vector<MemoryItem> estimateRenderMemory(const Scene& s, ivec3 dims, bool ex
     items.push_back({"volume", "empty-space grid", vox / kSkipBlockVoxels + 1});
   if (gpu) {
     items.push_back({"volume", "GPU volume texture", vox * kFloat});
+    // A cropped volume goes up whole (gpu_renderer.cpp): the uncropped copy while uploading.
+    if (stored != dims) items.push_back({"volume", "uncropped upload copy", vox * kFloat});
     items.push_back({"render.width", "GPU frame targets of " + size + " pixels",
                      pixels * kGpuFrameBytesPerPixel});
   }
-  // The scene was validated: its technique has a row.
-  const TechniqueInfo& info = *findTechnique(s.technique.name);
-  if (exact || info.lookup == ShadowLookup::One) return items;
   const uint64_t res = uint64_t(s.technique.mapResolution);
   const uint64_t texels = res * res;
   const uint64_t copies = gpu ? 2 : 1;  // the GPU's texture beside the CPU's map
-  if (!s.meshes.empty())
+  if (needs.meshDepthMap)
     items.push_back({"technique.resolution", fmt::format("mesh depth map of {}^2 texels", res),
                      texels * kFloat * copies});
-  if (info.map == MapData::ShadowMap)
+  if (needs.shadowMap)
     items.push_back({"technique.resolution", fmt::format("shadow map of {}^2 texels", res),
                      texels * kFloat * copies});
-  if (info.map == MapData::DeepShadowMap) {
+  if (needs.deepShadowMap) {
     const uint64_t layers = deepShadowVerticesBound(s, dims);
     items.push_back(
         {s.technique.compression == "uncompressed" ? "technique.compression" : "technique.layers",
@@ -181,10 +205,10 @@ std::vector<MemoryItem> estimateRenderMemory(const Scene& s, ivec3 dims, bool ex
          texels * (layers * kDeepVertexBytes + kDeepCountBytes) +
              (gpu ? texels * kGpuDeepBytesPerTexel : 0)});
   }
-  if (info.cached) {
+  if (needs.shadowVolume) {
     const ivec3 r = s.technique.shadowVolumeResolution ? *s.technique.shadowVolumeResolution : dims;
     // The light sweep keeps its swept field beside the gathered volume.
-    const uint64_t sweep = s.technique.build == "sweep" && info.map == MapData::None ? 2 : 1;
+    const uint64_t sweep = needs.sweep ? 2 : 1;
     items.push_back({"technique.shadow_volume_resolution",
                      fmt::format("shadow volume of {}x{}x{} cells", r.x, r.y, r.z),
                      voxels(r) * kFloat * copies * sweep});

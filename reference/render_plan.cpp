@@ -21,8 +21,6 @@ constexpr uint64_t kGpuFrameTargets = 3;  // RGBA32F colour targets per pixel
 
 uint64_t cells(ivec3 r) { return uint64_t(r.x) * uint64_t(r.y) * uint64_t(r.z); }
 
-std::string dimsText(ivec3 d) { return fmt::format("{}x{}x{}", d.x, d.y, d.z); }
-
 PlanStage runs(std::string name, std::string reason, uint64_t bytes = 0) {
   PlanStage s;
   s.name = std::move(name);
@@ -112,13 +110,31 @@ std::string whyNoTechniqueData(const RenderPlan& plan, const Scene& scene) {
   return "";
 }
 
+nlohmann::json dimsJson(ivec3 d) { return {d.x, d.y, d.z}; }
+
+// The crop prepareScene applied (reference/volume_crop.h): dense memory before and after.
+PlanStage cropStage(const PreparedScene& p) {
+  const VolumeCrop& c = p.crop;
+  PlanStage s = c.applied ? runs("volume_crop", c.reason) : leftOut("volume_crop", c.reason);
+  s.detail = {
+      {"dims", dimsJson(c.fullDims)},           {"window_lo", dimsJson(c.window.lo)},
+      {"window_dims", dimsJson(c.window.dims)}, {"dense_bytes_uncropped", c.fullBytes},
+      {"dense_bytes", c.storedBytes},           {"transfer_function", kTransferCropLeftOut}};
+  return s;
+}
+
 void addVolumeStages(RenderPlan& plan, const PreparedScene& p) {
   const Volume& v = p.volume;
-  PlanStage vol = runs("volume", "every sample reads it", cells(v.dims) * kFloatBytes);
+  plan.stages.push_back(cropStage(p));
+  PlanStage vol =
+      runs("volume",
+           v.cropped() ? "every sample reads it (its cropped window)" : "every sample reads it",
+           uint64_t(v.storedVoxelCount()) * kFloatBytes);
   const std::string source = p.scene.volume.source.builtin.empty()
                                  ? p.scene.volume.source.file
                                  : "builtin:" + p.scene.volume.source.builtin;
-  vol.detail = {{"dims", {v.dims.x, v.dims.y, v.dims.z}},
+  vol.detail = {{"dims", dimsJson(v.dims)},
+                {"stored_dims", dimsJson(v.windowDims)},
                 {"window", {p.window.x, p.window.y}},
                 {"source", source}};
   plan.stages.push_back(std::move(vol));
@@ -253,6 +269,55 @@ void addPrimaryMarch(RenderPlan& plan, const PreparedScene& p) {
   plan.stages.push_back(std::move(m));
 }
 
+// The GL objects the GPU renderer creates for the plan (gpu_renderer.cpp: its constructor and
+// createPlanObjects), which a test counts in the context; a localising run adds the trace
+// buffer and the raycast's trace variant.
+void addGpuObjects(RenderPlan& plan, const PreparedScene& p) {
+  using List = std::vector<std::string>;
+  List textures = {"volume", "transfer_table", "frame_target_0", "frame_target_1",
+                   "frame_target_2"};
+  List framebuffers = {"frame"}, buffers = {"frame_uniforms"}, programs = {"raycast"};
+  auto add = [](List& l, std::initializer_list<const char*> names) {
+    for (const char* n : names) l.emplace_back(n);
+  };
+  if (p.skip.valid()) add(textures, {"empty_space_grid"});
+  if (p.preint.valid()) add(textures, {"preintegrated_table"});
+  if (p.meshes) {
+    add(textures, {"mesh_triangles", "mesh_hit", "mesh_camera_depth"});
+    add(framebuffers, {"mesh_camera"});
+    add(programs, {"mesh_camera"});
+  }
+  if (plan.meshDepthMap) {
+    add(textures, {"mesh_depth_map", "mesh_light_depth"});
+    add(programs, {"mesh_light"});
+  }
+  if (plan.shadowMap) {
+    add(textures, {"shadow_map"});
+    add(programs, {"shadow_map"});
+  }
+  if (plan.deepShadowMap) {
+    add(textures, {"deep_layers", "deep_count"});
+    add(programs, {"deep_shadow_map"});
+  }
+  if (plan.meshDepthMap || plan.shadowMap || plan.deepShadowMap) add(framebuffers, {"light_map"});
+  if (plan.shadowVolume) {
+    add(textures, {"shadow_volume"});
+    if (plan.shadowVolumeBuild == ShadowVolumeBuild::Sweep) {
+      add(textures, {"swept_field"});
+      add(programs, {"shadow_volume_sweep", "shadow_volume_gather"});
+    } else {
+      add(programs, {"shadow_volume"});
+    }
+  }
+  PlanStage s = runs("gpu_objects", "the GL objects the plan's passes use, and no others");
+  s.detail = {{"textures", textures},
+              {"framebuffers", framebuffers},
+              {"buffers", buffers},
+              {"programs", programs},
+              {"localising_adds", {{"buffers", {"trace"}}, {"programs", {"raycast_trace"}}}}};
+  plan.stages.push_back(std::move(s));
+}
+
 // The GPU path's passes and textures, in the order gpu_renderer.cpp runs them.
 void addGpuPasses(RenderPlan& plan, const PreparedScene& p) {
   const uint64_t pixels = uint64_t(p.scene.render.width) * uint64_t(p.scene.render.height);
@@ -261,7 +326,11 @@ void addGpuPasses(RenderPlan& plan, const PreparedScene& p) {
     plan.stages.push_back(on ? runs(std::string("gpu_pass:") + name, why, bytes)
                              : leftOut(std::string("gpu_pass:") + name, why));
   };
-  pass("upload", true, "volume (R32F 3D), transfer table (RGBA32F 1D), empty-space grid (R8UI 3D)",
+  pass("upload", true,
+       p.volume.cropped()
+           ? "volume (R32F 3D, the whole grid: the shaders' fetch takes no crop window), transfer "
+             "table (RGBA32F 1D), empty-space grid (R8UI 3D)"
+           : "volume (R32F 3D), transfer table (RGBA32F 1D), empty-space grid (R8UI 3D)",
        cells(p.volume.dims) * kFloatBytes);
   pass("mesh_light", plan.meshDepthMap,
        plan.meshDepthMap ? "the meshes' light-space depth map" : "no mesh depth map in the plan",
@@ -286,6 +355,7 @@ void addGpuPasses(RenderPlan& plan, const PreparedScene& p) {
        std::string("shader variant raycast/") +
            (plan.shadowLeftOut ? std::string("none") : p.scene.technique.name),
        pixels * kGpuFrameTargets * kRgba32fBytes);
+  addGpuObjects(plan, p);
 }
 
 }  // namespace
@@ -370,6 +440,19 @@ RenderPlan makeRenderPlan(const PreparedScene& p, Backend backend, ShadowMode mo
   addPrimaryMarch(plan, p);
   if (backend == Backend::Gpu) addGpuPasses(plan, p);
   return plan;
+}
+
+MemoryNeeds memoryNeedsOf(const RenderPlan& plan, const PreparedScene& p) {
+  MemoryNeeds n;
+  n.volumeDims = p.volume.dims;
+  n.storedDims = p.volume.windowDims;
+  n.meshDepthMap = plan.meshDepthMap;
+  n.shadowMap = plan.shadowMap;
+  n.deepShadowMap = plan.deepShadowMap;
+  n.shadowVolume = plan.shadowVolume;
+  n.sweep = plan.shadowVolume && plan.shadowVolumeBuild == ShadowVolumeBuild::Sweep;
+  n.gpu = plan.backend == Backend::Gpu;
+  return n;
 }
 
 void recordMeasurements(RenderPlan& plan, const PreparedScene& p, const RenderStats& st) {

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "memory_budget.h"
 #include "shadow_technique.h"
 #include "shadow_volume_sweep.h"
 
@@ -71,6 +72,10 @@ std::string whyShadowScalesNothing(const Scene& scene);
 
 // Decides every stage. Throws InputError (naming the scene file) for an unknown technique.
 RenderPlan makeRenderPlan(const PreparedScene& prepared, Backend backend, ShadowMode mode);
+
+// The buffers the plan keeps, for the up-front memory check (memory_budget.h): the volume as
+// stored, and only the technique data the plan builds.
+MemoryNeeds memoryNeedsOf(const RenderPlan& plan, const PreparedScene& prepared);
 
 // The CPU frame's measured times and counters into the stages that ran.
 void recordMeasurements(RenderPlan& plan, const PreparedScene& prepared, const RenderStats& stats);

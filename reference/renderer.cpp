@@ -69,7 +69,8 @@ int Image::channelIndex(const std::string& name) const {
 
 PreparedScene prepareScene(const Scene& scene) {
   auto t0 = std::chrono::steady_clock::now();
-  const VolumeSource& src = scene.volume.source;
+  VolumeSource src = scene.volume.source;
+  src.cropToContent = scene.render.leaveOut;
   RawGrid grid = src.builtin.empty() ? loadRawGrid(src) : generateBuiltinVolume(src.builtin);
   double loadMs = msSince(t0);
   PreparedScene p = prepareScene(scene, std::move(grid));
@@ -83,7 +84,15 @@ PreparedScene prepareScene(const Scene& scene, RawGrid grid) {
   auto t1 = std::chrono::steady_clock::now();
   if (scene.volume.spacing) grid.spacing = *scene.volume.spacing;
   p.window = scene.volume.window ? *scene.volume.window : defaultWindow(grid);
-  p.volume = applyWindow(grid, p.window);
+  if (scene.render.leaveOut) {
+    p.volume = cropToContent(grid, p.window, p.crop);
+  } else {
+    p.volume = applyWindow(grid, p.window);
+    p.crop.reason = "render.leave_out is false";
+    p.crop.fullDims = grid.dims;
+    p.crop.window = {ivec3(0), grid.dims};
+    p.crop.fullBytes = p.crop.storedBytes = p.volume.storedVoxelCount() * sizeof(float);
+  }
   p.table.entries = scene.transfer.buildTable();
   if (scene.transfer.preintegrated)
     p.preint = buildPreintegratedTable(p.table.entries,
@@ -102,11 +111,7 @@ RaycastSetup makeRaycastSetup(const PreparedScene& p) {
   const Scene& sc = p.scene;
   const Volume& v = p.volume;
   RaycastSetup s;
-  s.volume.texels = v.intensity.data();
-  s.volume.dims = v.dims;
-  s.volume.size = vec3(v.dims);
-  s.volume.strideY = v.dims.x;
-  s.volume.strideZ = int64_t(v.dims.x) * v.dims.y;
+  s.volume = makeVolumeTexture(v.intensity.data(), v.dims, v.windowLo, v.windowDims);
   s.transfer.texels = p.table.entries.data();
   s.transfer.size = p.table.size();
   if (p.preint.valid()) {
@@ -161,9 +166,9 @@ std::shared_ptr<const ShadowState> ShadowCache::get(const PreparedScene& p,
 void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image& img,
                      RenderStats& stats) {
   const RenderDesc& rd = p.scene.render;
-  // Before any buffer of the frame or the shadow data is allocated.
-  checkMemory(estimateRenderMemory(p.scene, p.volume.dims, options.mode == ShadowMode::Exact),
-              p.scene.sourceName);
+  RenderPlan plan = makeRenderPlan(p, Backend::Cpu, options.mode);
+  // Before any buffer of the frame or the shadow data is allocated: what the plan keeps.
+  checkMemory(estimateRenderMemory(p.scene, memoryNeedsOf(plan, p)), p.scene.sourceName);
   img.width = rd.width;
   img.height = rd.height;
   const bool exactShadows = usesExactShadows(options.mode);
@@ -174,7 +179,6 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
                       options.azimuthOffsetDeg);
   });
   const RaycastSetup setup = makeRaycastSetup(p);
-  RenderPlan plan = makeRenderPlan(p, Backend::Cpu, options.mode);
 
   // Shadow data as the plan names it: reused from the cache when nothing it depends on changed.
   std::shared_ptr<const ShadowState> shadow;

@@ -16,12 +16,14 @@
 #include "shadow_technique.h"
 #include "transfer_function.h"
 #include "volume.h"
+#include "volume_crop.h"
 
 namespace vs {
 
 struct PreparedScene {
   Scene scene;
   Volume volume;
+  VolumeCrop crop;          // what was cropped (reference/volume_crop.h)
   glm::dvec2 window{0, 1};  // the window applied (resolved default if the scene gave none)
   TransferTable table;
   PreintegratedTable preint;  // empty unless transfer_function.preintegrated
@@ -33,7 +35,8 @@ struct PreparedScene {
   double meshBuildMs = 0;  // reading the meshes and building their BVH
 };
 
-// Loads the volume (file or built-in), applies spacing and window, builds the tables.
+// Loads the volume (file or built-in), applies spacing and window, crops it to its content
+// when render.leave_out is true (a VDB before it is densified), builds the tables.
 PreparedScene prepareScene(const Scene& scene);
 // The same with the volume's data given (tests, callers that generate data in memory).
 PreparedScene prepareScene(const Scene& scene, RawGrid grid);

@@ -22,15 +22,7 @@ struct ShadowVolume {
   std::vector<float> factor;   // S per cell, x fastest
   std::vector<uint8_t> built;  // empty: every cell built; else 1 where built
   bool cellBuilt(size_t k) const { return built.empty() || built[k] != 0; }
-  VolumeTexture texture() const {
-    VolumeTexture t;
-    t.texels = factor.data();
-    t.dims = res;
-    t.size = vec3(res);
-    t.strideY = res.x;
-    t.strideZ = int64_t(res.x) * res.y;
-    return t;
-  }
+  VolumeTexture texture() const { return makeVolumeTexture(factor.data(), res); }
 };
 
 // World position of cell (x, y, z)'s centre.

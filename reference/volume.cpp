@@ -68,30 +68,40 @@ void checkDims(const ivec3& dims, const std::string& file, const std::string& fi
 }
 
 void checkFinite(const RawGrid& grid, const std::string& file) {
+  if (!std::isfinite(grid.outside))
+    throw InputError(
+        file, "background",
+        fmt::format("the value outside the data is {}; it must be finite", grid.outside));
   const auto bad = std::find_if(grid.values.begin(), grid.values.end(),
                                 [](float v) { return !std::isfinite(v); });
   if (bad == grid.values.end()) return;
   const size_t i = size_t(bad - grid.values.begin());
-  const size_t nx = size_t(std::max(grid.dims.x, 1)), ny = size_t(std::max(grid.dims.y, 1));
-  const size_t x = i % nx, y = (i / nx) % ny, z = i / (nx * ny);
+  const ivec3 sd = grid.storedDims();
+  const size_t nx = size_t(std::max(sd.x, 1)), ny = size_t(std::max(sd.y, 1));
+  const size_t x = i % nx + size_t(grid.windowLo.x), y = (i / nx) % ny + size_t(grid.windowLo.y),
+               z = i / (nx * ny) + size_t(grid.windowLo.z);
   throw InputError(file, "data",
                    fmt::format("voxel ({},{},{}) is {}; every voxel must be finite", x, y, z,
                                std::isnan(*bad) ? "nan" : (*bad > 0 ? "inf" : "-inf")));
 }
 
-Volume applyWindow(const RawGrid& grid, glm::dvec2 window) {
+void checkWindow(glm::dvec2 window) {
   if (!std::isfinite(window.x) || !std::isfinite(window.y) || !(window.y > window.x))
     throw InputError(
         "", "volume.window",
         fmt::format("window [{}, {}] must be finite with lo < hi", window.x, window.y));
+}
+
+Volume applyWindow(const RawGrid& grid, glm::dvec2 window) {
+  checkWindow(window);
   Volume vol;
   vol.dims = grid.dims;
   vol.spacing = grid.spacing;
+  vol.windowLo = grid.windowLo;
+  vol.windowDims = grid.storedDims();
   vol.intensity.resize(grid.values.size());
-  // Double arithmetic keeps a [0,65535] window exact on uint16 data.
-  const double lo = window.x, scale = 1.0 / (window.y - window.x);
   std::transform(grid.values.begin(), grid.values.end(), vol.intensity.begin(),
-                 [&](float v) { return float(std::clamp((double(v) - lo) * scale, 0.0, 1.0)); });
+                 IntensityWindow(window));
   return vol;
 }
 
@@ -105,6 +115,8 @@ glm::dvec2 defaultWindow(const RawGrid& grid) {
       break;
   }
   double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+  // A cropped grid's voxels outside its window hold `outside`.
+  if (grid.storedDims() != grid.dims) lo = hi = double(grid.outside);
   for (float v : grid.values) {
     if (!std::isfinite(v)) continue;
     lo = std::min(lo, double(v));
@@ -158,7 +170,7 @@ RawGrid loadRawGrid(const VolumeSource& src) {
 
   RawGrid grid;
   if (format == "vdb")
-    grid = readVdb(path, src.grid);
+    grid = readVdb(path, src.grid, src.cropToContent);
   else if (format == "raw")
     grid = readRawAuto(src);
   else if (format == "dat")
@@ -167,11 +179,12 @@ RawGrid loadRawGrid(const VolumeSource& src) {
     grid = readNrrd(path);
 
   checkDims(grid.dims, path, "volume.dims");
-  const size_t voxels = size_t(grid.dims.x) * size_t(grid.dims.y) * size_t(grid.dims.z);
+  const ivec3 sd = grid.storedDims();
+  const size_t voxels = size_t(sd.x) * size_t(sd.y) * size_t(sd.z);
   if (grid.values.size() != voxels)
     throw InputError(path, "volume.dims",
                      fmt::format("loader produced {} values for dims {}x{}x{}", grid.values.size(),
-                                 grid.dims.x, grid.dims.y, grid.dims.z));
+                                 sd.x, sd.y, sd.z));
   for (int a = 0; a < 3; ++a)
     if (!std::isfinite(grid.spacing[a]) || !(grid.spacing[a] > 0.0))
       throw InputError(path, "spacing",

@@ -15,6 +15,7 @@
 #include "error.h"
 #include "memory_budget.h"
 #include "volume.h"
+#include "volume_crop.h"
 
 namespace vs {
 namespace fs = std::filesystem;
@@ -58,7 +59,32 @@ openvdb::FloatGrid::Ptr selectGrid(openvdb::io::File& file, const std::string& p
   throw InputError(path, "volume.grid", "the file has no float grid; available: " + available);
 }
 
-RawGrid readVdbImpl(const std::string& path, const std::string& gridName) {
+// The box of everything that may differ from the background: every leaf node (its inactive
+// voxels may hold any value) and every tile whose value is not the background or that is
+// active. Empty when the tree holds only the background.
+openvdb::CoordBBox nonBackgroundBox(const openvdb::FloatGrid& grid) {
+  const openvdb::FloatTree& tree = grid.tree();
+  openvdb::CoordBBox box;  // empty
+  for (auto leaf = tree.cbeginLeaf(); leaf; ++leaf) box.expand(leaf->getNodeBoundingBox());
+  auto tile = tree.cbeginValueAll();
+  tile.setMaxDepth(openvdb::FloatTree::ValueAllCIter::LEAF_DEPTH - 1);  // tiles, not voxels
+  for (; tile; ++tile)
+    if (tile.isValueOn() || tile.getValue() != tree.background()) box.expand(tile.getBoundingBox());
+  return box;
+}
+
+// The part of `box` to densify: the non-background box grown by the crop margin, within `box`;
+// the voxel at box.min() when there is none.
+openvdb::CoordBBox croppedBox(const openvdb::FloatGrid& grid, const openvdb::CoordBBox& box) {
+  openvdb::CoordBBox content = nonBackgroundBox(grid);
+  if (!content.empty()) {
+    content.expand(kCropMarginVoxels);
+    content.intersect(box);
+  }
+  return content.empty() ? openvdb::CoordBBox(box.min(), box.min()) : content;
+}
+
+RawGrid readVdbImpl(const std::string& path, const std::string& gridName, bool crop) {
   openvdb::io::File file(path);
   file.open(false);  // no delayed loading: the whole grid is copied to dense anyway
   openvdb::FloatGrid::Ptr grid = selectGrid(file, path, gridName);
@@ -92,11 +118,19 @@ RawGrid readVdbImpl(const std::string& path, const std::string& gridName) {
 
   RawGrid out;
   const openvdb::Coord d = box.dim();
-  checkVolumeMemory(ivec3(d.x(), d.y(), d.z()), path, dimsMeta ? kDimsMeta : "volume.grid");
   out.dims = ivec3(d.x(), d.y(), d.z());
+  // Only the window is densified; every voxel outside it is the background.
+  const openvdb::CoordBBox window = crop ? croppedBox(*grid, box) : box;
+  const openvdb::Coord wd = window.dim(), wlo = window.min() - box.min();
+  checkVolumeMemory(ivec3(wd.x(), wd.y(), wd.z()), path, dimsMeta ? kDimsMeta : "volume.grid");
+  if (window != box) {
+    out.windowLo = ivec3(wlo.x(), wlo.y(), wlo.z());
+    out.windowDims = ivec3(wd.x(), wd.y(), wd.z());
+    out.outside = grid->background();
+  }
   out.type = VoxelType::Float32;
-  out.values.resize(size_t(d.x()) * size_t(d.y()) * size_t(d.z()));
-  openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(box, out.values.data());
+  out.values.resize(size_t(wd.x()) * size_t(wd.y()) * size_t(wd.z()));
+  openvdb::tools::Dense<float, openvdb::tools::LayoutXYZ> dense(window, out.values.data());
   openvdb::tools::copyToDense(*grid, dense);
 
   const openvdb::Vec3d vs = grid->transform().voxelSize();
@@ -111,12 +145,12 @@ RawGrid readVdbImpl(const std::string& path, const std::string& gridName) {
 
 }  // namespace
 
-RawGrid readVdb(const std::string& path, const std::string& gridName) {
+RawGrid readVdb(const std::string& path, const std::string& gridName, bool crop) {
   std::error_code ec;
   if (!fs::exists(path, ec)) throw InputError(path, "volume.file", "file not found");
   initOpenVdb();
   try {
-    return readVdbImpl(path, gridName);
+    return readVdbImpl(path, gridName, crop);
   } catch (const InputError&) {
     throw;
   } catch (const std::exception& e) {

@@ -54,8 +54,7 @@ void expectEmptyBlocksReadZeroAlpha(const TransferFunction& tf, const RawGrid& g
   TransferTable table;
   table.entries = tf.buildTable();
   EmptySpaceGrid g = buildEmptySpaceGrid(v, table);
-  VolumeTexture tex{v.intensity.data(), v.dims, vec3(v.dims), v.dims.x,
-                    int64_t(v.dims.x) * v.dims.y};
+  VolumeTexture tex = makeVolumeTexture(v.intensity.data(), v.dims);
   TransferTexture tt{table.entries.data(), table.size()};
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> unit(0.0, 1.0);

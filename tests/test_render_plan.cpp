@@ -35,8 +35,8 @@ TEST(RenderPlan, AVolumeOnlySceneLeavesOutTheMeshesAndTheDataItsTechniqueDoesNot
   EXPECT_FALSE(runs(plan, "shadow_volume"));
   EXPECT_EQ(plan.stage("meshes")->memoryBytes, 0u);
   EXPECT_FALSE(plan.stage("meshes")->reason.empty());
-  // The volume's estimate is its floats.
-  const ivec3 d = p.volume.dims;
+  // The volume's estimate is its floats as stored (the crop's window).
+  const ivec3 d = p.volume.windowDims;
   EXPECT_EQ(plan.stage("volume")->memoryBytes, uint64_t(d.x) * d.y * d.z * 4);
   EXPECT_EQ(plan.stage("gpu_pass:raycast"), nullptr);  // a CPU plan has no GPU passes
 }

@@ -12,13 +12,7 @@ struct TextureFixture {
   RawGrid grid;
   VolumeTexture tex;
   explicit TextureFixture(ivec3 dims, const std::function<float(int, int, int)>& f)
-      : grid(makeGrid(dims, f)) {
-    tex.texels = grid.values.data();
-    tex.dims = dims;
-    tex.size = vec3(dims);
-    tex.strideY = dims.x;
-    tex.strideZ = int64_t(dims.x) * dims.y;
-  }
+      : grid(makeGrid(dims, f)), tex(makeVolumeTexture(grid.values.data(), dims)) {}
 };
 
 float ramp(int x, int y, int z) { return 0.01f * float(x) + 0.02f * float(y) + 0.03f * float(z); }

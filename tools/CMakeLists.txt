@@ -30,7 +30,7 @@ target_link_libraries(volshadow_sheet PUBLIC volshadow_reference volshadow_sweep
   PRIVATE OpenImageIO::OpenImageIO)
 
 add_executable(volshadow volshadow.cpp gpu_commands.cpp dsm_error_command.cpp double_twin.cpp
-  plan_command.cpp sheet_command.cpp)
+  plan_command.cpp sheet_command.cpp fog_command.cpp)
 # dsm-error runs its plot script from the source tree.
 target_compile_definitions(volshadow PRIVATE VOLSHADOW_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(volshadow PRIVATE volshadow_reference volshadow_stress volshadow_gpu

@@ -18,6 +18,7 @@
 #include "dsm_error_command.h"
 #include "error.h"
 #include "exit_codes.h"
+#include "fog_command.h"
 #include "gpu_commands.h"
 #include "gpu_error.h"
 #include "gpu_renderer.h"
@@ -571,6 +572,8 @@ int main(int argc, char** argv) {
 
   PlanCommand planCommand;
   addPlanCommand(app, planCommand);
+  FogCommand fogCommand;
+  addFogCommand(app, fogCommand);
   SheetCommand sheetCommand;
   addSheetCommand(app, sheetCommand);
 
@@ -721,6 +724,7 @@ int main(int argc, char** argv) {
     if (render->parsed()) return cmdRender(scene, outputs, sets, flags);
     if (info->parsed()) return cmdInfo(scene, sets);
     if (planCommand.app->parsed()) return runPlanCommand(planCommand);
+    if (fogCommand.app->parsed()) return runFogCommand(fogCommand);
     if (sheetCommand.app->parsed()) return runSheetCommand(sheetCommand);
     if (app.got_subcommand("scenes")) return cmdScenes();
     if (decompose->parsed())
