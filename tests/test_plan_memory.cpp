@@ -2,6 +2,7 @@
 // technique data the plan leaves out. A scene over the budget is refused before any allocation
 // with a message naming the estimate and the budget; the same scene fits when the plan leaves
 // the large buffer out.
+#include <fstream>
 #include <string>
 
 #include "error.h"
@@ -90,16 +91,27 @@ TEST(PlanMemoryBudget, TechniqueDataThePlanLeavesOutIsNotCounted) {
   }
 }
 
-// The CLI refuses it with exit code 1 (tools/exit_codes.h) and the message, before rendering.
+// The CLI refuses it with exit code 1 (tools/exit_codes.h) and the message, before rendering:
+// a 16^3 raw volume whose 2048^2 deep shadow map (264 MiB) is left out with shading off.
 TEST(PlanMemoryBudget, CliRefusesOverBudgetWithExitCodeOne) {
-  const std::string args =
-      "render builtin:synthetic --set render.width=8 --set render.height=8 --set "
-      "technique.resolution=2048 --set shading.enabled=false --memory-limit 64M -o " +
-      outputDir("plan_memory") + "/x.exr";
+  const std::string dir = outputDir("plan_memory");
+  writeRaw(dir + "/ball_16x16x16_float32.raw", makeGrid(ivec3(16), [](int x, int y, int z) {
+             return glm::length(glm::dvec3(x, y, z) - glm::dvec3(7.5)) < 5.0 ? 1.0f : 0.0f;
+           }));
+  {
+    std::ofstream f(dir + "/ball.json");
+    f << R"({"volume": {"file": "ball_16x16x16_float32.raw"},
+             "technique": {"name": "deep-shadow-map", "resolution": 2048},
+             "shading": {"enabled": false}, "render": {"width": 8, "height": 8}})";
+  }
+  const std::string args = "render " + dir + "/ball.json --memory-limit 64M -o " + dir + "/x.exr";
   const CliRun fits = runCli(args);
   EXPECT_EQ(fits.exitCode, 0) << fits.output;
   const CliRun refused = runCli(args + " --set render.leave_out=false");
   EXPECT_EQ(refused.exitCode, 1) << refused.output;
+  EXPECT_NE(refused.output.find("technique.layers: the render needs an estimated"),
+            std::string::npos)
+      << refused.output;
   EXPECT_NE(refused.output.find("over the memory limit of 64.00 MiB"), std::string::npos)
       << refused.output;
 }
