@@ -70,8 +70,20 @@ void windowRangeAxis(std::vector<float>& lo, std::vector<float>& hi, ivec3 d, in
 
 // 1 for each trilinear volume cell (n = dims - 1 per axis, at least 1) where a sample asking
 // for S can lie.
+// The whole grid's voxels, x fastest: a cropped volume stores only its window, and every voxel
+// outside it reads as the window's clamped edge (Volume::at), which the ranges below must see.
+std::vector<float> wholeGrid(const Volume& v) {
+  if (!v.cropped()) return v.intensity;
+  std::vector<float> out(v.voxelCount());
+  tbb::parallel_for(0, v.dims.z, [&](int z) {
+    for (int y = 0; y < v.dims.y; ++y)
+      for (int x = 0; x < v.dims.x; ++x) out[at(v.dims, x, y, z)] = v.at(x, y, z);
+  });
+  return out;
+}
+
 std::vector<uint8_t> cellsThatCanShow(const Volume& v, const TransferTable& t, int w) {
-  std::vector<float> lo = v.intensity, hi = v.intensity;
+  std::vector<float> lo = wholeGrid(v), hi = lo;
   for (int a = 0; a < 3; ++a) windowRangeAxis(lo, hi, v.dims, a, w);
   const ivec3 n = glm::max(v.dims - 1, ivec3(1));
   std::vector<uint8_t> show(size_t(n.x) * n.y * n.z);
