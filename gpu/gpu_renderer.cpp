@@ -41,11 +41,15 @@ constexpr GLuint kFrameBinding = 0, kTraceBinding = 1;
 glm::vec4 v4(vec3 v, float w = 0.0f) { return glm::vec4(float(v.x), float(v.y), float(v.z), w); }
 
 // FNV-1a over the bytes: tells a re-used allocation with new contents from the uploaded data.
+// Words are read by memcpy: the data may sit at any alignment (an ivec3 is 4-byte aligned).
 uint64_t hashBytes(const void* data, size_t n) {
-  const auto* p = static_cast<const uint64_t*>(data);
-  uint64_t h = 1469598103934665603ull;
-  for (size_t i = 0; i < n / 8; ++i) h = (h ^ p[i]) * 1099511628211ull;
   const auto* b = static_cast<const uint8_t*>(data);
+  uint64_t h = 1469598103934665603ull;
+  for (size_t i = 0; i < n / 8; ++i) {
+    uint64_t word;
+    std::memcpy(&word, b + 8 * i, sizeof word);
+    h = (h ^ word) * 1099511628211ull;
+  }
   for (size_t i = n / 8 * 8; i < n; ++i) h = (h ^ b[i]) * 1099511628211ull;
   return h;
 }
