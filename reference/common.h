@@ -205,8 +205,9 @@ VS_INLINE vec3 stableNormalize(vec3 v) {
 // world unit: g.x = (f(u + e_x) - f(u - e_x)) / (2 * spacing.x), f trilinear. The six shifted
 // samples share the fractional weights of u and read one 4x4x4 footprint (32 distinct texels),
 // which is what the shader fetches too; this equals six independent sampleVolume() calls up to
-// the rounding of the shifted coordinates (a few ulp).
-VS_INLINE vec3 gradientWorld(const VolumeTexture& tex, vec3 texCoord, vec3 spacingWorld) {
+// the rounding of the shifted coordinates (a few ulp). This is the readable form, the line-by-line
+// twin of shaders/common.glsl's gradientWorld; gradientWorld below computes the same bits faster.
+VS_INLINE vec3 gradientWorldReference(const VolumeTexture& tex, vec3 texCoord, vec3 spacingWorld) {
   vec3 u = texCoord * tex.size - Real(0.5);
   vec3 base = glm::floor(u);
   vec3 f = u - base;
@@ -235,6 +236,63 @@ VS_INLINE vec3 gradientWorld(const VolumeTexture& tex, vec3 texCoord, vec3 spaci
          cell(1, 1, 2) - cell(1, 1, 0));
   return g / (Real(2) * spacingWorld);
 }
+
+#if defined(VOLSHADOW_DOUBLE)
+VS_INLINE vec3 gradientWorld(const VolumeTexture& tex, vec3 texCoord, vec3 spacingWorld) {
+  return gradientWorldReference(tex, texCoord, spacingWorld);
+}
+#else
+// Four floats in one SSE/NEON register (GCC vector extension): lane-wise IEEE adds and
+// multiplies, so a lane computes exactly what the scalar expression computes.
+typedef float GradientRow __attribute__((vector_size(16)));
+
+// gradientWorldReference's bits with fewer loads and lerps: the 12 footprint rows (j, k) that
+// the six cells read are loaded once along x (one unaligned load where the row is not clamped),
+// and each row's three x-lerps (i = 0, 1, 2) run as one vector lerp. A cell's x-lerp at (i, j,
+// k) is the same operation on the same two texels and f.x whichever cell asks for it, so
+// sharing it changes no bit; the y- and z-lerps are per cell, as in the reference.
+VS_INLINE vec3 gradientWorld(const VolumeTexture& tex, vec3 texCoord, vec3 spacingWorld) {
+  vec3 u = texCoord * tex.size - Real(0.5);
+  vec3 base = glm::floor(u);
+  vec3 f = u - base;
+  const int bx = int(base.x), by = int(base.y), bz = int(base.z);
+  int64_t oy[4], oz[4];
+  for (int k = 0; k < 4; ++k) {
+    oy[k] = std::clamp(by - 1 + k, tex.lo.y, tex.hi.y) * tex.strideY;
+    oz[k] = std::clamp(bz - 1 + k, tex.lo.z, tex.hi.z) * tex.strideZ;
+  }
+  // x offsets of the footprint; contiguous unless the window's x border clamps them.
+  const bool xInside = bx - 1 >= tex.lo.x && bx + 2 <= tex.hi.x;
+  int64_t ox[4];
+  for (int k = 0; k < 4; ++k) ox[k] = std::clamp(bx - 1 + k, tex.lo.x, tex.hi.x) - tex.origin;
+  // x[j][k][i]: lerp(texel(i, j, k), texel(i + 1, j, k), f.x) for i = 0, 1, 2 (lane 3 unused).
+  float x[4][4][4];
+  auto row = [&](int j, int k) __attribute__((always_inline)) {
+    const float* p = tex.texels + oy[j] + oz[k];
+    GradientRow a;
+    if (xInside) {
+      __builtin_memcpy(&a, p + ox[0], sizeof a);
+    } else {
+      a = GradientRow{p[ox[0]], p[ox[1]], p[ox[2]], p[ox[3]]};
+    }
+    GradientRow b = __builtin_shufflevector(a, a, 1, 2, 3, 3);
+    GradientRow l = a + f.x * (b - a);
+    __builtin_memcpy(x[j][k], &l, sizeof l);
+  };
+  // The rows the six cells read: the 4x4 square of (j, k) without its corners.
+  for (int k = 1; k < 3; ++k)
+    for (int j = 0; j < 4; ++j) row(j, k);
+  for (int k : {0, 3})
+    for (int j = 1; j < 3; ++j) row(j, k);
+  auto cell = [&](int i, int j, int k) __attribute__((always_inline)) {
+    return lerp(lerp(x[j][k][i], x[j + 1][k][i], f.y),
+                lerp(x[j][k + 1][i], x[j + 1][k + 1][i], f.y), f.z);
+  };
+  vec3 g(cell(2, 1, 1) - cell(0, 1, 1), cell(1, 2, 1) - cell(1, 0, 1),
+         cell(1, 1, 2) - cell(1, 1, 0));
+  return g / (Real(2) * spacingWorld);
+}
+#endif
 
 // shading.model: how a sample's colour comes from its transfer-function colour (the albedo).
 // The values are the GPU's flags.w.
