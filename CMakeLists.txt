@@ -67,6 +67,7 @@ find_package(fmt CONFIG REQUIRED)
 find_package(ZLIB REQUIRED)
 find_package(embree 3 CONFIG REQUIRED)
 find_package(assimp CONFIG REQUIRED)
+find_package(hwy CONFIG REQUIRED)  # Google Highway: the SIMD march's runtime dispatch
 
 if(VOLSHADOW_FUZZ)
   add_subdirectory(tests/fuzz)

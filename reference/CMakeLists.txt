@@ -4,7 +4,7 @@ add_library(volshadow_reference STATIC ${VOLSHADOW_REFERENCE_SOURCES})
 target_include_directories(volshadow_reference PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(volshadow_reference
   PUBLIC volshadow_options glm::glm nlohmann_json::nlohmann_json TBB::tbb fmt::fmt
-  PRIVATE OpenVDB::openvdb OpenImageIO::OpenImageIO ZLIB::ZLIB embree assimp::assimp)
+  PRIVATE OpenVDB::openvdb OpenImageIO::OpenImageIO ZLIB::ZLIB embree assimp::assimp hwy::hwy)
 
 # The same sources in double (Real = double): `volshadow decompose` runs volshadow_double, built
 # on it, for the float build's rounding error. Only a float build needs the twin.
@@ -14,5 +14,5 @@ if(VOLSHADOW_DOUBLE_TWIN AND NOT VOLSHADOW_DOUBLE)
   target_compile_definitions(volshadow_reference_double PUBLIC VOLSHADOW_DOUBLE=1)
   target_link_libraries(volshadow_reference_double
     PUBLIC volshadow_options glm::glm nlohmann_json::nlohmann_json TBB::tbb fmt::fmt
-    PRIVATE OpenVDB::openvdb OpenImageIO::OpenImageIO ZLIB::ZLIB embree assimp::assimp)
+    PRIVATE OpenVDB::openvdb OpenImageIO::OpenImageIO ZLIB::ZLIB embree assimp::assimp hwy::hwy)
 endif()

@@ -11,6 +11,7 @@
 
 #include "mesh_scene.h"
 #include "raycaster.h"
+#include "simd_march.h"
 
 namespace vs {
 
@@ -86,6 +87,27 @@ void drivePixels(const RaycastSetup& s, const MeshScene* meshes, const vec3* ori
   counters.skipped += local.skipped;
   counters.shaded += local.shaded;
   counters.meshHits += local.meshHits;
+}
+
+// `count` pixels through the SIMD march (simd_march.h): the
+// same results as drivePixel on each (for a frame whose plan has simdMarch). Meshes are shaded
+// and rays begun here, as drivePixel does;
+// the lanes march the rays, and each ray is finished as drivePixel finishes it. `march` holds
+// `count` RayMarch of scratch.
+template <class ShadowFn>
+void drivePixelsSimd(const RaycastSetup& s, const MeshScene* meshes, const vec3* originsWorld,
+                     const vec3* dirsWorld, int count, PixelResult* results, RayMarch* march,
+                     MeshShade* mesh, RayCounters& counters, ShadowFn& shadow) {
+  for (int k = 0; k < count; ++k) {
+    mesh[k] = shadeMesh(meshes, s, originsWorld[k], dirsWorld[k], shadow);
+    beginRay(s, originsWorld[k], dirsWorld[k], march[k], mesh[k].stop.tStopWorld);
+    if (mesh[k].stop.behind) march[k].behind = *mesh[k].stop.behind;
+  }
+  marchRaysSimd(s, march, count, counters, makeShadowCallback(shadow));
+  for (int k = 0; k < count; ++k) {
+    results[k] = endRay(s, march[k]);
+    finishPixel(mesh[k], results[k], counters);
+  }
 }
 
 }  // namespace vs

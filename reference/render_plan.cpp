@@ -6,6 +6,7 @@
 #include "memory_budget.h"
 #include "renderer.h"
 #include "shadow_volume_sparse.h"
+#include "simd_march.h"
 
 namespace vs {
 namespace {
@@ -308,6 +309,21 @@ void addPrimaryMarch(RenderPlan& plan, const PreparedScene& p) {
   plan.shadingModel = sh.enabled ? sh.model : "off";
   std::string what =
       plan.mode == ShadowMode::Exact ? "the continuous integral" : "the discrete march";
+  // The SIMD march (simd_march.h) where it can take the frame; the scalar one otherwise.
+  std::string scalarWhy;
+  if (plan.backend != Backend::Cpu)
+    scalarWhy = "the GPU marches in its fragment shader";
+  else if (plan.mode != ShadowMode::Discrete)
+    scalarWhy = "the exact modes march ray by ray on the scalar path";
+  else if (!p.scene.render.simd)
+    scalarWhy = "render.simd is false";
+  else
+    scalarWhy = simdMarchFallback(p.preint.valid(), int64_t(p.volume.storedVoxelCount()));
+  plan.simdMarch = scalarWhy.empty();
+  if (plan.simdMarch)
+    what += " in SIMD lanes (" + simdTargetName() + ", " + std::to_string(simdLanes()) + " rays)";
+  else if (plan.backend == Backend::Cpu)
+    what += " on the scalar path (" + scalarWhy + ")";
   PlanStage m = runs("primary_march", what + " of every pixel's ray");
   nlohmann::json needs = nlohmann::json::array({"field value", "transfer table"});
   if (plan.gradient) needs.push_back("gradient (4x4x4 texels)");
@@ -315,6 +331,8 @@ void addPrimaryMarch(RenderPlan& plan, const PreparedScene& p) {
   m.detail = {{"gradient", plan.gradient},
               {"shading", sh.enabled ? sh.model : "off (albedo only)"},
               {"empty_space_skipping", p.skip.valid()},
+              {"simd", plan.simdMarch},
+              {"simd_target", plan.simdMarch ? simdTargetName() : "none"},
               {"sample_needs", needs},
               {"pixels", uint64_t(p.scene.render.width) * uint64_t(p.scene.render.height)}};
   plan.stages.push_back(std::move(m));

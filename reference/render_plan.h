@@ -65,7 +65,9 @@ struct RenderPlan {
   ShadowVolumeBuild shadowVolumeBuild = ShadowVolumeBuild::Feelers;
   bool gradient = false;               // the primary march's samples need a gradient (shading)
   std::string shadingModel = "phong";  // shading.model; "off" with shading.enabled false
-  std::vector<PlanStage> stages;       // in execution order
+  // The CPU's primary march runs in SIMD lanes (reference/simd_march.h), not the scalar path.
+  bool simdMarch = false;
+  std::vector<PlanStage> stages;  // in execution order
 
   const PlanStage* stage(const std::string& name) const;  // null when absent
   PlanStage* stage(const std::string& name);

@@ -271,6 +271,8 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
     return r;
   };
 
+  // The SIMD march where the plan says it runs (simdMarchPath), else the scalar one.
+  const bool simd = plan.simdMarch;
   auto t0 = std::chrono::steady_clock::now();
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
   stats.threads = arena.max_concurrency();
@@ -280,11 +282,55 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
         arena.execute([&] {
           tbb::parallel_for(tbb::blocked_range<size_t>(0, tileCount, 1), [&](const auto& range) {
             RayCounters& c = counters.local();
+            // Scratch of the SIMD march, one tile's rays.
+            std::vector<vec3> to, td;
+            std::vector<PixelResult> tr;
+            std::vector<RayMarch> tm;
+            std::vector<MeshShade> ts;
             for (size_t ti = range.begin(); ti != range.end(); ++ti) {
               int x0 = int(ti % size_t(tilesX)) * tile, y0 = int(ti / size_t(tilesX)) * tile;
               int x1 = std::min(x0 + tile, rd.width), y1 = std::min(y0 + tile, rd.height);
-              // The tile's pixels in groups of kRayGroup rays marched side by side.
               const int tw = x1 - x0, count = tw * (y1 - y0);
+              auto write = [&](int q, const PixelResult& r, double colourError,
+                               double firstShadowError) {
+                float* px = &img.at(x0 + q % tw, y0 + q / tw, 0);
+                px[0] = float(r.rgba.r);
+                px[1] = float(r.rgba.g);
+                px[2] = float(r.rgba.b);
+                px[3] = float(r.rgba.a);
+                px[4] = float(r.depth);
+                px[5] = float(r.samples);
+                px[6] = float(r.opacity);
+                px[7] = float(r.shadowFirst);
+                px[8] = r.depth >= 0 ? float(lightSpace.lightDistance(r.firstWorld)) : -1.0f;
+                px[9] = float(r.layersFirst);
+                px[10] = float(r.meshTriangle);
+                if (exactShadows) {
+                  px[11] = float(colourError);
+                  px[12] = float(firstShadowError);
+                  ErrorSums& es = errors.local();
+                  es.colourMax = std::max(es.colourMax, colourError);
+                  es.colourSum += colourError;
+                  es.shadowMax = std::max(es.shadowMax, firstShadowError);
+                  es.shadowSum += firstShadowError;
+                }
+              };
+              if (simd) {
+                // The whole tile through the SIMD lanes (a lane whose ray ends takes the next).
+                for (auto* v : {&to, &td}) v->resize(size_t(count));
+                tr.resize(size_t(count));
+                tm.resize(size_t(count));
+                ts.resize(size_t(count));
+                for (int q = 0; q < count; ++q)
+                  camera.generateRay(x0 + q % tw, y0 + q / tw, to[size_t(q)], td[size_t(q)]);
+                drivePixelsSimd(setup, meshes, to.data(), td.data(), count, tr.data(), tm.data(),
+                                ts.data(), c, shadowFn);
+                for (int q = 0; q < count; ++q) write(q, tr[size_t(q)], 0.0, 0.0);
+                size_t done = ++tilesDone;
+                if (options.progress) options.progress(done, tileCount);
+                continue;
+              }
+              // The tile's pixels in groups of kRayGroup rays marched side by side.
               for (int first = 0; first < count; first += kRayGroup) {
                 vec3 o[kRayGroup], d[kRayGroup];
                 PixelResult r[kRayGroup];
@@ -305,31 +351,8 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
                   for (int k = 0; k < group; ++k)
                     r[k] = exactPixel(o[k], d[k], c, shadowFn, colourError[k], firstShadowError[k]);
                 }
-                for (int k = 0; k < group; ++k) {
-                  int q = first + k;
-                  float* px = &img.at(x0 + q % tw, y0 + q / tw, 0);
-                  px[0] = float(r[k].rgba.r);
-                  px[1] = float(r[k].rgba.g);
-                  px[2] = float(r[k].rgba.b);
-                  px[3] = float(r[k].rgba.a);
-                  px[4] = float(r[k].depth);
-                  px[5] = float(r[k].samples);
-                  px[6] = float(r[k].opacity);
-                  px[7] = float(r[k].shadowFirst);
-                  px[8] =
-                      r[k].depth >= 0 ? float(lightSpace.lightDistance(r[k].firstWorld)) : -1.0f;
-                  px[9] = float(r[k].layersFirst);
-                  px[10] = float(r[k].meshTriangle);
-                  if (exactShadows) {
-                    px[11] = float(colourError[k]);
-                    px[12] = float(firstShadowError[k]);
-                    ErrorSums& es = errors.local();
-                    es.colourMax = std::max(es.colourMax, colourError[k]);
-                    es.colourSum += colourError[k];
-                    es.shadowMax = std::max(es.shadowMax, firstShadowError[k]);
-                    es.shadowSum += firstShadowError[k];
-                  }
-                }
+                for (int k = 0; k < group; ++k)
+                  write(first + k, r[k], colourError[k], firstShadowError[k]);
               }
               size_t done = ++tilesDone;
               if (options.progress) options.progress(done, tileCount);

@@ -305,6 +305,7 @@ RenderDesc parseRender(Reader r) {
   d.emptySpaceSkipping = r.boolean("empty_space_skipping", d.emptySpaceSkipping);
   d.leaveOut = r.boolean("leave_out", d.leaveOut);
   d.tileSize = r.integer("tile_size", d.tileSize, 1, 1024);
+  d.simd = r.boolean("simd", d.simd);
   r.finish();
   return d;
 }
@@ -712,7 +713,8 @@ json sceneToJson(const Scene& s) {
                  {"background", toJson(s.render.background)},
                  {"empty_space_skipping", s.render.emptySpaceSkipping},
                  {"leave_out", s.render.leaveOut},
-                 {"tile_size", s.render.tileSize}};
+                 {"tile_size", s.render.tileSize},
+                 {"simd", s.render.simd}};
   json meshes = json::array();
   for (const auto& m : s.meshes) {
     json mj = {{"color", toJson(m.color)},

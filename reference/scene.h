@@ -74,6 +74,9 @@ struct RenderDesc {
   // the scene names, the debug switch the identity tests compare against.
   bool leaveOut = true;
   int tileSize = 16;  // pixels per tile side for the thread scheduler
+  // The CPU's primary march in SIMD lanes (reference/simd_march.h) where it can take the
+  // scene; false runs the scalar march, the readable reference it is bitwise identical to.
+  bool simd = true;
 };
 
 struct MeshDesc {

@@ -1,0 +1,519 @@
+// The primary march in SIMD lanes (simd_march.h). This file is compiled once per instruction
+// set by Highway's foreach_target (SSE4, AVX2, AVX-512); HWY_DYNAMIC_DISPATCH picks the best the
+// processor has at run time, so the x86-64-v2 build runs anywhere.
+//
+// Bitwise identity with marchStep rests on three rules: every vector operation is the scalar
+// kernel's operation on each lane (IEEE add, subtract, multiply, divide, floor, float<->int
+// conversion of in-range values, integer index arithmetic), in the kernel's order; no fused
+// multiply-add (Mul then Add, never MulAdd; -ffp-contract=off keeps GCC from fusing them); and
+// each branch of a kernel becomes both sides computed and one selected per lane, which changes
+// no lane's value.
+#include "simd_march.h"
+
+#include <algorithm>
+#include <stdexcept>
+
+// Fewer targets, less build time: SSE4 is the x86-64-v2 baseline (SSSE3 below it is never
+// picked), AVX3_DL adds nothing this march uses over AVX3 (AVX-512).
+#ifndef HWY_DISABLED_TARGETS
+#define HWY_DISABLED_TARGETS (HWY_SSSE3 | HWY_AVX3_DL)
+#endif
+
+#undef HWY_TARGET_INCLUDE
+#define HWY_TARGET_INCLUDE "simd_march.cpp"
+#include <hwy/foreach_target.h>  // IWYU pragma: keep
+#include <hwy/highway.h>
+
+#ifndef VOLSHADOW_DOUBLE
+HWY_BEFORE_NAMESPACE();
+namespace vs {
+namespace HWY_NAMESPACE {
+namespace hn = hwy::HWY_NAMESPACE;
+
+using DF = hn::ScalableTag<float>;
+using DI = hn::RebindToSigned<DF>;
+using VF = hn::Vec<DF>;
+using VI = hn::Vec<DI>;
+using MF = hn::Mask<DF>;
+
+// The widest lane count of any target (AVX-512: 16 floats): the size of the lane arrays.
+constexpr int kMaxLanes = 16;
+
+// lerp(a, b, t) = a + t * (b - a), as common.h spells it.
+HWY_INLINE VF lerpV(VF a, VF b, VF t) { return hn::Add(a, hn::Mul(t, hn::Sub(b, a))); }
+
+// std::clamp(v, lo, hi) for lo <= hi.
+HWY_INLINE VI clampV(VI v, VI lo, VI hi) { return hn::Min(hn::Max(v, lo), hi); }
+
+// hornerPoly: p = c[Terms - 1], then p = c[k] + x p down to k = 0.
+template <int Terms>
+HWY_INLINE VF hornerV(DF d, const float* c, VF x) {
+  VF p = hn::Set(d, c[Terms - 1]);
+  for (int k = Terms - 2; k >= 0; --k) p = hn::Add(hn::Set(d, c[k]), hn::Mul(x, p));
+  return p;
+}
+
+// exp2Poly lane by lane: its range tests become selects.
+HWY_INLINE VF exp2V(DF d, VF x) {
+  const DI di;
+  VF n = hn::Floor(x);
+  VF f = hn::Sub(x, n);
+  VF p = hn::Add(hn::Set(d, 1.0f), hn::Mul(f, hornerV<kExp2Terms>(d, kExp2Coeffs, f)));
+  VI bits = hn::ShiftLeft<kFloatMantissaBits>(
+      hn::Add(hn::ConvertTo(di, n), hn::Set(di, kFloatExponentBias)));
+  VF r = hn::Mul(p, hn::BitCast(d, bits));
+  r = hn::IfThenElse(x >= hn::Set(d, kExp2Overflow), hn::Inf(d), r);
+  const VF lo = hn::Set(d, kExp2Min);
+  VF outside = hn::IfThenElse(x < lo, hn::Zero(d), x);  // below the range 0, NaN stays NaN
+  return hn::IfThenElse(x >= lo, r, outside);
+}
+
+// log2Poly lane by lane, denormal scaling and special values included.
+HWY_INLINE VF log2V(DF d, VF x) {
+  const DI di;
+  VI bits = hn::BitCast(di, x);
+  VI field = hn::ShiftRight<kFloatMantissaBits>(bits);
+  VI e = hn::Sub(field, hn::Set(di, kFloatExponentBias));
+  const auto denormal = field == hn::Zero(di);
+  VI bitsScaled = hn::BitCast(di, hn::Mul(x, hn::Set(d, kDenormalScale)));
+  VI eScaled = hn::Sub(
+      hn::Sub(hn::ShiftRight<kFloatMantissaBits>(bitsScaled), hn::Set(di, kFloatExponentBias)),
+      hn::Set(di, kDenormalScaleLog2));
+  bits = hn::IfThenElse(denormal, bitsScaled, bits);
+  e = hn::IfThenElse(denormal, eScaled, e);
+  VF m = hn::BitCast(
+      d, hn::Or(hn::And(bits, hn::Set(di, kFloatMantissaMask)), hn::Set(di, kFloatOneBits)));
+  const MF above = m > hn::Set(d, kSqrt2);
+  m = hn::IfThenElse(above, hn::Mul(m, hn::Set(d, 0.5f)), m);
+  e = hn::IfThenElse(hn::RebindMask(di, above), hn::Add(e, hn::Set(di, 1)), e);
+  VF t = hn::Sub(m, hn::Set(d, 1.0f));
+  VF r = hn::Add(hn::ConvertTo(d, e), hn::Mul(t, hornerV<kLog2Terms>(d, kLog2Coeffs, t)));
+  r = hn::IfThenElse(x == hn::Inf(d), x, r);
+  VF notPositive = hn::IfThenElse(x == hn::Zero(d), hn::Neg(hn::Inf(d)), hn::NaN(d));
+  return hn::IfThenElse(x > hn::Zero(d), r, notPositive);
+}
+
+// x (c0 + x (c1 + ... + x c5)): the two series of log2OneMinus and oneMinusExp2 as common.h
+// nests them (innermost x c5 first).
+HWY_INLINE VF seriesV(DF d, VF x, const Real (&c)[6]) {
+  VF p = hn::Mul(x, hn::Set(d, c[5]));
+  for (int k = 4; k >= 0; --k) p = hn::Mul(x, hn::Add(hn::Set(d, c[k]), p));
+  return p;
+}
+
+// correctOpacity = oneMinusExp2(stepRatio log2OneMinus(a)), both branches of each computed and
+// selected by common.h's tests.
+HWY_INLINE VF correctOpacityV(DF d, VF a, Real stepRatio) {
+  static constexpr Real kLog2Series[6] = {Real(1), Real(0.5), kInv3, Real(0.25), kInv5, kInv6};
+  static constexpr Real kExpSeries[6] = {Real(1), Real(0.5), kInv6, kInv24, kInv120, kInv720};
+  const VF one = hn::Set(d, 1.0f);
+  VF log2OneMinusA = hn::IfThenElse(
+      a < hn::Set(d, kSeriesBelow),
+      hn::Mul(hn::Neg(seriesV(d, a, kLog2Series)), hn::Set(d, kLog2e)), log2V(d, hn::Sub(one, a)));
+  VF y = hn::Mul(hn::Set(d, stepRatio), log2OneMinusA);
+  VF z = hn::Mul(y, hn::Set(d, kLn2));
+  return hn::IfThenElse(y > hn::Set(d, -kSeriesBelow), hn::Neg(seriesV(d, z, kExpSeries)),
+                        hn::Sub(one, exp2V(d, y)));
+}
+
+// sampleVolume: the texel offsets relative to the window's first texel, (x - lo.x) + (y - lo.y)
+// strideY + (z - lo.z) strideZ, are the scalar index x + y strideY + z strideZ - origin (exact
+// integers; simdMarchFallback keeps them below 2^31).
+HWY_INLINE VF sampleVolumeV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz) {
+  const DI di;
+  const VF half = hn::Set(d, 0.5f);
+  VF ux = hn::Sub(hn::Mul(tx, hn::Set(d, tex.size.x)), half);
+  VF uy = hn::Sub(hn::Mul(ty, hn::Set(d, tex.size.y)), half);
+  VF uz = hn::Sub(hn::Mul(tz, hn::Set(d, tex.size.z)), half);
+  VF bx = hn::Floor(ux), by = hn::Floor(uy), bz = hn::Floor(uz);
+  VF fx = hn::Sub(ux, bx), fy = hn::Sub(uy, by), fz = hn::Sub(uz, bz);
+  const VI one = hn::Set(di, 1);
+  auto axis = [&](VF base, int lo, int hi, int64_t stride, VI& o0, VI& o1) HWY_ATTR {
+    const VI l = hn::Set(di, lo), h = hn::Set(di, hi), st = hn::Set(di, int32_t(stride));
+    VI i0 = hn::ConvertTo(di, base);
+    VI i1 = clampV(hn::Add(i0, one), l, h);
+    i0 = clampV(i0, l, h);
+    o0 = hn::Mul(hn::Sub(i0, l), st);
+    o1 = hn::Mul(hn::Sub(i1, l), st);
+  };
+  VI x0, x1, y0, y1, z0, z1;
+  axis(bx, tex.lo.x, tex.hi.x, 1, x0, x1);
+  axis(by, tex.lo.y, tex.hi.y, tex.strideY, y0, y1);
+  axis(bz, tex.lo.z, tex.hi.z, tex.strideZ, z0, z1);
+  auto at = [&](VI x, VI y, VI z)
+                HWY_ATTR { return hn::GatherIndex(d, tex.texels, hn::Add(hn::Add(x, y), z)); };
+  VF c00 = lerpV(at(x0, y0, z0), at(x1, y0, z0), fx);
+  VF c10 = lerpV(at(x0, y1, z0), at(x1, y1, z0), fx);
+  VF c01 = lerpV(at(x0, y0, z1), at(x1, y0, z1), fx);
+  VF c11 = lerpV(at(x0, y1, z1), at(x1, y1, z1), fx);
+  VF c0 = lerpV(c00, c10, fy);
+  VF c1 = lerpV(c01, c11, fy);
+  return lerpV(c0, c1, fz);
+}
+
+// sampleTransfer: the two entries' four channels gathered, lerped channel by channel.
+HWY_INLINE void sampleTransferV(DF d, const TransferTexture& tf, VF intensity, VF rgba[4]) {
+  const DI di;
+  VF u = hn::Mul(intensity, hn::Set(d, Real(tf.size - 1)));
+  VF base = hn::Floor(u);
+  VF f = hn::Sub(u, base);
+  const VI lo = hn::Zero(di), hi = hn::Set(di, tf.size - 1);
+  VI b = hn::ConvertTo(di, base);
+  VI j0 = hn::ShiftLeft<2>(clampV(b, lo, hi));
+  VI j1 = hn::ShiftLeft<2>(clampV(hn::Add(b, hn::Set(di, 1)), lo, hi));
+  const float* t = &tf.texels[0].x;  // glm::vec4: four contiguous floats an entry
+  for (int c = 0; c < 4; ++c)
+    rgba[c] = lerpV(hn::GatherIndex(d, t + c, j0), hn::GatherIndex(d, t + c, j1), f);
+}
+
+// The lanes' rays: arrays indexed by lane, loaded into vectors each step. A lane without a ray
+// has i = n = 0.
+struct Lanes {
+  HWY_ALIGN float ox[kMaxLanes], oy[kMaxLanes], oz[kMaxLanes];
+  HWY_ALIGN float dx[kMaxLanes], dy[kMaxLanes], dz[kMaxLanes];
+  HWY_ALIGN float t0[kMaxLanes];
+  HWY_ALIGN int32_t i[kMaxLanes], n[kMaxLanes];
+  HWY_ALIGN float dst[4][kMaxLanes];
+  int ray[kMaxLanes];
+};
+
+// A sample's values, stored lane by lane for the scalar work on some lanes.
+struct LaneSample {
+  HWY_ALIGN float t[kMaxLanes], p[3][kMaxLanes], tc[3][kMaxLanes];
+  HWY_ALIGN float rgba[4][kMaxLanes], alpha[kMaxLanes];
+  HWY_ALIGN int32_t block[3][kMaxLanes], blockIndex[kMaxLanes];
+  HWY_ALIGN float shadow[kMaxLanes], gradient[3][kMaxLanes];
+};
+
+class Batch {
+ public:
+  Batch(const RaycastSetup& s, RayMarch* rays, int count, RayCounters& counters,
+        const ShadowCallback& shadow)
+      : s_(s),
+        rays_(rays),
+        count_(count),
+        counters_(counters),
+        shadow_(shadow),
+        laneShading_(laneShadingOf(s)) {}
+
+  void run() {
+    const int lanes = int(hn::Lanes(d_));
+    for (int l = 0; l < lanes; ++l) take(l);
+    while (step()) {
+      for (int l = 0; l < lanes; ++l)
+        if (L_.ray[l] >= 0 && L_.i[l] >= L_.n[l]) {
+          give(l);
+          take(l);
+        }
+    }
+  }
+
+ private:
+  // Lane l takes the next ray with samples (a ray without any is finished as beginRay left it).
+  void take(int l) {
+    while (next_ < count_ && rays_[next_].n <= 0) ++next_;
+    if (next_ >= count_) {
+      L_.ray[l] = -1;
+      L_.i[l] = L_.n[l] = 0;
+      L_.ox[l] = L_.oy[l] = L_.oz[l] = L_.dx[l] = L_.dy[l] = L_.dz[l] = L_.t0[l] = 0;
+      for (auto& c : L_.dst) c[l] = 0;
+      return;
+    }
+    const RayMarch& r = rays_[next_];
+    L_.ray[l] = next_++;
+    L_.ox[l] = r.originWorld.x, L_.oy[l] = r.originWorld.y, L_.oz[l] = r.originWorld.z;
+    L_.dx[l] = r.dirWorld.x, L_.dy[l] = r.dirWorld.y, L_.dz[l] = r.dirWorld.z;
+    L_.t0[l] = r.tEntry;
+    L_.i[l] = r.i;
+    L_.n[l] = r.n;
+    for (int c = 0; c < 4; ++c) L_.dst[c][l] = r.dst[c];
+  }
+
+  // Lane l's ray has ended: its state goes back to its RayMarch.
+  void give(int l) {
+    RayMarch& r = rays_[L_.ray[l]];
+    r.i = L_.i[l];
+    r.n = L_.n[l];
+    r.dst = vec4(L_.dst[0][l], L_.dst[1][l], L_.dst[2][l], L_.dst[3][l]);
+    L_.ray[l] = -1;
+  }
+
+  // One sample (or one jump) on every lane with a ray; false once no lane has one.
+  bool step() {
+    const VI i = hn::Load(di_, L_.i);
+    const MF active = hn::RebindMask(d_, i < hn::Load(di_, L_.n));
+    if (hn::AllFalse(d_, active)) return false;
+    // Step 2: t0 + i dt and the sample's world and texture position, as samplePosition and
+    // texFromWorld.
+    VF t = hn::Add(hn::Load(d_, L_.t0), hn::Mul(hn::ConvertTo(d_, i), set(s_.stepWorld)));
+    VF p[3] = {hn::Add(hn::Load(d_, L_.ox), hn::Mul(t, hn::Load(d_, L_.dx))),
+               hn::Add(hn::Load(d_, L_.oy), hn::Mul(t, hn::Load(d_, L_.dy))),
+               hn::Add(hn::Load(d_, L_.oz), hn::Mul(t, hn::Load(d_, L_.dz)))};
+    VF tc[3];
+    for (int a = 0; a < 3; ++a)
+      tc[a] = hn::Mul(hn::Sub(p[a], set(s_.boxMinWorld[a])), set(s_.invExtentWorld[a]));
+    MF evaluate = active;
+    if (s_.skip) evaluate = hn::AndNot(jumpEmptyBlocks(active, tc), active);
+    hn::Store(hn::IfThenElse(hn::RebindMask(di_, evaluate), hn::Add(i, hn::Set(di_, 1)),
+                             hn::Load(di_, L_.i)),
+              di_, L_.i);
+    if (hn::AllFalse(d_, evaluate)) return true;
+    // Step 3: field value and transfer function.
+    counters_.evaluated += hn::CountTrue(d_, evaluate);
+    VF intensity = sampleVolumeV(d_, s_.volume, tc[0], tc[1], tc[2]);
+    VF rgba[4];
+    sampleTransferV(d_, s_.transfer, intensity, rgba);
+    // Step 4: opacity correction; only lanes with alpha > 0 after it are shaded.
+    const MF visible = hn::And(evaluate, rgba[3] > hn::Zero(d_));
+    if (hn::AllFalse(d_, visible)) return true;
+    VF alpha = correctOpacityV(d_, rgba[3], s_.stepRatio);
+    const MF shaded = hn::And(visible, alpha > hn::Zero(d_));
+    if (hn::AllFalse(d_, shaded)) return true;
+    hn::Store(t, d_, S_.t);
+    for (int a = 0; a < 3; ++a) {
+      hn::Store(p[a], d_, S_.p[a]);
+      hn::Store(tc[a], d_, S_.tc[a]);
+    }
+    for (int c = 0; c < 4; ++c) hn::Store(rgba[c], d_, S_.rgba[c]);
+    hn::Store(alpha, d_, S_.alpha);
+    uint8_t bits[kMaxLanes / 8 + 8] = {};
+    hn::StoreMaskBits(d_, shaded, bits);
+    if (laneShading_ == LaneShading::Scalar) {
+      for (int l = 0; l < int(hn::Lanes(d_)); ++l)
+        if (bits[l / 8] >> (l % 8) & 1) shadeLane(l);
+      return true;
+    }
+    for (int l = 0; l < int(hn::Lanes(d_)); ++l)
+      if (bits[l / 8] >> (l % 8) & 1) shadowAndGradient(l);
+    VF color[3];
+    if (laneShading_ == LaneShading::Phong)
+      shadePhongV(rgba, color);
+    else
+      for (int c = 0; c < 3; ++c) color[c] = rgba[c];  // the albedo itself
+    compositeV(shaded, color, alpha);
+    return true;
+  }
+
+  // How the lanes shade: Phong of a directional light and the albedo-only models in vectors,
+  // the rest (single scattering, point lights) lane by lane through shadeSample.
+  enum class LaneShading { Albedo, Phong, Scalar };
+  static LaneShading laneShadingOf(const RaycastSetup& s) {
+    if (!s.phong.enabled || s.phong.model == ShadingModel::EmissionAbsorption)
+      return LaneShading::Albedo;
+    if (s.phong.model == ShadingModel::Phong && s.light.directional) return LaneShading::Phong;
+    return LaneShading::Scalar;
+  }
+
+  // Step 5 for lane l: the technique's shadow factor, the first sample's channels and the
+  // gradient (where Phong reads one), into the lane arrays.
+  void shadowAndGradient(int l) {
+    ++counters_.shaded;
+    RayMarch& r = rays_[L_.ray[l]];
+    const vec3 pWorld(S_.p[0][l], S_.p[1][l], S_.p[2][l]);
+    const bool first = r.out.depth < 0;
+    int layers = 0;
+    const Real shadowFactor = shadow_(pWorld, first ? &layers : nullptr);
+    if (first) {
+      r.out.depth = S_.t[l];
+      r.out.shadowFirst = shadowFactor;
+      r.out.layersFirst = Real(layers);
+      r.out.firstWorld = pWorld;
+    }
+    S_.shadow[l] = shadowFactor;
+    if (laneShading_ != LaneShading::Phong) return;
+    const vec3 texCoord(S_.tc[0][l], S_.tc[1][l], S_.tc[2][l]);
+    const vec3 g = gradientWorld(s_.volume, texCoord, s_.spacingWorld);
+    for (int a = 0; a < 3; ++a) S_.gradient[a][l] = g[a];
+  }
+
+  // std::max(v, 0): v itself unless v < 0 (so -0 and NaN stay, as std::max keeps them).
+  VF maxZero(VF v) const { return hn::IfThenElse(v < hn::Zero(d_), hn::Zero(d_), v); }
+
+  // (a.x b.x + a.y b.y) + a.z b.z: glm::dot's order.
+  static VF dotV(const VF a[3], const VF b[3]) {
+    return hn::Add(hn::Add(hn::Mul(a[0], b[0]), hn::Mul(a[1], b[1])), hn::Mul(a[2], b[2]));
+  }
+
+  // shadePhong of a directional light, lane by lane, in its operation order.
+  void shadePhongV(const VF albedo[4], VF color[3]) const {
+    const PhongParams& ph = s_.phong;
+    VF g[3], L[3], V[3], n[3], r[3];
+    for (int a = 0; a < 3; ++a) {
+      g[a] = hn::Load(d_, S_.gradient[a]);
+      L[a] = set(s_.light.toLightWorld[a]);
+    }
+    V[0] = hn::Neg(hn::Load(d_, L_.dx));
+    V[1] = hn::Neg(hn::Load(d_, L_.dy));
+    V[2] = hn::Neg(hn::Load(d_, L_.dz));
+    const VF len = hn::Sqrt(dotV(g, g));
+    // A zero toLight (no direction) never has a normal.
+    const MF normal = hn::And(len > set(kMinGradientMagnitude), s_.light.toLightWorld != vec3(0)
+                                                                    ? hn::FirstN(d_, hn::Lanes(d_))
+                                                                    : hn::FirstN(d_, 0));
+    for (int a = 0; a < 3; ++a) n[a] = hn::Div(hn::Neg(g[a]), len);
+    const VF nL = dotV(n, L);
+    const VF twoNL = hn::Mul(set(Real(2)), nL);
+    for (int a = 0; a < 3; ++a) r[a] = hn::Sub(hn::Mul(twoNL, n[a]), L[a]);
+    const VF nDotL = hn::IfThenElse(normal, maxZero(nL), set(Real(1)));
+    const VF rDotV = hn::IfThenElse(normal, maxZero(dotV(r, V)), hn::Zero(d_));
+    VF highlight = hn::Zero(d_);
+    if (ph.specular > 0) {
+      if (ph.shininess == 0) {
+        highlight = set(Real(1));  // kernelPow(x, 0) = 1
+      } else {
+        const VF pow = exp2V(d_, hn::Mul(set(ph.shininess), log2V(d_, rDotV)));
+        highlight = hn::IfThenElse(rDotV > hn::Zero(d_), pow, hn::Zero(d_));
+      }
+    }
+    const VF specular = hn::Mul(set(ph.specular), highlight);
+    const VF shadow = hn::Load(d_, S_.shadow);
+    const VF diffuseK = hn::Mul(set(ph.diffuse), nDotL);
+    for (int c = 0; c < 3; ++c) {
+      const VF ambient = hn::Mul(set(ph.ambient), albedo[c]);
+      const VF diffuse = hn::Mul(diffuseK, albedo[c]);
+      const VF lit =
+          hn::Mul(hn::Mul(shadow, hn::Add(diffuse, specular)), set(s_.light.radiance[c]));
+      color[c] = hn::Add(ambient, lit);
+    }
+  }
+
+  // Step 6 on the shaded lanes: compositeFrontToBack and early termination.
+  void compositeV(MF shaded, const VF color[3], VF alpha) {
+    const VF a = hn::Load(d_, L_.dst[3]);
+    const VF w = hn::Mul(hn::Sub(set(Real(1)), a), alpha);
+    for (int c = 0; c < 3; ++c) {
+      const VF dst = hn::Load(d_, L_.dst[c]);
+      hn::Store(hn::IfThenElse(shaded, hn::Add(dst, hn::Mul(w, color[c])), dst), d_, L_.dst[c]);
+    }
+    const VF a2 = hn::IfThenElse(shaded, hn::Add(a, w), a);
+    hn::Store(a2, d_, L_.dst[3]);
+    const MF ends = hn::And(shaded, a2 >= set(s_.terminationOpacity));
+    hn::Store(hn::IfThenElse(hn::RebindMask(di_, ends), hn::Load(di_, L_.i), hn::Load(di_, L_.n)),
+              di_, L_.n);
+  }
+
+  // The empty-space test of every active lane (blockOf, isEmpty); a lane in an empty block
+  // jumps past it as marchStep does. Returns the mask of the lanes that jumped.
+  MF jumpEmptyBlocks(MF active, const VF tc[3]) {
+    const EmptySpaceGrid& g = *s_.skip;
+    VI b[3];
+    for (int a = 0; a < 3; ++a) {
+      VF u = hn::Sub(hn::Mul(tc[a], set(s_.dimsReal[a])), set(Real(0.5)));
+      b[a] = clampV(hn::ConvertTo(di_, hn::Floor(hn::Mul(u, set(g.invBlockSize)))), hn::Zero(di_),
+                    hn::Set(di_, g.blocks[a] - 1));
+      hn::Store(b[a], di_, S_.block[a]);
+    }
+    VI index = hn::Add(b[0], hn::Mul(hn::Set(di_, g.blocks.x),
+                                     hn::Add(b[1], hn::Mul(hn::Set(di_, g.blocks.y), b[2]))));
+    hn::Store(index, di_, S_.blockIndex);
+    uint8_t bits[kMaxLanes / 8 + 8] = {};
+    hn::StoreMaskBits(d_, active, bits);
+    HWY_ALIGN int32_t jumped[kMaxLanes] = {};
+    for (int l = 0; l < int(hn::Lanes(d_)); ++l) {
+      if (!(bits[l / 8] >> (l % 8) & 1) || !g.empty[size_t(S_.blockIndex[l])]) continue;
+      const RayMarch& r = rays_[L_.ray[l]];
+      const int i = L_.i[l];
+      const ivec3 block(S_.block[0][l], S_.block[1][l], S_.block[2][l]);
+      const int next = std::max(
+          i + 1, firstSampleAfter(blockExit(g, block, r.uO, r.uD), r.tEntry, s_.stepWorld));
+      L_.i[l] = std::min(next, L_.n[l]);
+      counters_.skipped += uint64_t(L_.i[l] - i);
+      jumped[l] = -1;
+    }
+    return hn::RebindMask(d_, hn::Load(di_, jumped) != hn::Zero(di_));
+  }
+
+  // Step 5 and 6 of marchStep for lane l's sample: shadow factor, gradient, shading,
+  // compositing and early termination, through the scalar kernels.
+  void shadeLane(int l) {
+    ++counters_.shaded;
+    RayMarch& r = rays_[L_.ray[l]];
+    const vec3 pWorld(S_.p[0][l], S_.p[1][l], S_.p[2][l]);
+    const vec3 texCoord(S_.tc[0][l], S_.tc[1][l], S_.tc[2][l]);
+    const bool first = r.out.depth < 0;
+    int layers = 0;
+    const Real shadowFactor = shadow_(pWorld, first ? &layers : nullptr);
+    if (first) {
+      r.out.depth = S_.t[l];
+      r.out.shadowFirst = shadowFactor;
+      r.out.layersFirst = Real(layers);
+      r.out.firstWorld = pWorld;
+    }
+    const vec3 gradient =
+        needsGradient(s_.phong) ? gradientWorld(s_.volume, texCoord, s_.spacingWorld) : vec3(0);
+    const vec3 albedo(S_.rgba[0][l], S_.rgba[1][l], S_.rgba[2][l]);
+    const vec3 color = shadeSample(s_.phong, albedo, gradient, s_.light.toLight(pWorld),
+                                   -r.dirWorld, s_.light.radiance, shadowFactor);
+    vec4 dst(L_.dst[0][l], L_.dst[1][l], L_.dst[2][l], L_.dst[3][l]);
+    compositeFrontToBack(dst, color, S_.alpha[l]);
+    for (int c = 0; c < 4; ++c) L_.dst[c][l] = dst[c];
+    if (dst.a >= s_.terminationOpacity) L_.n[l] = L_.i[l];
+  }
+
+  VF set(Real v) const { return hn::Set(d_, v); }
+
+  const DF d_;
+  const DI di_;
+  const RaycastSetup& s_;
+  RayMarch* rays_;
+  const int count_;
+  RayCounters& counters_;
+  const ShadowCallback& shadow_;
+  const LaneShading laneShading_;
+  int next_ = 0;
+  Lanes L_;
+  LaneSample S_;
+};
+
+void MarchRays(const RaycastSetup& s, RayMarch* rays, int count, RayCounters& counters,
+               const ShadowCallback& shadow) {
+  Batch(s, rays, count, counters, shadow).run();
+}
+
+int64_t DispatchedTarget() { return HWY_TARGET; }
+int LanesOfTarget() { return int(hn::Lanes(DF())); }
+
+}  // namespace HWY_NAMESPACE
+}  // namespace vs
+HWY_AFTER_NAMESPACE();
+#endif  // !VOLSHADOW_DOUBLE
+
+#if HWY_ONCE
+namespace vs {
+
+#ifndef VOLSHADOW_DOUBLE
+HWY_EXPORT(MarchRays);
+HWY_EXPORT(DispatchedTarget);
+HWY_EXPORT(LanesOfTarget);
+
+// Gather indices are int32 lanes: the stored window must have fewer texels than 2^31.
+constexpr int64_t kMaxGatherTexels = int64_t(1) << 31;
+
+std::string simdMarchFallback(bool preintegrated, int64_t storedTexels) {
+  if (preintegrated) return "pre-integrated classification";
+  if (storedTexels >= kMaxGatherTexels) return "the stored volume has 2^31 texels or more";
+  return {};
+}
+
+void marchRaysSimd(const RaycastSetup& s, RayMarch* rays, int count, RayCounters& counters,
+                   const ShadowCallback& shadow) {
+  HWY_DYNAMIC_DISPATCH(MarchRays)(s, rays, count, counters, shadow);
+}
+
+std::string simdTargetName() { return hwy::TargetName(HWY_DYNAMIC_DISPATCH(DispatchedTarget)()); }
+int simdLanes() { return HWY_DYNAMIC_DISPATCH(LanesOfTarget)(); }
+#else
+std::string simdMarchFallback(bool, int64_t) { return "the double build"; }
+void marchRaysSimd(const RaycastSetup&, RayMarch*, int, RayCounters&, const ShadowCallback&) {
+  throw std::logic_error("marchRaysSimd in the double build (see simdMarchFallback)");
+}
+std::string simdTargetName() { return "none"; }
+int simdLanes() { return 1; }
+#endif
+
+std::vector<int64_t> simdTargets() { return hwy::SupportedAndGeneratedTargets(); }
+std::string simdTargetName(int64_t target) { return hwy::TargetName(target); }
+void forceSimdTarget(int64_t target) { hwy::SetSupportedTargetsForTest(target); }
+
+}  // namespace vs
+#endif  // HWY_ONCE

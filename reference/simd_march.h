@@ -1,0 +1,59 @@
+// @brief The primary march in SIMD lanes: 4, 8 or 16 rays side by side (SSE4, AVX2 or AVX-512,
+// picked at run time by Highway's dynamic dispatch), each lane computing the bits marchStep
+// computes for its ray.
+//
+// The lanes run marchStep's post-classified steps (sample position, empty-space test, trilinear
+// fetch, transfer table, opacity correction with the project's own exp2/log2, Phong shading of a
+// directional light with its pow, compositing, early termination) with the same operations in
+// the same order and no fused multiply-add (-ffp-contract=off; Highway's MulAdd, an FMA, is
+// never used). The rarer or technique-specific work runs lane by lane through the scalar
+// kernels themselves: the empty-space jump, the shadow factor (the technique's callable), the
+// gradient (gradientWorld), and single scattering or a point light's shading. A lane whose ray
+// ends takes the next ray of the batch, so the lanes stay busy. Pre-integrated classification,
+// the double build and the march's observers (the parity trace) stay on the scalar path.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "raycaster.h"
+
+namespace vs {
+
+// The technique's shadow callable behind a function pointer: the dispatched march is compiled
+// once, not per technique (one indirect call per shaded sample).
+struct ShadowCallback {
+  Real (*fn)(void* context, vec3 pWorld, int* layers) = nullptr;
+  void* context = nullptr;
+  Real operator()(vec3 pWorld, int* layers) const { return fn(context, pWorld, layers); }
+};
+
+template <class ShadowFn>
+ShadowCallback makeShadowCallback(ShadowFn& shadow) {
+  return {[](void* c, vec3 p, int* layers) { return (*static_cast<ShadowFn*>(c))(p, layers); },
+          &shadow};
+}
+
+// Why the SIMD march cannot take a frame (pre-integration, a stored volume window too large for
+// 32-bit gather indices, the double build); empty when it can.
+std::string simdMarchFallback(bool preintegrated, int64_t storedTexels);
+
+// Marches every ray of `rays` (each begun by beginRay, its mesh stop and `behind` set) to its
+// end, as marchStep would one by one: the same r.i, r.n, r.dst and r.out bits, the same
+// counters. Call endRay on each afterwards. Requires simdMarchFallback(s) to be empty.
+void marchRaysSimd(const RaycastSetup& s, RayMarch* rays, int count, RayCounters& counters,
+                   const ShadowCallback& shadow);
+
+// The instruction set the dispatch picks now ("AVX2", "AVX3" for AVX-512, "SSE4", ...) and its
+// float lanes.
+std::string simdTargetName();
+int simdLanes();
+
+// Tests: the targets compiled in and supported by this processor, and a switch that makes the
+// dispatch pick one of them (0 restores the processor's best).
+std::vector<int64_t> simdTargets();
+std::string simdTargetName(int64_t target);
+void forceSimdTarget(int64_t target);
+
+}  // namespace vs

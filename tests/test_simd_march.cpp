@@ -1,0 +1,139 @@
+// The SIMD march (reference/simd_march.h) gives every bit of the scalar march: every channel
+// of every pixel and the march's counters, on every built-in scene and technique, under each
+// shading model and light type, at every instruction set Highway compiled and this processor
+// runs (SSE4, AVX2, AVX-512); pre-integration takes the scalar path and the plan says so.
+#include <cmath>
+#include <random>
+#include <string>
+
+#include "render_plan.h"
+#include "simd_march.h"
+#include "technique_table.h"
+#include "test_util.h"
+
+namespace vs::test {
+namespace {
+
+constexpr int kPixels = 16;             // image side: every built-in at 16x16
+constexpr int kMapTexels = 32;          // the maps' side, small enough to build at once
+constexpr int kShadowVolumeCells = 16;  // the shadow volumes' side
+constexpr const char* kBuiltins[] = {"synthetic", "cloud", "engine", "balls", "mixed"};
+
+PreparedScene smallBuiltin(const std::string& name) {
+  Scene s = loadScene("builtin:" + name, {{"render.width", std::to_string(kPixels)},
+                                          {"render.height", std::to_string(kPixels)},
+                                          {"render.tile_size", "8"}});
+  s.technique.mapResolution = kMapTexels;
+  s.technique.shadowVolumeResolution = ivec3(kShadowVolumeCells);
+  return prepareScene(s);
+}
+
+struct Frame {
+  Image image;
+  RenderStats stats;
+};
+
+Frame renderWith(PreparedScene p, bool simd) {
+  p.scene.render.simd = simd;
+  Frame f;
+  f.image = renderPrepared(p, ShadowMode::Discrete, 0, &f.stats);
+  return f;
+}
+
+::testing::AssertionResult sameCounters(const RenderStats& a, const RenderStats& b) {
+  if (a.samplesEvaluated == b.samplesEvaluated && a.samplesSkipped == b.samplesSkipped &&
+      a.samplesShaded == b.samplesShaded && a.meshHits == b.meshHits)
+    return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure()
+         << "counters evaluated/skipped/shaded/mesh hits " << a.samplesEvaluated << "/"
+         << a.samplesSkipped << "/" << a.samplesShaded << "/" << a.meshHits << " against "
+         << b.samplesEvaluated << "/" << b.samplesSkipped << "/" << b.samplesShaded << "/"
+         << b.meshHits;
+}
+
+// The scalar frame against the SIMD frame at every target; the plan names the path that ran.
+void expectSimdMatchesScalar(const PreparedScene& p, const std::string& name) {
+  const Frame scalar = renderWith(p, false);
+  ASSERT_FALSE(scalar.stats.plan.simdMarch) << name;
+  ASSERT_GT(scalar.stats.samplesShaded, 0u) << name << ": nothing shaded, the test is vacuous";
+  for (int64_t target : simdTargets()) {
+    forceSimdTarget(target);
+    const std::string label = name + "_" + simdTargetName(target);
+    const Frame simd = renderWith(p, true);
+    EXPECT_TRUE(simd.stats.plan.simdMarch) << label;
+    EXPECT_EQ(simdTargetName(), simdTargetName(target)) << label;
+    EXPECT_TRUE(imagesIdentical(simd.image, scalar.image, label));
+    EXPECT_TRUE(sameCounters(simd.stats, scalar.stats)) << label;
+  }
+  forceSimdTarget(0);
+}
+
+class SimdMarchOnBuiltin : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(SimdMarchOnBuiltin, EveryTechniqueMatchesTheScalarMarchBitForBit) {
+  PreparedScene p = smallBuiltin(GetParam());
+  for (const TechniqueInfo& row : kTechniques) {
+    p.scene.technique.name = std::string(row.name);
+    expectSimdMatchesScalar(p, std::string(GetParam()) + "_" + std::string(row.name));
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Builtins, SimdMarchOnBuiltin, ::testing::ValuesIn(kBuiltins));
+
+TEST(SimdMarch, EveryShadingModelAndAPointLightMatchTheScalarMarchBitForBit) {
+  PreparedScene base = smallBuiltin("synthetic");
+  base.scene.technique.name = "rays";
+  for (const char* model : {"phong", "emission-absorption", "single-scattering"}) {
+    PreparedScene p = base;
+    p.scene.shading.model = model;
+    p.scene.shading.anisotropy = 0.4;
+    expectSimdMatchesScalar(p, std::string("synthetic_") + model);
+  }
+  PreparedScene unlit = base;
+  unlit.scene.shading.enabled = false;
+  expectSimdMatchesScalar(unlit, "synthetic_unshaded");
+  PreparedScene point = base;
+  point.scene.light.type = "point";
+  point.scene.light.position = glm::dvec3(30, 60, 90);
+  expectSimdMatchesScalar(point, "synthetic_point_light");
+  // Without empty-space skipping every sample is fetched: the lanes never jump.
+  Scene plain = base.scene;
+  plain.render.emptySpaceSkipping = false;
+  expectSimdMatchesScalar(prepareScene(plain), "synthetic_no_skipping");
+}
+
+TEST(SimdMarch, PreIntegrationTakesTheScalarPathAndThePlanSaysSo) {
+  Scene s = smallBuiltin("synthetic").scene;
+  s.transfer.preintegrated = true;
+  const Frame f = renderWith(prepareScene(s), true);
+  EXPECT_FALSE(f.stats.plan.simdMarch);
+  const std::string why = f.stats.plan.stage("primary_march")->reason;
+  EXPECT_NE(why.find("scalar path (pre-integrated classification)"), std::string::npos) << why;
+}
+
+// The comparison can fail: every texel one ulp up changes some bit of the frame (a fused
+// multiply-add in a lane would change as few bits, see below).
+TEST(SimdMarch, APerturbedVolumeIsCaughtByTheBitwiseComparison) {
+  PreparedScene p = smallBuiltin("engine");
+  const Frame reference = renderWith(p, false);
+  for (float& v : p.volume.intensity) v = std::nextafter(v, 2.0f);
+  const Frame perturbed = renderWith(p, true);
+  EXPECT_FALSE(imagesIdentical(perturbed.image, reference.image, "engine_perturbed_volume"));
+}
+
+// What the SIMD path must not do: a lerp as one fused multiply-add rounds once where the
+// kernels round twice, and differs in the last bit on many samples.
+TEST(SimdMarch, AFusedLerpDiffersFromTheKernelsLerp) {
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<float> u(0.0f, 1.0f);
+  int differing = 0;
+  constexpr int kTrials = 10000;
+  for (int k = 0; k < kTrials; ++k) {
+    const float a = u(rng), b = u(rng), t = u(rng);
+    if (std::fma(t, b - a, a) != lerp(a, b, t)) ++differing;
+  }
+  EXPECT_GT(differing, kTrials / 10);
+}
+
+}  // namespace
+}  // namespace vs::test
