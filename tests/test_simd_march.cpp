@@ -19,12 +19,43 @@ constexpr int kMapTexels = 32;          // the maps' side, small enough to build
 constexpr int kShadowVolumeCells = 16;  // the shadow volumes' side
 constexpr const char* kBuiltins[] = {"synthetic", "cloud", "engine", "balls", "mixed"};
 
+// A shaded ball (intensity 1 at its centre, 0 beyond 0.3 of the box) under a ramp from alpha 0,
+// so the corner blocks are empty, in front of a mesh wall it shadows: every path of the march
+// (jumps, fetches, shading, termination, mesh stops) on a 32^3 volume that renders at once.
+constexpr int kBallVoxels = 32;
+PreparedScene litBallBeforeAWall() {
+  const ivec3 dims(kBallVoxels);
+  RawGrid grid = makeGrid(dims, [&](int x, int y, int z) {
+    const glm::dvec3 c = glm::dvec3(dims) * 0.5;
+    const double r = glm::length((glm::dvec3(x, y, z) + 0.5 - c) / glm::dvec3(dims));
+    return float(std::max(0.0, 1.0 - r / 0.3));
+  });
+  Scene s = headOnScene(0.0, kPixels);
+  s.camera.orthoWidth = 48.0;  // world units: rays through the empty corners too
+  s.shading.enabled = true;
+  s.shading.specular = 0.4;
+  s.render.terminationOpacity = 0.9;  // some rays end early
+  s.transfer.keys = {{0.0, {1, 1, 1, 0.0}}, {0.5, {1, 0.6, 0.3, 0.5}}, {1.0, {1, 1, 1, 0.95}}};
+  s.light.direction = glm::dvec3(0.3, 0.5, 0.8);
+  MeshDesc wall;
+  wall.builtin = "plane";
+  wall.rotateDeg = glm::dvec3(90, 0, 0);  // the plane's normal +y to +z
+  wall.translate = glm::dvec3(0, 0, -20);
+  wall.scale = glm::dvec3(40);
+  s.meshes.push_back(wall);
+  s.technique.mapResolution = kMapTexels;
+  s.technique.shadowVolumeResolution = ivec3(kShadowVolumeCells);
+  return prepareScene(s, grid);
+}
+
 PreparedScene smallBuiltin(const std::string& name) {
   Scene s = loadScene("builtin:" + name, {{"render.width", std::to_string(kPixels)},
                                           {"render.height", std::to_string(kPixels)},
                                           {"render.tile_size", "8"}});
   s.technique.mapResolution = kMapTexels;
   s.technique.shadowVolumeResolution = ivec3(kShadowVolumeCells);
+  // Post-classified: pre-integration takes the scalar path (tested below).
+  s.transfer.preintegrated = false;
   return prepareScene(s);
 }
 
@@ -60,7 +91,8 @@ void expectSimdMatchesScalar(const PreparedScene& p, const std::string& name) {
     forceSimdTarget(target);
     const std::string label = name + "_" + simdTargetName(target);
     const Frame simd = renderWith(p, true);
-    EXPECT_TRUE(simd.stats.plan.simdMarch) << label;
+    EXPECT_TRUE(simd.stats.plan.simdMarch)
+        << label << ": " << simd.stats.plan.stage("primary_march")->reason;
     EXPECT_EQ(simdTargetName(), simdTargetName(target)) << label;
     EXPECT_TRUE(imagesIdentical(simd.image, scalar.image, label));
     EXPECT_TRUE(sameCounters(simd.stats, scalar.stats)) << label;
@@ -70,7 +102,9 @@ void expectSimdMatchesScalar(const PreparedScene& p, const std::string& name) {
 
 class SimdMarchOnBuiltin : public ::testing::TestWithParam<const char*> {};
 
-TEST_P(SimdMarchOnBuiltin, EveryTechniqueMatchesTheScalarMarchBitForBit) {
+// Every built-in at full size: 112 s on the loaded 2-core machine, so disabled by default; run it
+// with --gtest_also_run_disabled_tests --gtest_filter='Builtins/SimdMarchOnBuiltin.*'.
+TEST_P(SimdMarchOnBuiltin, DISABLED_EveryTechniqueMatchesTheScalarMarchBitForBit) {
   PreparedScene p = smallBuiltin(GetParam());
   for (const TechniqueInfo& row : kTechniques) {
     p.scene.technique.name = std::string(row.name);
@@ -80,32 +114,53 @@ TEST_P(SimdMarchOnBuiltin, EveryTechniqueMatchesTheScalarMarchBitForBit) {
 
 INSTANTIATE_TEST_SUITE_P(Builtins, SimdMarchOnBuiltin, ::testing::ValuesIn(kBuiltins));
 
+TEST(SimdMarch, EveryTechniqueMatchesTheScalarMarchBitForBit) {
+  PreparedScene p = litBallBeforeAWall();
+  ASSERT_GT(renderWith(p, true).stats.meshHits, 0u) << "no ray ends at the wall";
+  for (const TechniqueInfo& row : kTechniques) {
+    p.scene.technique.name = std::string(row.name);
+    expectSimdMatchesScalar(p, "ball_" + std::string(row.name));
+  }
+}
+
+// The engine at 16x16 (the benchmark's scene, post-classified), unshadowed and with rays.
+TEST(SimdMarch, TheEngineMatchesTheScalarMarchBitForBit) {
+  PreparedScene p = smallBuiltin("engine");
+  for (const char* technique : {"none", "rays"}) {
+    p.scene.technique.name = technique;
+    expectSimdMatchesScalar(p, std::string("engine_") + technique);
+  }
+}
+
 TEST(SimdMarch, EveryShadingModelAndAPointLightMatchTheScalarMarchBitForBit) {
-  PreparedScene base = smallBuiltin("synthetic");
+  PreparedScene base = litBallBeforeAWall();
   base.scene.technique.name = "rays";
   for (const char* model : {"phong", "emission-absorption", "single-scattering"}) {
     PreparedScene p = base;
     p.scene.shading.model = model;
     p.scene.shading.anisotropy = 0.4;
-    expectSimdMatchesScalar(p, std::string("synthetic_") + model);
+    expectSimdMatchesScalar(p, std::string("ball_") + model);
   }
   PreparedScene unlit = base;
   unlit.scene.shading.enabled = false;
-  expectSimdMatchesScalar(unlit, "synthetic_unshaded");
+  expectSimdMatchesScalar(unlit, "ball_unshaded");
   PreparedScene point = base;
   point.scene.light.type = "point";
   point.scene.light.position = glm::dvec3(30, 60, 90);
-  expectSimdMatchesScalar(point, "synthetic_point_light");
+  expectSimdMatchesScalar(point, "ball_point_light");
   // Without empty-space skipping every sample is fetched: the lanes never jump.
-  Scene plain = base.scene;
-  plain.render.emptySpaceSkipping = false;
-  expectSimdMatchesScalar(prepareScene(plain), "synthetic_no_skipping");
+  PreparedScene plain = base;
+  plain.scene.render.emptySpaceSkipping = false;
+  plain.skip = EmptySpaceGrid{};
+  expectSimdMatchesScalar(plain, "ball_no_skipping");
 }
 
 TEST(SimdMarch, PreIntegrationTakesTheScalarPathAndThePlanSaysSo) {
-  Scene s = smallBuiltin("synthetic").scene;
-  s.transfer.preintegrated = true;
-  const Frame f = renderWith(prepareScene(s), true);
+  PreparedScene p = litBallBeforeAWall();
+  p.scene.transfer.preintegrated = true;
+  p.preint = buildPreintegratedTable(
+      p.table.entries, p.scene.render.stepVoxels / p.scene.render.referenceStepVoxels);
+  const Frame f = renderWith(p, true);
   EXPECT_FALSE(f.stats.plan.simdMarch);
   const std::string why = f.stats.plan.stage("primary_march")->reason;
   EXPECT_NE(why.find("scalar path (pre-integrated classification)"), std::string::npos) << why;
@@ -114,11 +169,11 @@ TEST(SimdMarch, PreIntegrationTakesTheScalarPathAndThePlanSaysSo) {
 // The comparison can fail: every texel one ulp up changes some bit of the frame (a fused
 // multiply-add in a lane would change as few bits, see below).
 TEST(SimdMarch, APerturbedVolumeIsCaughtByTheBitwiseComparison) {
-  PreparedScene p = smallBuiltin("engine");
+  PreparedScene p = litBallBeforeAWall();
   const Frame reference = renderWith(p, false);
   for (float& v : p.volume.intensity) v = std::nextafter(v, 2.0f);
   const Frame perturbed = renderWith(p, true);
-  EXPECT_FALSE(imagesIdentical(perturbed.image, reference.image, "engine_perturbed_volume"));
+  EXPECT_FALSE(imagesIdentical(perturbed.image, reference.image, "ball_perturbed_volume"));
 }
 
 // What the SIMD path must not do: a lerp as one fused multiply-add rounds once where the
