@@ -347,8 +347,10 @@ json resolvedSceneJson(const Scene& scene, const PreparedScene& prepared) {
   j["volume"]["resolved"] = {{"dims", {v.dims.x, v.dims.y, v.dims.z}},
                              {"spacing", {v.spacing.x, v.spacing.y, v.spacing.z}},
                              {"window", {prepared.window.x, prepared.window.y}}};
-  // Keys that change no pixel (README: tile size; parity's tolerances are no render setting).
+  // Keys that change no pixel (README: tile size, the SIMD march; parity's tolerances are no
+  // render setting).
   j["render"].erase("tile_size");
+  j["render"].erase("simd");
   j.erase("parity");
   return j;
 }
