@@ -270,10 +270,13 @@ void addFeelerSkip(RenderPlan& plan, const PreparedScene& p) {
         leftOut("feeler_empty_space", none.empty() ? whyFeelersMarchAll(plan, p) : none));
     return;
   }
-  plan.stages.push_back(runs("feeler_empty_space",
-                             plan.shadowVolume
-                                 ? "the shadow volume's cell feelers jump blocks whose alpha is 0"
-                                 : "every sample's feeler jumps blocks whose alpha is 0"));
+  plan.stages.push_back(
+      runs("feeler_empty_space",
+           !plan.shadowVolume ? "every sample's feeler jumps blocks whose alpha is 0"
+           : plan.shadowVolumeBuild == ShadowVolumeBuild::Sweep
+               ? "the light sweep's segment samples and its edge cells' feelers jump blocks whose "
+                 "alpha is 0"
+               : "the shadow volume's cell feelers jump blocks whose alpha is 0"));
 }
 
 void addThresholdSkip(RenderPlan& plan, const PreparedScene& p) {
@@ -287,6 +290,8 @@ void addThresholdSkip(RenderPlan& plan, const PreparedScene& p) {
   const bool deep = info.map == MapData::DeepShadowMap;
   const std::string rays = info.map == MapData::ShadowMap ? "the shadow map's texel rays"
                            : deep ? "the deep shadow map's texel rays, up to their first hit,"
+                           : plan.shadowVolume && plan.shadowVolumeBuild == ShadowVolumeBuild::Sweep
+                               ? "the light sweep's segment samples and its edge cells' feelers"
                            : plan.shadowVolume ? "the shadow volume's cell feelers"
                                                : "every sample's feeler";
   const std::string texels =
@@ -528,6 +533,8 @@ void recordMeasurements(RenderPlan& plan, const PreparedScene& p, const RenderSt
     v->counters["cells_built"] = st.shadowCellsBuilt;
     v->counters["fraction_built"] = double(st.shadowCellsBuilt) / all;
     v->counters["readable_share"] = double(st.shadowCellsReadable) / all;
+    if (plan.shadowVolumeBuild == ShadowVolumeBuild::Sweep)
+      v->counters["segments_without_samples"] = st.shadowBuilt ? st.sweepSegmentsWithoutSamples : 0;
   }
   if (PlanStage* f = plan.stage("feeler_empty_space"); f && f->runs)
     f->counters = {{"positions_skipped_in_build", st.shadowBuilt ? st.feelerSkippedInBuild : 0},

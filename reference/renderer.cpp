@@ -196,6 +196,7 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   stats.shadowCellsAll = shadow->volume.factor.size();
   stats.shadowCellsBuilt = shadow->shadowCellsBuilt;
   stats.shadowCellsReadable = shadow->shadowCellsReadable;
+  stats.sweepSegmentsWithoutSamples = shadow->sweepSegmentsWithoutSamples;
   const uint64_t feelerSkippedBefore = shadow->feelerSkippedTotal();
 
   const int tile = rd.tileSize;

@@ -77,6 +77,7 @@ struct RenderStats {
   uint64_t texelsWithoutSamples = 0;  // map texels answered without a sample (threshold jumps)
   // Shadow volume cells: in all, computed, and readable by a sample of non-zero alpha.
   uint64_t shadowCellsAll = 0, shadowCellsBuilt = 0, shadowCellsReadable = 0;
+  uint64_t sweepSegmentsWithoutSamples = 0;  // the light sweep's segments answered without a fetch
   // Exact modes: the a-posteriori error estimates over the pixels (max and mean).
   double exactErrorMax = 0, exactErrorMean = 0, shadowErrorMax = 0, shadowErrorMean = 0;
   // Exact mode, 0/1 shadows: pixels whose refinement budget ran out before their bound met the

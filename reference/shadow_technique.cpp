@@ -132,8 +132,10 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
 
 // The one place the shadow volume's build is chosen: a feeler per cell (uncachedShadow), or the
 // light sweep with the meshes' factor applied per cell as uncachedShadow applies it.
+// `segmentsWithoutSamples` receives the sweep's count of segments answered without a fetch.
 ShadowVolume fillShadowVolume(const PreparedScene& p, const RaycastSetup& s, const RenderPlan& plan,
-                              const ShadowState& st, const ProgressFn& progress) {
+                              const ShadowState& st, const ProgressFn& progress,
+                              uint64_t& segmentsWithoutSamples) {
   if (plan.shadowVolumeBuild == ShadowVolumeBuild::Feelers) {
     std::vector<uint8_t> cells;
     if (plan.sparseShadowVolume)
@@ -143,11 +145,14 @@ ShadowVolume fillShadowVolume(const PreparedScene& p, const RaycastSetup& s, con
         s, plan.shadowVolumeResolution, [&](vec3 q) { return uncachedShadow(st, s, q); }, progress,
         plan.sparseShadowVolume ? &cells : nullptr);
   }
-  const SweepSetup w = namingFile(p.scene.sourceName, [&] {
+  SweepSetup w = namingFile(p.scene.sourceName, [&] {
     return makeSweepSetup(s, st.lightSpace, st.feeler, st.technique == Technique::RaysOpaqueCached,
                           plan.shadowVolumeResolution);
   });
+  FeelerSkipCounter segments(uint64_t(0));
+  w.segmentsWithoutSamples = &segments;
   ShadowVolume v = buildShadowVolumeSweep(w, progress);
+  segmentsWithoutSamples = segments.combine([](uint64_t a, uint64_t b) { return a + b; });
   if (st.meshes) {
     const ivec3 r = v.res;
     for (int z = 0; z < r.z; ++z)
@@ -187,7 +192,7 @@ std::shared_ptr<ShadowState> buildShadowState(const PreparedScene& p, const Rayc
     also("deep shadow map");
   }
   if (plan.shadowVolume) {
-    st->volume = fillShadowVolume(p, s, plan, *st, progress);
+    st->volume = fillShadowVolume(p, s, plan, *st, progress, st->sweepSegmentsWithoutSamples);
     st->volumeTexture = st->volume.texture();
     st->shadowCellsBuilt = st->volume.built.empty() ? uint64_t(st->volume.factor.size())
                                                     : countCells(st->volume.built);

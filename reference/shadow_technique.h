@@ -61,6 +61,8 @@ struct ShadowState {
   std::shared_ptr<const EmptySpaceGrid> thresholdGrid;
   std::shared_ptr<FeelerSkipCounter> texelSkips;
   uint64_t texelsWithoutSamples = 0;  // in the build of the maps above
+  // The light sweep's segments answered without a fetch (every sample in a jumped block).
+  uint64_t sweepSegmentsWithoutSamples = 0;
   // Shadow volume cells computed, and those a sample with non-zero alpha can read.
   uint64_t shadowCellsBuilt = 0, shadowCellsReadable = 0;
   double buildMs = 0;     // time spent building the data above

@@ -5,6 +5,7 @@
 #include <atomic>
 #include <cmath>
 #include <limits>
+#include <utility>
 
 #include "error.h"
 
@@ -46,35 +47,59 @@ Real bilinearInSlice(const SweepSetup& w, const std::vector<float>& v, int along
   return lerp(lo, hi, fc);
 }
 
+// Whether a segment sample at texture coordinate `texCoord` lies in a block of `grid` (null: no
+// grid, every sample is fetched): the feelers' rule (shadow_rays.h). A block of the feelers'
+// grid has alpha 0 at every lookup (the sample adds no optical depth); one of the opaque
+// feelers' grid holds no lookup at or above tau (the sample is no hit). Either way the sample's
+// fetch changes no bit of the segment's factor.
+__attribute__((always_inline)) inline bool inSkippedBlock(const EmptySpaceGrid* grid,
+                                                          const RaycastSetup& s, vec3 texCoord) {
+  return grid && grid->isEmpty(grid->blockOf(texCoord * s.dimsReal - Real(0.5)));
+}
+
 // The segment's factor from p to p + h L in the feelers' model: n = round(h / step) (at least
 // 1) samples at p + j (h / n) L, j = 1 .. n, each of h / n world units; for homogeneous material
-// the segment's optical depth is exact whatever the rounding of n.
-Real segmentFactor(const SweepSetup& w, vec3 pWorld, vec3 dirWorld, Real h) {
+// the segment's optical depth is exact whatever the rounding of n. Samples in the setup's
+// skipped blocks are not fetched (inSkippedBlock); `counts` tallies them.
+Real segmentFactor(const SweepSetup& w, vec3 pWorld, vec3 dirWorld, Real h, SweepCounts& counts) {
   const RaycastSetup& s = *w.s;
   const int n = std::max(1, int(std::floor(h / w.feeler.stepWorld + Real(0.5))));
   const Real step = h / Real(n);
+  const EmptySpaceGrid* grid = w.segmentGrid();
+  int jumped = 0;
   if (w.opaque) {
     for (int j = 1; j <= n; ++j) {
-      vec3 qWorld = pWorld + (Real(j) * step) * dirWorld;
-      if (sampleVolume(s.volume, s.texFromWorld(qWorld)) >= w.feeler.tau) return Real(0);
+      const vec3 texCoord = s.texFromWorld(pWorld + (Real(j) * step) * dirWorld);
+      if (inSkippedBlock(grid, s, texCoord)) {
+        ++jumped;
+        continue;
+      }
+      if (sampleVolume(s.volume, texCoord) >= w.feeler.tau) return counts.add(jumped, n), Real(0);
     }
-    return Real(1);
+    return counts.add(jumped, n), Real(1);
   }
   const Real ratio = w.feeler.stepRatio * (step / w.feeler.stepWorld);
   Real depthLog2 = Real(0);
   for (int j = 1; j <= n && depthLog2 < kOpaqueDepthLog2; ++j) {
-    vec3 qWorld = pWorld + (Real(j) * step) * dirWorld;
-    Real a = sampleTransfer(s.transfer, sampleVolume(s.volume, s.texFromWorld(qWorld))).a;
-    if (a >= Real(1)) return Real(0);
+    const vec3 texCoord = s.texFromWorld(pWorld + (Real(j) * step) * dirWorld);
+    if (inSkippedBlock(grid, s, texCoord)) {
+      ++jumped;
+      continue;
+    }
+    Real a = sampleTransfer(s.transfer, sampleVolume(s.volume, texCoord)).a;
+    if (a >= Real(1)) return counts.add(jumped, n), Real(0);
     if (a > Real(0)) depthLog2 = depthLog2 + opticalDepthLog2(a, ratio);
   }
-  return transmittanceOfDepth(depthLog2);
+  counts.add(jumped, n);
+  // A segment that added no depth (every sample jumped or of alpha 0, most of a sparse volume)
+  // takes the factor of depth 0, computed once: the same bits without the exp2.
+  return depthLog2 == Real(0) ? w.zeroDepthFactor : transmittanceOfDepth(depthLog2);
 }
 
 // One cell of the swept field: the feeler where the path leaves the box within one segment,
 // else the upstream value times the segment's factor.
-float sweptCell(const SweepSetup& w, const std::vector<float>& swept, ivec3 cell,
-                int upstreamIndex) {
+float sweptCell(const SweepSetup& w, const std::vector<float>& swept, ivec3 cell, int upstreamIndex,
+                SweepCounts& counts) {
   const RaycastSetup& s = *w.s;
   const vec3 pWorld = shadowCellWorld(s, w.res, cell.x, cell.y, cell.z);
   vec3 dirWorld;
@@ -91,7 +116,7 @@ float sweptCell(const SweepSetup& w, const std::vector<float>& swept, ivec3 cell
   const vec3 u = (upWorld - s.boxMinWorld) * w.cellsPerWorld - Real(0.5);
   const Real up =
       bilinearInSlice(w, swept, upstreamIndex, u[(w.axis + 1) % 3], u[(w.axis + 2) % 3]);
-  const Real t = up * segmentFactor(w, pWorld, dirWorld, h);
+  const Real t = up * segmentFactor(w, pWorld, dirWorld, h, counts);
   return t < kSmallestNormal ? 0.0f : float(t);
 }
 
@@ -140,26 +165,41 @@ SweepSetup makeSweepSetup(const RaycastSetup& s, const LightSpace& ls, const Fee
   w.towardsLight = towards[w.axis] > Real(0) ? 1 : -1;
   w.cellWorld = extent[w.axis] / Real(res[w.axis]);
   w.gatherShift = f.offsetWorld - f.stepWorld;
+  w.zeroDepthFactor = transmittanceOfDepth(Real(0));
   return w;
 }
 
+// The slice's two lateral axes as (outer, inner), the inner one with the smaller memory stride:
+// rows then run along memory, not across it (a sweep along y visiting z innermost strides
+// 256 KiB a cell on engine). Each cell reads only the upstream slice, so the order changes no
+// value.
+static std::pair<int, int> lateralLoopAxes(int axis) {
+  const int ab = (axis + 1) % 3, ac = (axis + 2) % 3;
+  return {std::max(ab, ac), std::min(ab, ac)};  // x (0) is fastest, then y, then z
+}
+
 void sweepSlice(const SweepSetup& w, int index, int upstreamIndex, std::vector<float>& swept) {
-  const int ab = (w.axis + 1) % 3, ac = (w.axis + 2) % 3;
-  tbb::parallel_for(0, w.res[ac], [&](int c) {
-    for (int b = 0; b < w.res[ab]; ++b) {
-      const ivec3 cell = cellAt(w.axis, index, b, c);
-      swept[cellIndex(w.res, cell)] = sweptCell(w, swept, cell, upstreamIndex);
+  const auto [outer, inner] = lateralLoopAxes(w.axis);
+  tbb::parallel_for(0, w.res[outer], [&](int o) {
+    SweepCounts counts;
+    ivec3 cell;
+    cell[w.axis] = index;
+    cell[outer] = o;
+    for (int i = 0; i < w.res[inner]; ++i) {
+      cell[inner] = i;
+      swept[cellIndex(w.res, cell)] = sweptCell(w, swept, cell, upstreamIndex, counts);
     }
+    // Integer sums per thread: the same totals in any order.
+    countFeelerSkips(w.feeler, counts.positions);
+    if (w.segmentsWithoutSamples && counts.segments)
+      w.segmentsWithoutSamples->local() += counts.segments;
   });
 }
 
 std::vector<float> gatherOffset(const SweepSetup& w, const std::vector<float>& swept) {
   if (w.gatherShift == Real(0)) return swept;
   const RaycastSetup& s = *w.s;
-  ShadowVolume field;
-  field.res = w.res;
-  field.factor = swept;
-  const VolumeTexture tex = field.texture();
+  const VolumeTexture tex = makeVolumeTexture(swept.data(), w.res);
   std::vector<float> out(swept.size());
   tbb::parallel_for(0, w.res.z, [&](int z) {
     for (int y = 0; y < w.res.y; ++y)
@@ -188,7 +228,8 @@ ShadowVolume buildShadowVolumeSweep(const SweepSetup& w, const ProgressFn& progr
   }
   ShadowVolume v;
   v.res = w.res;
-  v.factor = gatherOffset(w, swept);
+  // Without an offset to gather, the swept field is the result: moved, not copied.
+  v.factor = w.gatherShift == Real(0) ? std::move(swept) : gatherOffset(w, swept);
   return v;
 }
 

@@ -40,6 +40,16 @@ enum class ShadowVolumeBuild { Feelers, Sweep };
 ShadowVolumeBuild parseShadowVolumeBuild(const std::string& name);  // "feelers", "sweep"
 const char* shadowVolumeBuildName(ShadowVolumeBuild build);
 
+// What one row of a slice jumped: segment sample positions in skipped blocks, and segments
+// whose every sample was jumped (no fetch at all).
+struct SweepCounts {
+  uint64_t positions = 0, segments = 0;
+  void add(int jumped, int samples) {
+    positions += uint64_t(jumped);
+    if (jumped == samples) ++segments;
+  }
+};
+
 // Everything one sweep step needs; the same on every slice.
 struct SweepSetup {
   const RaycastSetup* s = nullptr;
@@ -48,11 +58,18 @@ struct SweepSetup {
   FeelerSetup full;    // the same with offset = step: the swept field's own sampling
   bool opaque = false;
   ivec3 res{0};
-  int axis = 2;           // the sweep axis
-  int towardsLight = 1;   // +1: the light lies towards higher indices along the axis
-  vec3 cellsPerWorld{1};  // res / box extent
-  Real cellWorld = 1;     // one cell along the axis, world units
-  Real gatherShift = 0;   // offset - step: where the final gather reads along the light path
+  int axis = 2;              // the sweep axis
+  int towardsLight = 1;      // +1: the light lies towards higher indices along the axis
+  vec3 cellsPerWorld{1};     // res / box extent
+  Real cellWorld = 1;        // one cell along the axis, world units
+  Real gatherShift = 0;      // offset - step: where the final gather reads along the light path
+  Real zeroDepthFactor = 1;  // transmittanceOfDepth(0): a segment that adds no optical depth
+  // Segments whose every sample lies in a skipped block (segmentGrid), per thread; may be null.
+  FeelerSkipCounter* segmentsWithoutSamples = nullptr;
+  // The blocks a segment's samples may jump, by the feelers' rule: the transmittance feelers'
+  // alpha-0 blocks, or the opaque feelers' blocks below tau (null: the plan leaves the jump out,
+  // every sample is fetched). The jumped positions go to feeler.skipped.
+  const EmptySpaceGrid* segmentGrid() const { return opaque ? feeler.thresholdSkip : feeler.skip; }
   int sliceCount() const { return res[axis]; }
   // Slice k in sweep order (0: the light's side) as an index along the axis.
   int sliceIndex(int k) const { return towardsLight > 0 ? res[axis] - 1 - k : k; }

@@ -202,6 +202,25 @@ TEST(PlanSkips, ShadowVolumeCellFeelersJumpEmptyBlocksWithTheSameBits) {
   EXPECT_TRUE(imagesIdentical(on.image, off.image, "cell_feelers_jump_empty_blocks"));
 }
 
+TEST(PlanSkips, LightSweepSegmentsJumpEmptyBlocksWithTheSameBits) {
+  for (const char* technique : {"rays-cached", "rays-opaque-cached"}) {
+    PreparedScene p = litBall(technique, [](Scene& s) {
+      s.technique.build = "sweep";
+      s.light.direction = glm::normalize(glm::dvec3(0.5, 0.8, 0.6));  // oblique: lateral lerps
+    });
+    Frame on = renderWith(p, true), off = renderWith(p, false);
+    auto segments = [](const Frame& f) {
+      return f.stats.plan.stage("shadow_volume")
+          ->counters.at("segments_without_samples")
+          .get<uint64_t>();
+    };
+    EXPECT_GT(segments(on), 0u) << technique;
+    EXPECT_EQ(segments(off), 0u) << technique;
+    EXPECT_TRUE(imagesIdentical(on.image, off.image, std::string("sweep_") + technique))
+        << technique;
+  }
+}
+
 TEST(PlanSkips, FeelerJumpsGiveEveryPointsTransmittanceBitwise) {
   PreparedScene p = litBall("rays");
   const RaycastSetup setup = makeRaycastSetup(p);

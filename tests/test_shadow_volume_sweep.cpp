@@ -2,8 +2,11 @@
 // forms, against the feeler build, and with a deliberately wrong propagation.
 #include <tbb/global_control.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 
+#include "empty_space.h"
 #include "error.h"
 #include "render_plan.h"
 #include "shadow_technique.h"
@@ -219,6 +222,97 @@ TEST(ShadowVolumeSweep, AnUnknownBuildIsAnErrorNamingTheField) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("technique.build"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("feelers, sweep"), std::string::npos) << e.what();
+  }
+}
+
+// Engine-like content at a small size: a machined block (a bore through it, a slot cut into
+// its top) in one corner of an otherwise empty box, lit obliquely, so that many segments lie in
+// empty blocks, many cross material, and some cross the block's shadow.
+constexpr int kBlockBox = 40;
+float machinedBlock(int x, int y, int z) {
+  const bool body = x >= 4 && x < 24 && y >= 4 && y < 20 && z >= 6 && z < 26;
+  const double bore = std::hypot(x + 0.5 - 14.0, y + 0.5 - 12.0);  // along z
+  const bool slot = y >= 16 && x >= 12 && x < 16;
+  return body && bore > 4.0 && !slot ? 0.9f : 0.0f;
+}
+
+PreparedScene blockScene(const std::string& technique) {
+  Scene s;
+  s.transfer.keys = {{0.0, {1, 1, 1, 0.0}}, {0.2, {1, 1, 1, 0.0}}, {1.0, {1, 1, 1, 0.3}}};
+  s.light.direction = glm::normalize(glm::dvec3(0.6, 0.7, 0.4));
+  s.volume.window = glm::dvec2(0, 1);
+  s.technique.name = technique;
+  s.technique.build = "sweep";
+  return prepareScene(s, makeGrid(ivec3(kBlockBox), machinedBlock));
+}
+
+struct JumpedSweep {
+  std::vector<float> field;
+  uint64_t positions = 0, segments = 0;
+};
+
+// The swept field (before the offset's gather) with the segments jumping the blocks of `grid`
+// (null: every sample fetched), and what was jumped; the edge cells' feelers fetch every sample.
+JumpedSweep sweepJumping(const PreparedScene& p, bool opaque, const EmptySpaceGrid* grid) {
+  const RaycastSetup s = makeRaycastSetup(p);
+  auto st = shadowParameters(p, s, makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete));
+  FeelerSetup f = st->feeler;
+  FeelerSkipCounter positions(uint64_t(0)), segments(uint64_t(0));
+  f.skip = f.thresholdSkip = nullptr;
+  (opaque ? f.thresholdSkip : f.skip) = grid;
+  f.skipped = &positions;
+  SweepSetup w = makeSweepSetup(s, st->lightSpace, f, opaque, p.volume.dims);
+  w.segmentsWithoutSamples = &segments;
+  JumpedSweep out;
+  out.field.assign(size_t(kBlockBox) * kBlockBox * kBlockBox, 1.0f);
+  for (int k = 0; k < w.sliceCount(); ++k)
+    sweepSlice(w, w.sliceIndex(k), w.sliceIndex(k) + w.towardsLight, out.field);
+  auto sum = [](FeelerSkipCounter& c) {
+    return c.combine([](uint64_t a, uint64_t b) { return a + b; });
+  };
+  out.positions = sum(positions);
+  out.segments = sum(segments);
+  return out;
+}
+
+// The grid each technique's segments jump: alpha 0 (transmittance), below tau (opaque).
+EmptySpaceGrid segmentGrid(const PreparedScene& p, bool opaque) {
+  return opaque ? buildBelowTauGrid(p.volume, p.table, Real(p.scene.technique.tau), false) : p.skip;
+}
+
+bool bitwiseEqual(const std::vector<float>& a, const std::vector<float>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(float)) == 0;
+}
+
+TEST(ShadowVolumeSweep, SegmentsInEmptyBlocksAreJumpedWithTheSameBits) {
+  for (const bool opaque : {false, true}) {
+    const PreparedScene p = blockScene(opaque ? "rays-opaque-cached" : "rays-cached");
+    const EmptySpaceGrid grid = segmentGrid(p, opaque);
+    ASSERT_GT(grid.emptyCount(), 0u);
+    const JumpedSweep jumped = sweepJumping(p, opaque, &grid),
+                      full = sweepJumping(p, opaque, nullptr);
+    EXPECT_TRUE(bitwiseEqual(jumped.field, full.field)) << "opaque " << opaque;
+    // Most of the box is empty: most segments need no fetch, but not all.
+    const uint64_t cells = jumped.field.size();
+    EXPECT_GT(jumped.segments, cells / 2) << "opaque " << opaque;
+    EXPECT_LT(jumped.segments, cells) << "opaque " << opaque;
+    EXPECT_GE(jumped.positions, jumped.segments) << "opaque " << opaque;
+    EXPECT_EQ(full.segments, 0u);
+    EXPECT_EQ(full.positions, 0u);
+  }
+}
+
+TEST(ShadowVolumeSweep, AGridThatWronglyMarksEveryBlockChangesTheSweptField) {
+  for (const bool opaque : {false, true}) {
+    const PreparedScene p = blockScene(opaque ? "rays-opaque-cached" : "rays-cached");
+    const EmptySpaceGrid right = segmentGrid(p, opaque);
+    EmptySpaceGrid wrong = right;
+    std::fill(wrong.empty.begin(), wrong.empty.end(), uint8_t(1));
+    const JumpedSweep jumped = sweepJumping(p, opaque, &wrong),
+                      full = sweepJumping(p, opaque, nullptr);
+    EXPECT_FALSE(bitwiseEqual(jumped.field, full.field)) << "opaque " << opaque;
+    // It jumps the segments through the block as well (the edge cells' feelers are no segments).
+    EXPECT_GT(jumped.segments, sweepJumping(p, opaque, &right).segments) << "opaque " << opaque;
   }
 }
 
