@@ -16,12 +16,17 @@ EmptySpaceGrid buildBlockGrid(const Volume& v, int blockSize, Skippable&& skippa
   g.invBlockSize = Real(1) / Real(blockSize);
   g.blocks = (v.dims + blockSize - 1) / blockSize;
   g.empty.assign(size_t(g.blocks.x) * g.blocks.y * g.blocks.z, 0);
+  const ivec3 wLo = v.windowLo, wHi = v.windowLo + v.windowDims - 1;
   tbb::parallel_for(0, g.blocks.z, [&](int bz) {
     for (int by = 0; by < g.blocks.y; ++by)
       for (int bx = 0; bx < g.blocks.x; ++bx) {
         ivec3 b(bx, by, bz);
-        ivec3 lo = glm::max(b * blockSize - 1, ivec3(0));
-        ivec3 hi = glm::min((b + 1) * blockSize + 1, v.dims - 1);
+        // Volume::at clamps each index into the stored window, so the widened footprint reads
+        // exactly the voxels of its own clamp into the window: only those are visited (a
+        // cropped fog's blocks outside its window read one border voxel, not 10^3), the same
+        // minimum and maximum.
+        ivec3 lo = glm::clamp(glm::max(b * blockSize - 1, ivec3(0)), wLo, wHi);
+        ivec3 hi = glm::clamp(glm::min((b + 1) * blockSize + 1, v.dims - 1), wLo, wHi);
         float vmin = 1e30f, vmax = -1e30f;
         for (int z = lo.z; z <= hi.z; ++z)
           for (int y = lo.y; y <= hi.y; ++y)

@@ -123,6 +123,24 @@ TEST(VolumeCrop, WindowIsTheContentBoxGrownByOneVoxel) {
   EXPECT_EQ(uncroppedIntensity(v), whole.intensity);
 }
 
+TEST(VolumeCrop, EmptySpaceGridsOfTheWindowMarkTheWholeGridsBlocks) {
+  // The grids visit only the stored window (the footprint's clamp into it): block for block the
+  // marks of the uncropped volume, for both rules. A visit that missed the window's border
+  // would read the blob's voxels for the blocks outside it and mark them differently.
+  const RawGrid grid = blobGrid();
+  const PreparedScene full = prepareScene(blobScene("rays", false), grid);
+  const PreparedScene cropped = prepareScene(blobScene("rays", true), grid);
+  ASSERT_TRUE(cropped.volume.cropped());
+  ASSERT_GT(cropped.skip.emptyCount(), 0u);
+  EXPECT_EQ(cropped.skip.empty, full.skip.empty);
+  for (const bool alphaZeroToo : {false, true}) {
+    const Real tau = Real(kShell);  // the shell's intensity: blocks on both sides of tau
+    EXPECT_EQ(buildBelowTauGrid(cropped.volume, cropped.table, tau, alphaZeroToo).empty,
+              buildBelowTauGrid(full.volume, full.table, tau, alphaZeroToo).empty)
+        << alphaZeroToo;
+  }
+}
+
 TEST(VolumeCrop, VdbIsCroppedBeforeItIsDensified) {
   const RawGrid g = readVdb(vdbFile().string(), "", true);
   EXPECT_EQ(g.dims, kBoxDims);  // the box is the file's, not the content's
