@@ -139,10 +139,15 @@ nlohmann::json dimsJson(ivec3 d) { return {d.x, d.y, d.z}; }
 PlanStage cropStage(const PreparedScene& p) {
   const VolumeCrop& c = p.crop;
   PlanStage s = c.applied ? runs("volume_crop", c.reason) : leftOut("volume_crop", c.reason);
-  s.detail = {
-      {"dims", dimsJson(c.fullDims)},           {"window_lo", dimsJson(c.window.lo)},
-      {"window_dims", dimsJson(c.window.dims)}, {"dense_bytes_uncropped", c.fullBytes},
-      {"dense_bytes", c.storedBytes},           {"transfer_function", kTransferCropLeftOut}};
+  s.detail = {{"dims", dimsJson(c.fullDims)},
+              {"window_lo", dimsJson(c.window.lo)},
+              {"window_dims", dimsJson(c.window.dims)},
+              {"dense_bytes_uncropped", c.fullBytes},
+              {"dense_bytes", c.storedBytes},
+              {"content_window_dims", dimsJson(c.contentWindow.dims)},
+              {"dense_bytes_content", c.contentBytes},
+              {"transfer_crop", c.transferApplied},
+              {"transfer_function", c.transferReason}};
   return s;
 }
 

@@ -67,33 +67,60 @@ int Image::channelIndex(const std::string& name) const {
   return -1;
 }
 
-PreparedScene prepareScene(const Scene& scene) {
+PreparedScene prepareScene(const Scene& scene, CropTo cropTo) {
   auto t0 = std::chrono::steady_clock::now();
   VolumeSource src = scene.volume.source;
   src.cropToContent = scene.render.leaveOut;
   RawGrid grid = src.builtin.empty() ? loadRawGrid(src) : generateBuiltinVolume(src.builtin);
   double loadMs = msSince(t0);
-  PreparedScene p = prepareScene(scene, std::move(grid));
+  PreparedScene p = prepareScene(scene, std::move(grid), cropTo);
   p.loadMs = loadMs;
   return p;
 }
 
-PreparedScene prepareScene(const Scene& scene, RawGrid grid) {
+std::optional<double> tauTestedBy(const Scene& scene) {
+  if (!techniqueTakes(scene.technique.name, "tau")) return std::nullopt;
+  return scene.technique.tau;
+}
+
+namespace {
+
+// Why the volume is not cropped to the cells its transfer function can see; empty: it may be.
+std::string whyNoTransferCrop(const Scene& scene, CropTo cropTo) {
+  if (cropTo == CropTo::Content)
+    return "the prepared volume serves other techniques and settings (a sweep or contact "
+           "sheet): only the content is cropped";
+  if (scene.transfer.preintegrated)
+    return "pre-integrated segments read the intensity at both ends whatever its alpha: voxels "
+           "of alpha 0 are kept";
+  return "";
+}
+
+}  // namespace
+
+PreparedScene prepareScene(const Scene& scene, RawGrid grid, CropTo cropTo) {
   PreparedScene p;
   p.scene = scene;
   auto t1 = std::chrono::steady_clock::now();
   if (scene.volume.spacing) grid.spacing = *scene.volume.spacing;
   p.window = scene.volume.window ? *scene.volume.window : defaultWindow(grid);
+  p.table.entries = scene.transfer.buildTable();
   if (scene.render.leaveOut) {
     p.volume = cropToContent(grid, p.window, p.crop);
+    p.crop.transferReason = whyNoTransferCrop(scene, cropTo);
+    if (p.crop.transferReason.empty())
+      p.volume = cropToSeen(p.volume, IntensityWindow(p.window)(grid.outside),
+                            SeenRule{&p.table, tauTestedBy(scene)}, p.crop);
   } else {
     p.volume = applyWindow(grid, p.window);
     p.crop.reason = "render.leave_out is false";
     p.crop.fullDims = grid.dims;
     p.crop.window = {ivec3(0), grid.dims};
     p.crop.fullBytes = p.crop.storedBytes = p.volume.storedVoxelCount() * sizeof(float);
+    p.crop.contentWindow = p.crop.window;
+    p.crop.contentBytes = p.crop.storedBytes;
+    p.crop.transferReason = "render.leave_out is false";
   }
-  p.table.entries = scene.transfer.buildTable();
   if (scene.transfer.preintegrated)
     p.preint = buildPreintegratedTable(p.table.entries,
                                        scene.render.stepVoxels / scene.render.referenceStepVoxels);
@@ -111,6 +138,12 @@ RaycastSetup makeRaycastSetup(const PreparedScene& p) {
   const Scene& sc = p.scene;
   const Volume& v = p.volume;
   RaycastSetup s;
+  // A volume cropped to what one scene can see (cropToSeen) serves only scenes that see as little.
+  const std::string mismatch =
+      transferCropMismatch(p.crop, p.table.entries, sc.transfer.preintegrated, tauTestedBy(sc));
+  if (!mismatch.empty())
+    throw std::logic_error("volume cropped to the cells another scene sees (" + mismatch +
+                           "): prepare it with CropTo::Content");
   s.volume = makeVolumeTexture(v.intensity.data(), v.dims, v.windowLo, v.windowDims);
   s.transfer.texels = p.table.entries.data();
   s.transfer.size = p.table.size();

@@ -35,11 +35,19 @@ struct PreparedScene {
   double meshBuildMs = 0;  // reading the meshes and building their BVH
 };
 
-// Loads the volume (file or built-in), applies spacing and window, crops it to its content
-// when render.leave_out is true (a VDB before it is densified), builds the tables.
-PreparedScene prepareScene(const Scene& scene);
+// How far prepareScene crops (render.leave_out true): to the cells the scene's transfer
+// function and tau can see (reference/volume_crop.h, cropToSeen), or only to the content, for a
+// prepared volume that callers render with other techniques, tau or classification (the sweep
+// and the contact sheet swap the scene of one prepared volume).
+enum class CropTo { Seen, Content };
+
+// Loads the volume (file or built-in), applies spacing and window, crops it when
+// render.leave_out is true (a VDB to its content before it is densified), builds the tables.
+PreparedScene prepareScene(const Scene& scene, CropTo cropTo = CropTo::Seen);
 // The same with the volume's data given (tests, callers that generate data in memory).
-PreparedScene prepareScene(const Scene& scene, RawGrid grid);
+PreparedScene prepareScene(const Scene& scene, RawGrid grid, CropTo cropTo = CropTo::Seen);
+// The intensity threshold the scene's technique tests (`technique.tau`), if it tests one.
+std::optional<double> tauTestedBy(const Scene& scene);
 
 // A float image with named channels, interleaved, row 0 at the top.
 struct Image {

@@ -84,7 +84,8 @@ SheetResult renderSheet(const SheetOptions& o, const SheetProgress& progress) {
   std::vector<Override> base;
   for (const Override& ov : o.overrides)
     if (ov.key.rfind("technique.", 0) != 0) base.push_back(ov);
-  PreparedScene p = prepareScene(loadScene(o.scene, base));
+  // One prepared volume serves every technique of the sheet.
+  PreparedScene p = prepareScene(loadScene(o.scene, base), CropTo::Content);
 
   SheetResult r;
   report("exact reference");

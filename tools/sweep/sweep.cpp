@@ -87,7 +87,8 @@ int runSweep(const Options& options, const RunMode& mode) {
   // Bad flags and an unusable folder are refused before the volume loads.
   (void)checkOptions(options);
   if (!mode.listJobs) prepareOutDir(options.outDir);
-  PreparedScene prepared = prepareScene(baseScene(options));
+  // One prepared volume serves every point (other techniques, tau, classification).
+  PreparedScene prepared = prepareScene(baseScene(options), CropTo::Content);
   const Plan plan = makePlan(options, prepared);
   if (mode.listJobs) return listJobs(plan, options.asJson);
   if (mode.job >= 0) {
