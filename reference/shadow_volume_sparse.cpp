@@ -20,6 +20,11 @@ struct Range {
   int lo = 0, hi = -1;  // inclusive
 };
 
+// A box of texels: lo .. lo + dims - 1.
+struct VoxelRegion {
+  ivec3 lo{0}, dims{0};
+};
+
 // Continuous coordinate u (centres at integers) at resolution `from` to resolution `to`.
 double remap(double u, int from, int to) { return (u + 0.5) * double(to) / double(from) - 0.5; }
 
@@ -70,28 +75,48 @@ void windowRangeAxis(std::vector<float>& lo, std::vector<float>& hi, ivec3 d, in
 
 // 1 for each trilinear volume cell (n = dims - 1 per axis, at least 1) where a sample asking
 // for S can lie.
-// The whole grid's voxels, x fastest: a cropped volume stores only its window, and every voxel
-// outside it reads as the window's clamped edge (Volume::at), which the ranges below must see.
-std::vector<float> wholeGrid(const Volume& v) {
-  if (!v.cropped()) return v.intensity;
-  std::vector<float> out(v.voxelCount());
-  tbb::parallel_for(0, v.dims.z, [&](int z) {
-    for (int y = 0; y < v.dims.y; ++y)
-      for (int x = 0; x < v.dims.x; ++x) out[at(v.dims, x, y, z)] = v.at(x, y, z);
+// The texels whose ranges decide the mask: the stored window grown by the widening `w` and one
+// more (clamped to the grid). Every texel beyond it reads as the window's clamped edge
+// (Volume::at), so a cell farther out has the footprint of the region's outermost cell on that
+// side, and a footprint cut at the region's face loses only copies of the face's texels.
+VoxelRegion rangeRegion(const Volume& v, int w) {
+  const ivec3 lo = glm::max(v.windowLo - w - 1, ivec3(0));
+  const ivec3 hi = glm::min(v.windowLo + v.windowDims + w, v.dims - 1);
+  return {lo, hi - lo + 1};
+}
+
+// The region's voxels, x fastest.
+std::vector<float> regionVoxels(const Volume& v, const VoxelRegion& r) {
+  std::vector<float> out(size_t(r.dims.x) * r.dims.y * r.dims.z);
+  tbb::parallel_for(0, r.dims.z, [&](int z) {
+    for (int y = 0; y < r.dims.y; ++y)
+      for (int x = 0; x < r.dims.x; ++x)
+        out[at(r.dims, x, y, z)] = v.at(r.lo.x + x, r.lo.y + y, r.lo.z + z);
   });
   return out;
 }
 
 std::vector<uint8_t> cellsThatCanShow(const Volume& v, const TransferTable& t, int w) {
-  std::vector<float> lo = wholeGrid(v), hi = lo;
-  for (int a = 0; a < 3; ++a) windowRangeAxis(lo, hi, v.dims, a, w);
+  const VoxelRegion r = rangeRegion(v, w);
+  std::vector<float> lo = regionVoxels(v, r), hi = lo;
+  for (int a = 0; a < 3; ++a) windowRangeAxis(lo, hi, r.dims, a, w);
   const ivec3 n = glm::max(v.dims - 1, ivec3(1));
+  // The region's cells are lo .. lo + dims - 2 (at least one): a cell outside takes the nearest.
+  const ivec3 cellLo = r.lo, cellHi = glm::max(r.lo + r.dims - 2, r.lo);
+  std::vector<uint8_t> regionShow(size_t(r.dims.x) * r.dims.y * r.dims.z);
+  tbb::parallel_for(0, r.dims.z, [&](int z) {
+    for (int y = 0; y < r.dims.y; ++y)
+      for (int x = 0; x < r.dims.x; ++x) {
+        const size_t k = at(r.dims, x, y, z);
+        regionShow[k] = t.maxAlphaOver(lo[k], hi[k]) > 0.0f ? 1 : 0;
+      }
+  });
   std::vector<uint8_t> show(size_t(n.x) * n.y * n.z);
   tbb::parallel_for(0, n.z, [&](int z) {
     for (int y = 0; y < n.y; ++y)
       for (int x = 0; x < n.x; ++x) {
-        const size_t k = at(v.dims, x, y, z);
-        show[at(n, x, y, z)] = t.maxAlphaOver(lo[k], hi[k]) > 0.0f ? 1 : 0;
+        const ivec3 c = glm::clamp(ivec3(x, y, z), cellLo, cellHi) - r.lo;
+        show[at(n, x, y, z)] = regionShow[at(r.dims, c.x, c.y, c.z)];
       }
   });
   return show;
