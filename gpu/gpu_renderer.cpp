@@ -36,7 +36,7 @@ enum Unit : GLuint {
 };
 // Texels a row of the mesh triangle texture (4 a triangle).
 constexpr int kMeshTextureWidth = 4096;
-constexpr GLuint kFrameBinding = 0, kTraceBinding = 1;
+constexpr GLuint kFrameBinding = 0, kTraceBinding = 1, kMeshTilesBinding = 2;
 
 glm::vec4 v4(vec3 v, float w = 0.0f) { return glm::vec4(float(v.x), float(v.y), float(v.z), w); }
 
@@ -88,30 +88,6 @@ glm::mat4 clipFromWorld(const Camera& c, vec3 boxMin, vec3 boxMax) {
     proj[3][2] = 2.0 * far * near / (near - far);
   }
   return glm::mat4(proj * view);
-}
-
-// The light-space mesh pass's raster transform: window pixel (i, j) of a map of res texels is
-// LightSpace::texelRay(i, j)'s texel. Clip z is 0 (the fragment writes its own depth), so only
-// w < 0 (behind a point light) clips.
-glm::mat4 lightClipFromWorld(const LightSpace& ls) {
-  glm::dvec3 r(ls.rightWorld), u(ls.upWorld), f(ls.forwardWorld);
-  glm::dvec3 origin(ls.directional ? ls.centreWorld : ls.positionWorld);
-  glm::dmat4 m(0.0);  // column-major: m[col][row]
-  for (int k = 0; k < 3; ++k) {
-    m[k][0] = r[k];
-    m[k][1] = u[k];
-  }
-  m[3][0] = -glm::dot(r, origin);
-  m[3][1] = -glm::dot(u, origin);
-  if (ls.directional) {
-    m = glm::dmat4(glm::scale(glm::dmat4(1.0), glm::dvec3(1.0 / double(ls.radius)))) * m;
-    m[3][3] = 1.0;
-  } else {
-    const double t = double(ls.tanHalfAngle);
-    for (int k = 0; k < 3; ++k) m[k][3] = f[k] * t;
-    m[3][3] = -glm::dot(f, origin) * t;
-  }
-  return glm::mat4(m);
 }
 
 // A mesh pass's targets on `fbo`: an R32F colour texture and a 32-bit float depth texture of
@@ -177,14 +153,13 @@ GpuRenderer::~GpuRenderer() {
   GLuint textures[] = {volumeTex_,       transferTex_,     skipTex_,          shadowMapTex_,
                        deepLayersTex_,   deepCountTex_,    shadowVolumeTex_,  frameTargets_[0],
                        frameTargets_[1], frameTargets_[2], meshTrianglesTex_, meshHitTex_,
-                       meshDepthTex_,    cameraDepthTex_,  mapDepthTex_,      preintTex_,
-                       sweptFieldTex_};
+                       meshDepthTex_,    cameraDepthTex_,  preintTex_,        sweptFieldTex_};
   gl.DeleteTextures(GLsizei(std::size(textures)), textures);
   // Names never created are 0, which glDelete* ignores.
   GLuint fbos[] = {frameFbo_, mapFbo_, meshFbo_};
   gl.DeleteFramebuffers(3, fbos);
-  GLuint buffers[] = {ubo_, traceBuffer_};
-  gl.DeleteBuffers(2, buffers);
+  GLuint buffers[] = {ubo_, traceBuffer_, meshTilesBuffer_};
+  gl.DeleteBuffers(GLsizei(std::size(buffers)), buffers);
   gl.DeleteVertexArrays(1, &vao_);
 }
 
@@ -208,7 +183,7 @@ void GpuRenderer::createPlanObjects(const RenderPlan& plan, const PreparedScene&
   }
   if (plan.meshDepthMap) {
     ensureTexture(meshDepthTex_, GL_TEXTURE_2D);
-    ensureTexture(mapDepthTex_, GL_TEXTURE_2D);
+    if (meshTilesBuffer_ == 0) ctx_->gl().GenBuffers(1, &meshTilesBuffer_);
   }
   if (plan.shadowMap) ensureTexture(shadowMapTex_, GL_TEXTURE_2D);
   if (plan.deepShadowMap) {
@@ -403,13 +378,8 @@ FrameBlock GpuRenderer::frameBlock(const PreparedScene& p, const RaycastSetup& s
   b.deepParams = glm::ivec4(st.deep.maxSegmentSamples, 0, 0, 0);
   ivec3 svRes = td.shadowVolumeResolution ? *td.shadowVolumeResolution : p.volume.dims;
   b.shadowVolumeRes = glm::ivec4(svRes, 0);
-  b.meshParams = glm::ivec4(p.meshes ? 1 : 0, meshTriangles_, kMeshTextureWidth, 0);
-  b.lightClipFromWorld = lightClipFromWorld(ls);
-  // gl_FragDepth of the light pass: light distances lie within [0, 2 radius] over the scene's
-  // bounding sphere (from the near plane or sphere), for both kinds of light; a point light
-  // inside the sphere (feelers' mesh map only) measures from the light, within [0, 2 radius] too.
-  const double range = 4.0 * double(ls.radius);
-  b.meshDepth = glm::vec4(0.0f, float(1.0 / range), 0.0f, 0.0f);
+  b.meshParams = glm::ivec4(p.meshes ? 1 : 0, meshTriangles_, kMeshTextureWidth,
+                            meshTilesAcross(td.mapResolution));
   return b;
 }
 
@@ -450,9 +420,40 @@ void GpuRenderer::sweepShadowVolume(const ShadowState& st, const SweepSetup& w, 
   gl.MemoryBarrier(GL_TEXTURE_FETCH_BARRIER_BIT);
 }
 
+void GpuRenderer::meshLightPass(const ShadowState& st, const RenderPlan& plan, int res,
+                                const std::string& file) {
+  const GlApi& gl = ctx_->gl();
+  // Step 1: the reference's tile lists, as they are (the same triangles in the same order).
+  const MeshTiles tiles = binMeshTriangles(*st.meshes, st.lightSpace, plan.mapResolution);
+  GLint maxBlock = 0;
+  gl.GetIntegerv(GL_MAX_SHADER_STORAGE_BLOCK_SIZE, &maxBlock);
+  if (tiles.words.size() * sizeof(int32_t) > size_t(maxBlock))
+    throw InputError(file, "meshes",
+                     "the mesh depth map's tile lists (" +
+                         std::to_string(tiles.words.size() * sizeof(int32_t)) +
+                         " bytes) are over this GL context's storage block limit of " +
+                         std::to_string(maxBlock) + " bytes for the GPU path");
+  gl.BindBuffer(GL_SHADER_STORAGE_BUFFER, meshTilesBuffer_);
+  gl.BufferData(GL_SHADER_STORAGE_BUFFER, GLsizeiptr(tiles.words.size() * sizeof(int32_t)),
+                tiles.words.data(), GL_STATIC_DRAW);
+  gl.BindBufferBase(GL_SHADER_STORAGE_BUFFER, kMeshTilesBinding, meshTilesBuffer_);
+  // Step 2: one fragment per texel centre (a viewport triangle) into an R32F target.
+  gl.BindTexture(GL_TEXTURE_2D, meshDepthTex_);
+  gl.TexImage2D(GL_TEXTURE_2D, 0, GL_R32F, res, res, 0, GL_RED, GL_FLOAT, nullptr);
+  gl.BindFramebuffer(GL_FRAMEBUFFER, mapFbo_);
+  gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, meshDepthTex_, 0);
+  const GLenum buffers[] = {GL_COLOR_ATTACHMENT0};
+  gl.DrawBuffers(1, buffers);
+  checkFramebuffer(gl, "mesh light pass");
+  gl.Viewport(0, 0, res, res);
+  gl.UseProgram(program({ShaderPass::MeshLight, Technique::None, false, ShaderFault::None}).id());
+  gl.DrawArrays(GL_TRIANGLES, 0, 3);
+  gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, 0, 0);
+}
+
 void GpuRenderer::shadowPasses(const ShadowState& st, const RenderPlan& plan,
                                const SweepSetup* sweep, const FrameBlock& b, ShaderFault fault,
-                               GpuFrameStats& stats) {
+                               const std::string& file, GpuFrameStats& stats) {
   const GlApi& gl = ctx_->gl();
   const Technique t = st.technique;
   auto t0 = Clock::now();
@@ -462,22 +463,7 @@ void GpuRenderer::shadowPasses(const ShadowState& st, const RenderPlan& plan,
   const int res = b.mapRes.x;
   lastMeshMap_ = false;
   if (plan.meshDepthMap) {
-    // The meshes' light-space depth map: one fragment per texel centre a triangle covers, the
-    // nearest kept by the depth test on its light distance.
-    meshTargets(gl, mapFbo_, meshDepthTex_, mapDepthTex_, res, res);
-    const GLenum buffers[] = {GL_COLOR_ATTACHMENT0};
-    gl.DrawBuffers(1, buffers);
-    checkFramebuffer(gl, "mesh light pass");
-    gl.Viewport(0, 0, res, res);
-    const float noHit[4] = {kNoHit, 0, 0, 0}, far[1] = {1.0f};
-    gl.ClearBufferfv(GL_COLOR, 0, noHit);
-    gl.ClearBufferfv(GL_DEPTH, 0, far);
-    gl.Enable(GL_DEPTH_TEST);
-    gl.UseProgram(program({ShaderPass::MeshLight, Technique::None, false, ShaderFault::None}).id());
-    gl.DrawArrays(GL_TRIANGLES, 0, 3 * b.meshParams.y);
-    gl.Disable(GL_DEPTH_TEST);
-    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_TEXTURE_2D, 0, 0);
-    gl.FramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, 0, 0);
+    meshLightPass(st, plan, res, file);
     stats.shadowBuiltWhat = "mesh depth map";
     lastMeshMap_ = true;
   }
@@ -741,7 +727,8 @@ FrameBlock GpuRenderer::beginFrame(const PreparedScene& p, double azimuthOffsetD
                             stats.plan.shadowVolumeResolution);
     });
   if (shadowPassesToo)
-    shadowPasses(*st, stats.plan, sweep ? &*sweep : nullptr, block, fault, stats);
+    shadowPasses(*st, stats.plan, sweep ? &*sweep : nullptr, block, fault, p.scene.sourceName,
+                 stats);
   return block;
 }
 

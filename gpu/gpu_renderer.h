@@ -102,7 +102,12 @@ class GpuRenderer {
                         const ShadowState& shadow, double azimuthOffsetDeg) const;
   // `sweep`: the light sweep's frame when the plan's shadow volume is swept, else null.
   void shadowPasses(const ShadowState& shadow, const RenderPlan& plan, const SweepSetup* sweep,
-                    const FrameBlock& block, ShaderFault fault, GpuFrameStats& stats);
+                    const FrameBlock& block, ShaderFault fault, const std::string& file,
+                    GpuFrameStats& stats);
+  // The meshes' light-space depth map into meshDepthTex_ (a map of res x res texels).
+  // `file` names the scene in an error.
+  void meshLightPass(const ShadowState& shadow, const RenderPlan& plan, int res,
+                     const std::string& file);
   // The light sweep into shadowVolumeTex_ (reference/shadow_volume_sweep.h's twin).
   void sweepShadowVolume(const ShadowState& shadow, const SweepSetup& sweep, ShaderFault fault);
   void raycastPass(const FrameBlock& block, Technique technique, bool trace, ShaderFault fault);
@@ -123,9 +128,10 @@ class GpuRenderer {
   GLuint volumeTex_ = 0, transferTex_ = 0, skipTex_ = 0, shadowMapTex_ = 0, deepLayersTex_ = 0,
          deepCountTex_ = 0, shadowVolumeTex_ = 0, preintTex_ = 0, sweptFieldTex_ = 0;
   GLuint frameFbo_ = 0, mapFbo_ = 0, frameTargets_[3] = {0, 0, 0};
-  // Meshes: triangles, the camera pass's triangle per pixel and depth, the light pass's depth map.
+  // Meshes: triangles, the camera pass's triangle per pixel and depth, the light pass's map.
   GLuint meshFbo_ = 0, meshTrianglesTex_ = 0, meshHitTex_ = 0, meshDepthTex_ = 0,
-         cameraDepthTex_ = 0, mapDepthTex_ = 0;
+         cameraDepthTex_ = 0;
+  GLuint meshTilesBuffer_ = 0;  // the light pass's tile lists (reference/mesh_tiles.h)
   int meshTriangles_ = 0;
   bool lastMeshMap_ = false;  // the last frame built a mesh depth map
   const void* uploadedMeshes_ = nullptr;

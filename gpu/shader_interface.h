@@ -13,60 +13,60 @@
 #include <limits>
 
 #include "deep_shadow_map.h"
+#include "mesh_tiles.h"
 #include "raycaster.h"
 #include "shadow_map.h"
 
 namespace vs::gpu {
 
 // X(C++ type, GLSL type, member): the block `Frame` (binding 0), per frame.
-#define VS_FRAME_BLOCK(X)                                                                        \
-  /* The volume and its box (RaycastSetup). */                                                   \
-  X(glm::vec4, vec4, boxMinWorld)      /* xyz */                                                 \
-  X(glm::vec4, vec4, boxMaxWorld)      /* xyz */                                                 \
-  X(glm::vec4, vec4, invExtentWorld)   /* xyz */                                                 \
-  X(glm::vec4, vec4, spacingWorld)     /* xyz */                                                 \
-  X(glm::vec4, vec4, dimsReal)         /* xyz: dims as float */                                  \
-  X(glm::ivec4, ivec4, dims)           /* xyz: volume dims, w: transfer table size */            \
-  X(glm::vec4, vec4, march)            /* x: stepWorld, y: stepRatio, z: termination */          \
-  X(glm::vec4, vec4, phong)            /* ambient, diffuse, specular, shininess */               \
-  X(glm::ivec4, ivec4, flags)          /* x: shading on, y: directional, z: skip, w: model */    \
-  X(glm::vec4, vec4, scattering)       /* x: Henyey-Greenstein g (single scattering) */          \
-  X(glm::ivec4, ivec4, classification) /* x: pre-integrated classification on */                 \
-  X(glm::vec4, vec4, toLightWorld)     /* xyz */                                                 \
-  X(glm::vec4, vec4, lightPositionWorld)                                                         \
-  X(glm::vec4, vec4, lightRadiance)                                                              \
-  X(glm::vec4, vec4, background) /* premultiplied */                                             \
-  /* The camera (Camera::generateRay) and the box's raster transform. */                         \
-  X(glm::vec4, vec4, eyeWorld)                                                                   \
-  X(glm::vec4, vec4, forwardWorld)                                                               \
-  X(glm::vec4, vec4, rightWorld)                                                                 \
-  X(glm::vec4, vec4, upWorld)                                                                    \
-  X(glm::vec4, vec4, cameraParams) /* tanHalfFovY, halfWidth, halfHeight */                      \
-  X(glm::ivec4, ivec4, viewport)   /* width, height, orthographic, - */                          \
-  X(glm::ivec4, ivec4, tracePixel) /* xy: the traced pixel (trace variant) */                    \
-  X(glm::mat4, mat4, clipFromWorld)                                                              \
-  /* Empty-space skipping (EmptySpaceGrid). */                                                   \
-  X(glm::ivec4, ivec4, skipBlocks) /* xyz: blocks, w: block size */                              \
-  X(glm::vec4, vec4, skipParams)   /* x: invBlockSize */                                         \
-  /* Light space (LightSpace). */                                                                \
-  X(glm::vec4, vec4, lsCentreWorld)                                                              \
-  X(glm::vec4, vec4, lsRightWorld)                                                               \
-  X(glm::vec4, vec4, lsUpWorld)                                                                  \
-  X(glm::vec4, vec4, lsForwardWorld)                                                             \
-  X(glm::vec4, vec4, lsToLightWorld)                                                             \
-  X(glm::vec4, vec4, lsPositionWorld)                                                            \
-  X(glm::vec4, vec4, lsParams)  /* x: radius, y: tanHalfAngle */                                 \
-  X(glm::ivec4, ivec4, lsFlags) /* x: directional */                                             \
-  /* The technique (FeelerSetup, DeepShadowParams, ShadowState). */                              \
-  X(glm::vec4, vec4, feeler)            /* offsetWorld, stepWorld, stepRatio, tau */             \
-  X(glm::vec4, vec4, technique)         /* x: biasWorld, y: epsilon */                           \
-  X(glm::ivec4, ivec4, mapRes)          /* xy: map texels, z: pcf, w: layers */                  \
-  X(glm::ivec4, ivec4, deepParams)      /* x: maxSegmentSamples */                               \
-  X(glm::ivec4, ivec4, shadowVolumeRes) /* xyz */                                                \
-  /* Meshes (MeshScene, the mesh depth map). */                                                  \
-  X(glm::ivec4, ivec4, meshParams)       /* x: meshes present, y: triangles, z: texture width */ \
-  X(glm::vec4, vec4, meshDepth)          /* y: light pass gl_FragDepth per world unit */         \
-  X(glm::mat4, mat4, lightClipFromWorld) /* the light pass's raster transform */
+#define VS_FRAME_BLOCK(X)                                                                     \
+  /* The volume and its box (RaycastSetup). */                                                \
+  X(glm::vec4, vec4, boxMinWorld)      /* xyz */                                              \
+  X(glm::vec4, vec4, boxMaxWorld)      /* xyz */                                              \
+  X(glm::vec4, vec4, invExtentWorld)   /* xyz */                                              \
+  X(glm::vec4, vec4, spacingWorld)     /* xyz */                                              \
+  X(glm::vec4, vec4, dimsReal)         /* xyz: dims as float */                               \
+  X(glm::ivec4, ivec4, dims)           /* xyz: volume dims, w: transfer table size */         \
+  X(glm::vec4, vec4, march)            /* x: stepWorld, y: stepRatio, z: termination */       \
+  X(glm::vec4, vec4, phong)            /* ambient, diffuse, specular, shininess */            \
+  X(glm::ivec4, ivec4, flags)          /* x: shading on, y: directional, z: skip, w: model */ \
+  X(glm::vec4, vec4, scattering)       /* x: Henyey-Greenstein g (single scattering) */       \
+  X(glm::ivec4, ivec4, classification) /* x: pre-integrated classification on */              \
+  X(glm::vec4, vec4, toLightWorld)     /* xyz */                                              \
+  X(glm::vec4, vec4, lightPositionWorld)                                                      \
+  X(glm::vec4, vec4, lightRadiance)                                                           \
+  X(glm::vec4, vec4, background) /* premultiplied */                                          \
+  /* The camera (Camera::generateRay) and the box's raster transform. */                      \
+  X(glm::vec4, vec4, eyeWorld)                                                                \
+  X(glm::vec4, vec4, forwardWorld)                                                            \
+  X(glm::vec4, vec4, rightWorld)                                                              \
+  X(glm::vec4, vec4, upWorld)                                                                 \
+  X(glm::vec4, vec4, cameraParams) /* tanHalfFovY, halfWidth, halfHeight */                   \
+  X(glm::ivec4, ivec4, viewport)   /* width, height, orthographic, - */                       \
+  X(glm::ivec4, ivec4, tracePixel) /* xy: the traced pixel (trace variant) */                 \
+  X(glm::mat4, mat4, clipFromWorld)                                                           \
+  /* Empty-space skipping (EmptySpaceGrid). */                                                \
+  X(glm::ivec4, ivec4, skipBlocks) /* xyz: blocks, w: block size */                           \
+  X(glm::vec4, vec4, skipParams)   /* x: invBlockSize */                                      \
+  /* Light space (LightSpace). */                                                             \
+  X(glm::vec4, vec4, lsCentreWorld)                                                           \
+  X(glm::vec4, vec4, lsRightWorld)                                                            \
+  X(glm::vec4, vec4, lsUpWorld)                                                               \
+  X(glm::vec4, vec4, lsForwardWorld)                                                          \
+  X(glm::vec4, vec4, lsToLightWorld)                                                          \
+  X(glm::vec4, vec4, lsPositionWorld)                                                         \
+  X(glm::vec4, vec4, lsParams)  /* x: radius, y: tanHalfAngle */                              \
+  X(glm::ivec4, ivec4, lsFlags) /* x: directional */                                          \
+  /* The technique (FeelerSetup, DeepShadowParams, ShadowState). */                           \
+  X(glm::vec4, vec4, feeler)            /* offsetWorld, stepWorld, stepRatio, tau */          \
+  X(glm::vec4, vec4, technique)         /* x: biasWorld, y: epsilon */                        \
+  X(glm::ivec4, ivec4, mapRes)          /* xy: map texels, z: pcf, w: layers */               \
+  X(glm::ivec4, ivec4, deepParams)      /* x: maxSegmentSamples */                            \
+  X(glm::ivec4, ivec4, shadowVolumeRes) /* xyz */                                             \
+  /* Meshes (MeshScene, the mesh depth map). */                                               \
+  /* x: meshes present, y: triangles, z: texture width, w: tiles a row of the light lists */  \
+  X(glm::ivec4, ivec4, meshParams)
 
 struct FrameBlock {
 #define VS_BLOCK_MEMBER(ctype, gltype, name) ctype name{};
@@ -80,8 +80,7 @@ struct FrameBlock {
   static_assert(sizeof(ctype) % 16 == 0, "std140: " #name " must be vec4-sized");
 VS_FRAME_BLOCK(VS_BLOCK_ALIGNED)
 #undef VS_BLOCK_ALIGNED
-static_assert(sizeof(FrameBlock) == 39 * 16 + 2 * 64,
-              "FrameBlock: 39 vec4-sized members, two mat4");
+static_assert(sizeof(FrameBlock) == 38 * 16 + 64, "FrameBlock: 38 vec4-sized members, one mat4");
 static_assert(std::is_standard_layout_v<FrameBlock>);
 
 // The constants of the reference the shaders use, with their C++ values: X(GLSL type, name,
@@ -107,6 +106,7 @@ static_assert(std::is_standard_layout_v<FrameBlock>);
   X(float, kInvFourPi, float(vs::kInvFourPi))                                       \
   X(int, kModelEmissionAbsorption, int(vs::ShadingModel::EmissionAbsorption))       \
   X(int, kModelSingleScattering, int(vs::ShadingModel::SingleScattering))           \
+  X(int, kMeshTileTexels, vs::kMeshTileTexels) /* mesh_tiles.h: a tile's side */    \
   VS_TRANSCENDENTAL_CONSTANTS(X)
 
 // transcendental.h's polynomials and range reductions (the shaders' exp2/log2/pow).

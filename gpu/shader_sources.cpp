@@ -30,7 +30,7 @@ ShaderOverride& shaderOverride() {
 std::vector<std::string> stageFiles(ShaderPass pass, ShaderStage stage) {
   const bool meshPass = pass == ShaderPass::MeshCamera || pass == ShaderPass::MeshLight;
   if (stage == ShaderStage::Vertex) {
-    if (meshPass) return {"mesh.glsl"};
+    if (pass == ShaderPass::MeshCamera) return {"mesh.glsl"};
     return {pass == ShaderPass::Raycast ? "box.vert.glsl" : "fullscreen.vert.glsl"};
   }
   if (meshPass) return {"common.glsl", "light_space.glsl", "mesh.glsl"};
@@ -180,6 +180,8 @@ void useShaderDirectory(const std::string& dir) {
     o.files.push_back({embeddedShaderFiles()[i].name, o.texts[i].c_str()});
   shaderOverride() = std::move(o);
 }
+
+void useEmbeddedShaders() { shaderOverride() = ShaderOverride{}; }
 
 std::string techniqueName(Technique t) { return std::string(techniqueInfo(t).name); }
 

@@ -25,6 +25,8 @@ const std::vector<ShaderFile>& shaderFiles();
 // Reads every embedded file's name from `dir` instead (all must be there); an unreadable file is
 // an InputError naming it and the `--shader-dir` flag. Call before the first program is built.
 void useShaderDirectory(const std::string& dir);
+// Back to the embedded files (a test that planted a shader folder restores them).
+void useEmbeddedShaders();
 
 enum class ShaderStage { Vertex, Fragment, Compute };
 // The passes of a frame: the meshes' camera and light-space passes, light-space map passes, the

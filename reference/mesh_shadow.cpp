@@ -2,21 +2,18 @@
 
 #include <tbb/parallel_for.h>
 
+#include "mesh_tiles.h"
+
 namespace vs {
 
 ShadowMap buildMeshDepthMap(const MeshScene& meshes, const LightSpace& ls, ivec3 res) {
   ShadowMap map;
   map.res = ivec3(res.x, res.y, 1);
   map.depth.assign(size_t(res.x) * size_t(res.y), kNoHit);
+  const MeshTiles tiles = binMeshTriangles(meshes, ls, map.res);
   tbb::parallel_for(0, res.y, [&](int j) {
-    for (int i = 0; i < res.x; ++i) {
-      // The texel's ray; its parameter is the light distance.
-      vec3 originWorld, dirWorld;
-      ls.texelRay(i, j, map.res, originWorld, dirWorld);
-      MeshHit hit;
-      if (meshes.intersect(originWorld, dirWorld, Real(0), Real(kNoHit), hit))
-        map.depth[size_t(j) * size_t(res.x) + size_t(i)] = float(hit.t);
-    }
+    for (int i = 0; i < res.x; ++i)
+      map.depth[size_t(j) * size_t(res.x) + size_t(i)] = meshDepthTexel(tiles, ls, map.res, i, j);
   });
   return map;
 }

@@ -1,10 +1,10 @@
 // @brief Meshes as shadow casters. Discrete mode represents them as a GPU does: a light-space
-// depth map of the meshes alone, one Embree ray per texel centre (the GPU rasterizes the same
-// meshes into a depth target), tested at the texel containing a point: lit when its light
-// distance <= depth + bias. The shadow map holds min(volume depth, mesh depth); the deep shadow
-// map's texel rays stop at the mesh depth and its lookup multiplies this test in; feelers
-// multiply it in with their offset as the bias. Exact mode traces an Embree occlusion ray from
-// the point to the light.
+// depth map of the meshes alone, one ray per texel centre (mesh_tiles.h: rayTriangleHit on its
+// tile's triangles, the GPU's light pass runs the same), tested at the texel containing a point:
+// lit when its light distance <= depth + bias. The shadow map holds min(volume depth, mesh
+// depth); the deep shadow map's texel rays stop at the mesh depth and its lookup multiplies this
+// test in; feelers multiply it in with their offset as the bias. Exact mode traces an Embree
+// occlusion ray from the point to the light.
 #pragma once
 
 #include "light_space.h"

@@ -339,7 +339,8 @@ void addGpuObjects(RenderPlan& plan, const PreparedScene& p) {
     add(programs, {"mesh_camera"});
   }
   if (plan.meshDepthMap) {
-    add(textures, {"mesh_depth_map", "mesh_light_depth"});
+    add(textures, {"mesh_depth_map"});
+    add(buffers, {"mesh_tiles"});
     add(programs, {"mesh_light"});
   }
   if (plan.shadowMap) {
@@ -384,7 +385,9 @@ void addGpuPasses(RenderPlan& plan, const PreparedScene& p) {
            : "volume (R32F 3D), transfer table (RGBA32F 1D), empty-space grid (R8UI 3D)",
        cells(p.volume.dims) * kFloatBytes);
   pass("mesh_light", plan.meshDepthMap,
-       plan.meshDepthMap ? "the meshes' light-space depth map" : "no mesh depth map in the plan",
+       plan.meshDepthMap ? "the meshes' light-space depth map: a ray per texel centre against "
+                           "its tile's triangles, into an R32F target"
+                         : "no mesh depth map in the plan",
        texels * kFloatBytes);
   pass("shadow_map", plan.shadowMap,
        plan.shadowMap ? "light-space pass into an R32F target" : "no shadow map in the plan",

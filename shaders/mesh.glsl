@@ -1,10 +1,12 @@
 // @brief Meshes on the GPU, the twin of reference/mesh_scene.{h,cpp} (a hit's t and normal from
-// the triangle's plane), reference/mesh_shadow.{h,cpp} (the meshes' light-space depth map and
-// its test) and shadeMesh in reference/renderer.cpp. The rasterizer finds the triangle (the
-// CPU asks Embree); t and the normal then come from the same formulas on both sides.
+// the triangle's plane, the ray-triangle test), reference/mesh_shadow.{h,cpp} (the meshes'
+// light-space depth map and its test) and shadeMesh in reference/pixel_driver.h. In the camera
+// pass the rasterizer finds the triangle (the CPU asks Embree); t and the normal then come from
+// the same formulas on both sides. The light pass runs the reference's own test on the
+// reference's tile lists (reference/mesh_tiles.h), one fragment per texel centre.
 // Triangles live in an RGBA32F texture, four texels each: v0, v1, v2 (world xyz), albedo.
-// Frame.meshParams = (meshes present, triangles, texture width, -); Frame.meshDepth = (camera
-// pass depth scale, light pass depth scale, -, -).
+// Frame.meshParams = (meshes present, triangles, texture width, tiles a row of the light
+// pass's lists).
 
 layout(binding = 8) uniform sampler2D uMeshTriangles;
 
@@ -14,16 +16,12 @@ vec4 meshTexel(int k) {
 }
 
 #ifdef VS_STAGE_VERTEX
-// The mesh passes draw 3 vertices per triangle; each carries its triangle's index.
+// The camera pass draws 3 vertices per triangle; each carries its triangle's index.
 flat out int vTriangle;
 void main() {
   int tri = gl_VertexID / 3;
   vec3 pWorld = meshTexel(4 * tri + gl_VertexID % 3).xyz;
-#ifdef VS_PASS_MESH_LIGHT
-  gl_Position = lightClipFromWorld * vec4(pWorld, 1.0);
-#else
   gl_Position = clipFromWorld * vec4(pWorld, 1.0);
-#endif
   vTriangle = tri;
 }
 #else
@@ -39,6 +37,23 @@ vec3 cross3(vec3 x, vec3 y) {
 // triangleNormal / planeHit (reference/mesh_scene.h).
 vec3 triangleNormal(vec3 v0, vec3 v1, vec3 v2) { return normalize3(cross3(v1 - v0, v2 - v0)); }
 float planeHit(vec3 o, vec3 d, vec3 v0, vec3 n) { return dot3(v0 - o, n) / dot3(d, n); }
+
+// edgeSide: which side of the directed edge (a, b) the ray passes; walked the other way the
+// edge gives exactly the negation, so a shared edge leaves no crack.
+float edgeSide(vec3 o, vec3 d, vec3 a, vec3 b) { return dot3(d, cross3(a - o, b - o)); }
+
+// rayTriangleHit: either face, edges and corners included, t = planeHit in [tNear, tFar]; n is
+// the triangle's finite unit normal.
+bool rayTriangleHit(vec3 o, vec3 d, vec3 v0, vec3 v1, vec3 v2, vec3 n, float tNear, float tFar,
+                    out float t) {
+  float e0 = edgeSide(o, d, v0, v1), e1 = edgeSide(o, d, v1, v2), e2 = edgeSide(o, d, v2, v0);
+  bool front = e0 >= 0.0 && e1 >= 0.0 && e2 >= 0.0;
+  bool back = e0 <= 0.0 && e1 <= 0.0 && e2 <= 0.0;
+  t = 0.0;
+  if (!(front || back) || dot3(d, n) == 0.0) return false;
+  t = planeHit(o, d, v0, n);
+  return t >= tNear && t <= tFar;
+}
 
 // MeshScene::intersect for a known triangle: t, the normal turned to the ray's origin, albedo.
 void meshHitOnRay(int tri, vec3 o, vec3 d, out float t, out vec3 normalWorld, out vec3 albedo) {
@@ -72,17 +87,28 @@ void main() { outTriangle = vec4(float(vTriangle), 0.0, 0.0, 0.0); }
 #endif
 
 #ifdef VS_PASS_MESH_LIGHT
-flat in int vTriangle;
+// The reference's tile lists (MeshTiles::words): per tile the range of its list, then the lists.
+layout(std430, binding = 2) readonly buffer MeshTiles { int meshTiles[]; };
 layout(location = 0) out vec4 outMeshDepth;
-// buildMeshDepthMap: the light distance of the texel ray's hit on the nearest triangle.
+// meshDepthTexel: the nearest hit of the texel ray over its tile's triangles, in list order
+// (strictly nearer replaces, so a tie keeps the first: the same t either way).
 void main() {
+  int i = int(gl_FragCoord.x), j = int(gl_FragCoord.y);
   vec3 originWorld, dirWorld;
-  texelRay(int(gl_FragCoord.x), int(gl_FragCoord.y), mapRes.xy, originWorld, dirWorld);
-  vec3 v0 = meshTexel(4 * vTriangle).xyz, v1 = meshTexel(4 * vTriangle + 1).xyz,
-       v2 = meshTexel(4 * vTriangle + 2).xyz;
-  float t = planeHit(originWorld, dirWorld, v0, triangleNormal(v0, v1, v2));
-  outMeshDepth = vec4(t, 0.0, 0.0, 0.0);
-  gl_FragDepth = clamp(t * meshDepth.y, 0.0, 1.0);
+  texelRay(i, j, mapRes.xy, originWorld, dirWorld);
+  int tile = (j / kMeshTileTexels) * meshParams.w + i / kMeshTileTexels;
+  float nearest = kNoHit;
+  for (int k = meshTiles[tile]; k < meshTiles[tile + 1]; ++k) {
+    int tri = meshTiles[k];
+    vec3 v0 = meshTexel(4 * tri).xyz, v1 = meshTexel(4 * tri + 1).xyz,
+         v2 = meshTexel(4 * tri + 2).xyz;
+    float t;
+    if (rayTriangleHit(originWorld, dirWorld, v0, v1, v2, triangleNormal(v0, v1, v2), 0.0, kNoHit,
+                       t) &&
+        t < nearest)
+      nearest = t;
+  }
+  outMeshDepth = vec4(nearest, 0.0, 0.0, 0.0);
 }
 #endif
 

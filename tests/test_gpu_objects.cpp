@@ -80,12 +80,12 @@ TEST(GpuObjects, MeshesAndDeepShadowMapAddTheirTexturesPassesAndNothingElse) {
   RenderPlan plan;
   const gpu::GlObjectCounts n =
       renderAndCount(gpu, prepareScene(smallScene("deep-shadow-map", true), smallBall()), plan);
-  // The six above, the meshes' triangles, hit and camera depth, the light pass's depth map and
-  // depth buffer, the deep map's layers and count.
-  EXPECT_EQ(n.textures, 6 + 3 + 2 + 2);
+  // The six above, the meshes' triangles, hit and camera depth, the light pass's depth map
+  // (no depth buffer: the pass tests triangles itself), the deep map's layers and count.
+  EXPECT_EQ(n.textures, 6 + 3 + 1 + 2);
   EXPECT_EQ(n.framebuffers, 3);  // frame, mesh camera, light map
   EXPECT_EQ(n.programs, 4);      // raycast, mesh camera, mesh light, deep shadow map
-  EXPECT_EQ(n.buffers, 1);
+  EXPECT_EQ(n.buffers, 2);       // the frame's uniforms, the light pass's tile lists
   expectPlanList(n, plan);
 }
 
