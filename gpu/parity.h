@@ -8,6 +8,7 @@
 // tests of the reference beside this check.
 #pragma once
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -17,22 +18,33 @@
 namespace vs::gpu {
 
 // The noise envelope: off the discrete events the two sides run the same operations on the same
-// inputs, and only the transcendentals (exp2, log2, pow: llvmpipe's polynomials against glibc)
-// differ, by a few ulp per call. A pixel's difference then grows with the samples behind it:
-// the primary march's (each composites one opacity-corrected sample) and, for the techniques
-// whose shadow factor is a transmittance (rays, rays-cached, the deep shadow maps), the light
-// path's (feeler or texel-ray samples, each another opacity correction), counted as the first
-// contributing sample's light distance over the feeler step; and the work outside the march, a
-// mesh hit's Phong shading (pow(x, shininess) multiplies x's relative error by the exponent, so
-// it counts as 1 + shininess samples) and the final composite (kEnvelopeFixedSamples).
-// Measured with this count on every technique of every built-in at 16x16 (the mutation suite's
-// settings) the worst pixel is 0.25 ulps per sample, and 0.31 on `mixed` at 128x128 (a mesh
-// pixel: README, "Parity"). The envelope allows kParityNoiseUlpsPerSample, about three times
-// the worst measured: a planted error of 1e-4 in one pixel is caught up to 1,600 samples.
+// inputs; the transcendentals (exp2, log2, pow) are the project's own on both sides, so what
+// may remain is a driver's division, sqrt or fused multiply-add where the shaders' `precise`
+// is ignored, a few ulp per operation. A pixel's difference then grows with the samples behind
+// it: the primary march's (each composites one opacity-corrected sample) and, for the
+// techniques whose shadow factor is a transmittance (rays, rays-cached, the deep shadow maps),
+// the light path's (feeler or texel-ray samples, each another opacity correction), counted as
+// the first contributing sample's light distance over the feeler step; and the work outside the
+// march, a mesh hit's Phong shading (pow(x, shininess) multiplies x's relative error by the
+// exponent, so it counts as 1 + shininess samples) and the final composite
+// (kEnvelopeFixedSamples).
+// Measured with this count on the current shaders (llvmpipe, 2026-12-14; `volshadow parity
+// builtin:S --technique T --set parity.noise_ulps_per_sample=1e9 --json`, field `noise`): 0 on
+// every technique of every built-in at 32x32 and 64x64 default settings (the feeler caches'
+// shadow volumes at 32^3), and on `mixed` at 96x96 and 128x128: every pixel off the discrete
+// events is bitwise equal, so kParityNoiseMeasuredUlps is 0. Three times the worst measured
+// would then allow no difference at all, which no driver with its own division could meet, so
+// the envelope is the larger of that and kParityNoiseFloorUlps: one ulp per sample, the envelope
+// of the shaders before the own transcendentals (worst measured then 0.31, with llvmpipe's
+// exp2/log2/pow), kept as a floor rather than derived from today's zero. A planted error of 1e-4
+// in one pixel is caught up to 1,600 samples.
 constexpr double kEnvelopeFixedSamples = 2;
-constexpr double kParityNoiseMeasuredUlps = 0.31;
-constexpr double kParityNoiseUlpsPerSample = 1.0;
-static_assert(kParityNoiseUlpsPerSample >= 3 * kParityNoiseMeasuredUlps,
+constexpr double kParityNoiseMeasuredUlps = 0.0;
+constexpr double kParityNoiseMarginFactor = 3.0;
+constexpr double kParityNoiseFloorUlps = 1.0;
+constexpr double kParityNoiseUlpsPerSample =
+    std::max(kParityNoiseMarginFactor * kParityNoiseMeasuredUlps, kParityNoiseFloorUlps);
+static_assert(kParityNoiseUlpsPerSample >= kParityNoiseMarginFactor * kParityNoiseMeasuredUlps,
               "the envelope keeps a margin over the measured noise");
 constexpr double kFloatUlp = 1.0 / 16777216.0;  // 2^-24: half an ulp of 1, a float's unit roundoff
 

@@ -116,11 +116,21 @@ TEST(GpuMeshDepthMap, PlaneWithItsDiagonalThroughTexelCentresHasNoCrackOnEitherS
   EXPECT_EQ(d.differing, 0u);
 }
 
+// The planted folder for one scope: the embedded shaders come back even when a run throws.
+struct PlantedShaders {
+  explicit PlantedShaders(const std::string& dir) { gpu::useShaderDirectory(dir); }
+  ~PlantedShaders() { gpu::useEmbeddedShaders(); }
+  PlantedShaders(const PlantedShaders&) = delete;
+  PlantedShaders& operator=(const PlantedShaders&) = delete;
+};
+
 TEST(GpuMeshDepthMap, AStrictEdgeTestLeavesCracksOnTheSharedEdgeAndFails) {
   const PreparedScene p = sharedEdgeScene();
-  gpu::useShaderDirectory(strictEdgeShaderDir(outputDir("gpu_mesh_map")));
-  const gpu::ShadowDataDiff d = meshMapDiff(p);
-  gpu::useEmbeddedShaders();
+  gpu::ShadowDataDiff d;
+  {
+    const PlantedShaders planted(strictEdgeShaderDir(outputDir("gpu_mesh_map")));
+    d = meshMapDiff(p);
+  }
   // The texels whose centres lie on the diagonal inside the plane miss both triangles.
   EXPECT_GE(d.eventDiffers, size_t(kMapTexels / 2));
   EXPECT_GE(d.differing, d.eventDiffers);
