@@ -31,7 +31,7 @@ namespace vs::gpu {
 // Measured with this count on the current shaders (llvmpipe, 2026-12-14; `volshadow parity
 // builtin:S --technique T --set parity.noise_ulps_per_sample=1e9 --json`, field `noise`): 0 on
 // every technique of every built-in at 32x32 and 64x64 default settings (the feeler caches'
-// shadow volumes at 32^3), and on `mixed` at 96x96 and 128x128: every pixel off the discrete
+// cells at 32^3), and on `mixed` at 96x96 (all) and 128x128 (six): every pixel off the discrete
 // events is bitwise equal, so kParityNoiseMeasuredUlps is 0. Three times the worst measured
 // would then allow no difference at all, which no driver with its own division could meet, so
 // the envelope is the larger of that and kParityNoiseFloorUlps: one ulp per sample, the envelope
