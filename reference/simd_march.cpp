@@ -304,9 +304,9 @@ class Batch {
     return LaneShading::Scalar;
   }
 
-  // Step 5 for lane l: the technique's shadow factor, the first sample's channels and the
-  // gradient (where Phong reads one), into the lane arrays.
-  void shadowAndGradient(int l) {
+  // Step 5's shadow factor for lane l (a shaded sample), and the ray's first-sample channels
+  // when it is the first: marchStep's bookkeeping, lane by lane.
+  Real shadowOfLane(int l) {
     ++counters_.shaded;
     RayMarch& r = rays_[L_.ray[l]];
     const vec3 pWorld(S_.p[0][l], S_.p[1][l], S_.p[2][l]);
@@ -319,7 +319,13 @@ class Batch {
       r.out.layersFirst = Real(layers);
       r.out.firstWorld = pWorld;
     }
-    S_.shadow[l] = shadowFactor;
+    return shadowFactor;
+  }
+
+  // Step 5 for lane l: the technique's shadow factor, the first sample's channels and the
+  // gradient (where Phong reads one), into the lane arrays.
+  void shadowAndGradient(int l) {
+    S_.shadow[l] = shadowOfLane(l);
     if (laneShading_ != LaneShading::Phong) return;
     const vec3 texCoord(S_.tc[0][l], S_.tc[1][l], S_.tc[2][l]);
     const vec3 g = gradientWorld(s_.volume, texCoord, s_.spacingWorld);
@@ -426,19 +432,10 @@ class Batch {
   // Step 5 and 6 of marchStep for lane l's sample: shadow factor, gradient, shading,
   // compositing and early termination, through the scalar kernels.
   void shadeLane(int l) {
-    ++counters_.shaded;
     RayMarch& r = rays_[L_.ray[l]];
     const vec3 pWorld(S_.p[0][l], S_.p[1][l], S_.p[2][l]);
     const vec3 texCoord(S_.tc[0][l], S_.tc[1][l], S_.tc[2][l]);
-    const bool first = r.out.depth < 0;
-    int layers = 0;
-    const Real shadowFactor = shadow_(pWorld, first ? &layers : nullptr);
-    if (first) {
-      r.out.depth = S_.t[l];
-      r.out.shadowFirst = shadowFactor;
-      r.out.layersFirst = Real(layers);
-      r.out.firstWorld = pWorld;
-    }
+    const Real shadowFactor = shadowOfLane(l);
     const vec3 gradient =
         needsGradient(s_.phong) ? gradientWorld(s_.volume, texCoord, s_.spacingWorld) : vec3(0);
     const vec3 albedo(S_.rgba[0][l], S_.rgba[1][l], S_.rgba[2][l]);
