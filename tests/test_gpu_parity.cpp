@@ -362,14 +362,15 @@ class GpuParityModels : public ::testing::TestWithParam<std::string> {};
 
 // One scene's runs share its prepared volume (the built-ins' procedural volumes and balls'
 // 256^3 cost more to make than to render at 32^2) and one GL context; each run swaps in its
-// scene and rebuilds the pre-integrated table where the classification changes.
+// scene and rebuilds the pre-integrated table where the classification changes (so the volume
+// is cropped to its content only: the transfer crop holds for one classification and tau).
 TEST_P(GpuParityModels, EachModelAndClassificationWithinTheSceneTolerance) {
   std::vector<ModelRun> runs;
   for (const ModelRun& r : design())
     if (r.scene == GetParam()) runs.push_back(r);
   ASSERT_EQ(runs.size(), kModels.size() * kTechniquesPerCell);
   const std::string scene = "builtin:" + GetParam();
-  PreparedScene p = prepareScene(loadScene(scene, overridesOf(runs[0])));
+  PreparedScene p = prepareScene(loadScene(scene, overridesOf(runs[0])), CropTo::Content);
   gpu::GpuRenderer gpu;
   for (const ModelRun& r : runs) {
     p.scene = loadScene(scene, overridesOf(r));

@@ -45,7 +45,8 @@ PreparedScene litBallBeforeAWall() {
   s.meshes.push_back(wall);
   s.technique.mapResolution = kMapTexels;
   s.technique.shadowVolumeResolution = ivec3(kShadowVolumeCells);
-  return prepareScene(s, grid);
+  // Every technique renders this one prepared volume: cropped to its content only.
+  return prepareScene(s, grid, CropTo::Content);
 }
 
 PreparedScene smallBuiltin(const std::string& name) {
@@ -56,7 +57,8 @@ PreparedScene smallBuiltin(const std::string& name) {
   s.technique.shadowVolumeResolution = ivec3(kShadowVolumeCells);
   // Post-classified: pre-integration takes the scalar path (tested below).
   s.transfer.preintegrated = false;
-  return prepareScene(s);
+  // Every technique renders this one prepared volume: cropped to its content only.
+  return prepareScene(s, CropTo::Content);
 }
 
 struct Frame {
