@@ -372,7 +372,7 @@ FrameBlock GpuRenderer::frameBlock(const PreparedScene& p, const RaycastSetup& s
   b.lsFlags = glm::ivec4(ls.directional ? 1 : 0, 0, 0, 0);
   b.feeler =
       glm::vec4(st.feeler.offsetWorld, st.feeler.stepWorld, st.feeler.stepRatio, st.feeler.tau);
-  b.technique = glm::vec4(st.biasWorld, st.deep.epsilon, 0, 0);
+  b.technique = glm::vec4(st.biasWorld, st.deep.epsilon, st.feeler.stopDepthLog2, 0);
   const TechniqueDesc& td = p.scene.technique;
   b.mapRes = glm::ivec4(td.mapResolution, td.mapResolution, st.pcf, st.deep.layers);
   b.deepParams = glm::ivec4(st.deep.maxSegmentSamples, 0, 0, 0);

@@ -60,7 +60,7 @@ namespace vs::gpu {
   X(glm::ivec4, ivec4, lsFlags) /* x: directional */                                          \
   /* The technique (FeelerSetup, DeepShadowParams, ShadowState). */                           \
   X(glm::vec4, vec4, feeler)            /* offsetWorld, stepWorld, stepRatio, tau */          \
-  X(glm::vec4, vec4, technique)         /* x: biasWorld, y: epsilon */                        \
+  X(glm::vec4, vec4, technique)         /* x: biasWorld, y: epsilon, z: feeler stop depth */  \
   X(glm::ivec4, ivec4, mapRes)          /* xy: map texels, z: pcf, w: layers */               \
   X(glm::ivec4, ivec4, deepParams)      /* x: maxSegmentSamples */                            \
   X(glm::ivec4, ivec4, shadowVolumeRes) /* xyz */                                             \

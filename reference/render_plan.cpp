@@ -258,9 +258,14 @@ void addTechniqueStages(RenderPlan& plan, const PreparedScene& p) {
 // Whether each shaded sample (and each mesh hit) asks the technique for its factor.
 void addShadowFactor(RenderPlan& plan, const PreparedScene& p) {
   if (plan.technique != Technique::None) {
-    plan.stages.push_back(runs("shadow_factor",
-                               "each shaded sample and mesh hit asks the "
-                               "technique for S (the shadow channel: the first's)"));
+    PlanStage s = runs("shadow_factor",
+                       "each shaded sample and mesh hit asks the "
+                       "technique for S (the shadow channel: the first's)");
+    // Transmittance feelers stop at the cutoff (0: at the opaque floor only).
+    if (techniqueInfo(plan.technique).lookup == ShadowLookup::FeelerTransmittance &&
+        plan.shadowVolumeBuild != ShadowVolumeBuild::Sweep)
+      s.detail = {{"shadow_cutoff", p.scene.technique.shadowCutoff}};
+    plan.stages.push_back(std::move(s));
     return;
   }
   plan.stages.push_back(leftOut(

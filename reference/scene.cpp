@@ -374,6 +374,9 @@ TechniqueDesc parseTechnique(Reader r) {
   t.compression =
       r.string("compression", t.compression, {"greedy", "avsm", "opacity-slices", "uncompressed"});
   t.build = r.string("build", t.build, {"feelers", "sweep"});
+  t.shadowCutoff = r.number("shadow_cutoff", t.shadowCutoff, 0, 1);
+  if (t.shadowCutoff > 0 && t.build == "sweep")
+    r.fail("shadow_cutoff", "stops a feeler early; the sweep build has no feelers to stop");
   if (auto v = r.optVector<3>("shadow_volume_resolution", 1, 2048)) {
     for (int a = 0; a < 3; ++a)
       if ((*v)[a] != std::floor((*v)[a])) r.fail("shadow_volume_resolution", "expected integers");
@@ -739,6 +742,7 @@ json sceneToJson(const Scene& s) {
                     {"max_segment_samples", td.maxSegmentSamples},
                     {"compression", td.compression},
                     {"build", td.build},
+                    {"shadow_cutoff", td.shadowCutoff},
                     {"shadow_volume_resolution",
                      td.shadowVolumeResolution
                          ? json::array({td.shadowVolumeResolution->x, td.shadowVolumeResolution->y,

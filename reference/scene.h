@@ -110,6 +110,11 @@ struct TechniqueDesc {
   // `build`: how rays-cached / rays-opaque-cached fill their shadow volume: "feelers" (one
   // feeler per cell, the paper's) or "sweep" (light-sweep propagation, shadow_volume_sweep.h).
   std::string build = "feelers";
+  // `shadow_cutoff`: a transmittance feeler (rays, the feeler build of rays-cached) stops once
+  // its transmittance is at or below this, S the transmittance there (vdb_render's shadow-ray
+  // `-cutoff`): S overestimates the whole path's product by at most the cutoff. 0: it never
+  // stops early (the opaque floor only).
+  double shadowCutoff = 0;
 };
 
 struct Scene {

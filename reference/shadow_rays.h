@@ -11,8 +11,9 @@
 // it; a mesh point outside the box starts at the box). Inside the box the first sample is
 // `offset` away from p, which keeps a surface sample from shadowing itself through its
 // own partial-volume shell (acne); with offset = dt_s the samples are p + j * dt_s * L and the
-// last one is the box face when len is a whole number of steps. shaders/shadow_rays.glsl
-// mirrors this.
+// last one is the box face when len is a whole number of steps. A transmittance feeler with a
+// `shadow_cutoff` c stops once its transmittance is <= c (vdb_render's shadow-ray cutoff).
+// shaders/shadow_rays.glsl mirrors this.
 #pragma once
 
 #include <tbb/enumerable_thread_specific.h>
@@ -43,6 +44,9 @@ struct FeelerSetup {
   Real stepWorld = 1;    // dt_s
   Real stepRatio = 1;    // dt_s / dt_ref
   Real tau = 0.5;        // shadow threshold on intensity
+  // A transmittance feeler stops once its optical depth reaches this (log2 units): the
+  // technique's `shadow_cutoff` (feelerStopDepthLog2), else the opaque floor.
+  Real stopDepthLog2 = kOpaqueDepthLog2;
   // Transmittance feelers jump the blocks whose alpha is 0 (as primary rays do) when set: the
   // render plan's `feeler_empty_space`. Null: every sample is fetched.
   const EmptySpaceGrid* skip = nullptr;
@@ -54,6 +58,13 @@ struct FeelerSetup {
   const EmptySpaceGrid* thresholdSkip = nullptr;
   FeelerSkipCounter* texelsWithoutSamples = nullptr;  // map texels whose every sample was jumped
 };
+
+// The stop depth of a transmittance cutoff c (0: none): the feeler stops at the first sample
+// after which 2^-depth <= c, so 0 <= S - S_whole <= S <= c (up to exp2's 2 ulp).
+inline Real feelerStopDepthLog2(double cutoff) {
+  if (!(cutoff > 0)) return kOpaqueDepthLog2;
+  return Real(std::min(double(kOpaqueDepthLog2), -std::log2(cutoff)));
+}
 
 VS_INLINE Real feelerFirst(const FeelerSetup& f, Real startWorld) {
   return std::max(f.offsetWorld, startWorld);
@@ -117,14 +128,14 @@ VS_INLINE Real shadowRayTransmittance(const RaycastSetup& s, const LightSpace& l
   ls.lightPath(s, pWorld, dirWorld, startWorld, lengthWorld);
   const Real first = feelerFirst(f, startWorld);
   const int n = feelerSampleCount(f, first, lengthWorld);
-  // Step 2: accumulate optical depth; stop when nothing is left (an opaque sample or the floor).
-  // A sample in an empty block has alpha 0 and adds nothing: the jump over the rest of the
-  // block changes no bit of S.
+  // Step 2: accumulate optical depth; stop when nothing is left (an opaque sample or the floor)
+  // or at the cutoff's depth. A sample in an empty block has alpha 0 and adds nothing: the jump
+  // over the rest of the block changes no bit of S.
   Real depthLog2 = Real(0);
   uint64_t jumped = 0;
   const vec3 uO = s.texFromWorld(pWorld) * s.dimsReal - Real(0.5);
   const vec3 uD = dirWorld * s.invExtentWorld * s.dimsReal;
-  for (int j = 1; j <= n && depthLog2 < kOpaqueDepthLog2; ++j) {
+  for (int j = 1; j <= n && depthLog2 < f.stopDepthLog2; ++j) {
     const Real t = first + Real(j - 1) * f.stepWorld;
     vec3 texCoord = s.texFromWorld(pWorld + t * dirWorld);
     if (f.skip) {

@@ -96,6 +96,9 @@ std::shared_ptr<ShadowState> shadowParameters(const PreparedScene& p, const Rayc
   st->feeler.stepWorld = Real(td.feelerStepVoxels * voxel);
   st->feeler.stepRatio = Real(td.feelerStepVoxels / p.scene.render.referenceStepVoxels);
   st->feeler.tau = Real(td.tau);
+  // The cutoff stops feelers; the sweep has none (scene.cpp refuses the pair in a file).
+  if (plan.shadowVolumeBuild != ShadowVolumeBuild::Sweep)
+    st->feeler.stopDepthLog2 = feelerStopDepthLog2(td.shadowCutoff);
   st->exact.tau = td.tau;
   st->exact.referenceStepWorld = p.scene.render.referenceStepVoxels * voxel;
   st->exact.kinks = findTransferKinks(s.transfer);

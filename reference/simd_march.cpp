@@ -116,30 +116,37 @@ HWY_INLINE VF correctOpacityV(DF d, VF a, Real stepRatio) {
                         hn::Sub(one, exp2V(d, y)));
 }
 
-// sampleVolume: the texel offsets relative to the window's first texel, (x - lo.x) + (y - lo.y)
-// strideY + (z - lo.z) strideZ, are the scalar index x + y strideY + z strideZ - origin (exact
-// integers; simdMarchFallback keeps them below 2^31).
+// The texel offsets relative to the window's first texel, (x - lo.x) + (y - lo.y) strideY +
+// (z - lo.z) strideZ, are the scalar index x + y strideY + z strideZ - origin (exact integers;
+// simdMarchFallback keeps them below 2^31). This is one axis's term for the texel `base + k`,
+// clamped into the window as the scalar kernels clamp it.
+HWY_INLINE VI texelOffsetV(DI di, const VolumeTexture& tex, int axis, VI base, int k) {
+  const int64_t stride = axis == 0 ? 1 : axis == 1 ? tex.strideY : tex.strideZ;
+  const VI lo = hn::Set(di, tex.lo[axis]);
+  const VI index = clampV(hn::Add(base, hn::Set(di, k)), lo, hn::Set(di, tex.hi[axis]));
+  return hn::Mul(hn::Sub(index, lo), hn::Set(di, int32_t(stride)));
+}
+
+// texCoord * size - 0.5 on one axis, split into its floor (as integers) and fraction.
+HWY_INLINE void texelBaseV(DF d, const VolumeTexture& tex, int axis, VF texCoord, VI& base,
+                           VF& fraction) {
+  const VF u = hn::Sub(hn::Mul(texCoord, hn::Set(d, tex.size[axis])), hn::Set(d, 0.5f));
+  const VF floorU = hn::Floor(u);
+  fraction = hn::Sub(u, floorU);
+  base = hn::ConvertTo(DI(), floorU);
+}
+
+// sampleVolume lane by lane.
 HWY_INLINE VF sampleVolumeV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz) {
   const DI di;
-  const VF half = hn::Set(d, 0.5f);
-  VF ux = hn::Sub(hn::Mul(tx, hn::Set(d, tex.size.x)), half);
-  VF uy = hn::Sub(hn::Mul(ty, hn::Set(d, tex.size.y)), half);
-  VF uz = hn::Sub(hn::Mul(tz, hn::Set(d, tex.size.z)), half);
-  VF bx = hn::Floor(ux), by = hn::Floor(uy), bz = hn::Floor(uz);
-  VF fx = hn::Sub(ux, bx), fy = hn::Sub(uy, by), fz = hn::Sub(uz, bz);
-  const VI one = hn::Set(di, 1);
-  auto axis = [&](VF base, int lo, int hi, int64_t stride, VI& o0, VI& o1) HWY_ATTR {
-    const VI l = hn::Set(di, lo), h = hn::Set(di, hi), st = hn::Set(di, int32_t(stride));
-    VI i0 = hn::ConvertTo(di, base);
-    VI i1 = clampV(hn::Add(i0, one), l, h);
-    i0 = clampV(i0, l, h);
-    o0 = hn::Mul(hn::Sub(i0, l), st);
-    o1 = hn::Mul(hn::Sub(i1, l), st);
-  };
-  VI x0, x1, y0, y1, z0, z1;
-  axis(bx, tex.lo.x, tex.hi.x, 1, x0, x1);
-  axis(by, tex.lo.y, tex.hi.y, tex.strideY, y0, y1);
-  axis(bz, tex.lo.z, tex.hi.z, tex.strideZ, z0, z1);
+  VI bx, by, bz;
+  VF fx, fy, fz;
+  texelBaseV(d, tex, 0, tx, bx, fx);
+  texelBaseV(d, tex, 1, ty, by, fy);
+  texelBaseV(d, tex, 2, tz, bz, fz);
+  const VI x0 = texelOffsetV(di, tex, 0, bx, 0), x1 = texelOffsetV(di, tex, 0, bx, 1);
+  const VI y0 = texelOffsetV(di, tex, 1, by, 0), y1 = texelOffsetV(di, tex, 1, by, 1);
+  const VI z0 = texelOffsetV(di, tex, 2, bz, 0), z1 = texelOffsetV(di, tex, 2, bz, 1);
   auto at = [&](VI x, VI y, VI z)
                 HWY_ATTR { return hn::GatherIndex(d, tex.texels, hn::Add(hn::Add(x, y), z)); };
   VF c00 = lerpV(at(x0, y0, z0), at(x1, y0, z0), fx);
@@ -149,6 +156,47 @@ HWY_INLINE VF sampleVolumeV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz)
   VF c0 = lerpV(c00, c10, fy);
   VF c1 = lerpV(c01, c11, fy);
   return lerpV(c0, c1, fz);
+}
+
+// Whether one of the gradient's six cells reads footprint texel (i, j, k) (each index 0 .. 3 for
+// base - 1 .. base + 2): the union of the three 4x2x2 bars through the centre, 32 texels.
+constexpr bool gradientReadsTexel(int i, int j, int k) {
+  auto mid = [](int v) { return v == 1 || v == 2; };
+  return (mid(j) && mid(k)) || (mid(i) && mid(k)) || (mid(i) && mid(j));
+}
+
+// A footprint cell with corner (i, j, k), trilinear: x-lerps, then y, then z (sampleVolume's).
+HWY_INLINE VF footprintCellV(const VF (&t)[4][4][4], const VF f[3], int i, int j, int k) {
+  const VF c00 = lerpV(t[i][j][k], t[i + 1][j][k], f[0]);
+  const VF c10 = lerpV(t[i][j + 1][k], t[i + 1][j + 1][k], f[0]);
+  const VF c01 = lerpV(t[i][j][k + 1], t[i + 1][j][k + 1], f[0]);
+  const VF c11 = lerpV(t[i][j + 1][k + 1], t[i + 1][j + 1][k + 1], f[0]);
+  return lerpV(lerpV(c00, c10, f[1]), lerpV(c01, c11, f[1]), f[2]);
+}
+
+// gradientWorldReference lane by lane: the footprint base - 1 .. base + 2 on each axis, each of
+// the 32 texels the six cells read gathered once, each cell lerped along x, then y, then z, the
+// central differences divided by 2 spacing, all in the reference's order.
+HWY_INLINE void gradientWorldV(DF d, const VolumeTexture& tex, const VF tc[3], vec3 spacingWorld,
+                               VF g[3]) {
+  const DI di;
+  VI base[3], o[3][4];
+  VF f[3];
+  for (int a = 0; a < 3; ++a) {
+    texelBaseV(d, tex, a, tc[a], base[a], f[a]);
+    for (int k = 0; k < 4; ++k) o[a][k] = texelOffsetV(di, tex, a, base[a], k - 1);
+  }
+  VF t[4][4][4];
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j)
+      for (int k = 0; k < 4; ++k)
+        if (gradientReadsTexel(i, j, k))
+          t[i][j][k] = hn::GatherIndex(d, tex.texels, hn::Add(hn::Add(o[0][i], o[1][j]), o[2][k]));
+  const VF diff[3] = {hn::Sub(footprintCellV(t, f, 2, 1, 1), footprintCellV(t, f, 0, 1, 1)),
+                      hn::Sub(footprintCellV(t, f, 1, 2, 1), footprintCellV(t, f, 1, 0, 1)),
+                      hn::Sub(footprintCellV(t, f, 1, 1, 2), footprintCellV(t, f, 1, 1, 0))};
+  const vec3 twoSpacing = Real(2) * spacingWorld;
+  for (int a = 0; a < 3; ++a) g[a] = hn::Div(diff[a], hn::Set(d, twoSpacing[a]));
 }
 
 // sampleTransfer: the two entries' four channels gathered, lerped channel by channel.
@@ -182,7 +230,7 @@ struct LaneSample {
   HWY_ALIGN float t[kMaxLanes], p[3][kMaxLanes], tc[3][kMaxLanes];
   HWY_ALIGN float rgba[4][kMaxLanes], alpha[kMaxLanes];
   HWY_ALIGN int32_t block[3][kMaxLanes], blockIndex[kMaxLanes];
-  HWY_ALIGN float shadow[kMaxLanes], gradient[3][kMaxLanes];
+  HWY_ALIGN float shadow[kMaxLanes];
 };
 
 class Batch {
@@ -284,11 +332,13 @@ class Batch {
       return true;
     }
     for (int l = 0; l < int(hn::Lanes(d_)); ++l)
-      if (bits[l / 8] >> (l % 8) & 1) shadowAndGradient(l);
+      if (bits[l / 8] >> (l % 8) & 1) S_.shadow[l] = shadowOfLane(l);
     VF color[3];
-    if (laneShading_ == LaneShading::Phong)
-      shadePhongV(rgba, color);
-    else
+    if (laneShading_ == LaneShading::Phong) {
+      VF gradient[3];
+      gradientWorldV(d_, s_.volume, tc, s_.spacingWorld, gradient);
+      shadePhongV(rgba, gradient, color);
+    } else
       for (int c = 0; c < 3; ++c) color[c] = rgba[c];  // the albedo itself
     compositeV(shaded, color, alpha);
     return true;
@@ -322,16 +372,6 @@ class Batch {
     return shadowFactor;
   }
 
-  // Step 5 for lane l: the technique's shadow factor, the first sample's channels and the
-  // gradient (where Phong reads one), into the lane arrays.
-  void shadowAndGradient(int l) {
-    S_.shadow[l] = shadowOfLane(l);
-    if (laneShading_ != LaneShading::Phong) return;
-    const vec3 texCoord(S_.tc[0][l], S_.tc[1][l], S_.tc[2][l]);
-    const vec3 g = gradientWorld(s_.volume, texCoord, s_.spacingWorld);
-    for (int a = 0; a < 3; ++a) S_.gradient[a][l] = g[a];
-  }
-
   // std::max(v, 0): v itself unless v < 0 (so -0 and NaN stay, as std::max keeps them).
   VF maxZero(VF v) const { return hn::IfThenElse(v < hn::Zero(d_), hn::Zero(d_), v); }
 
@@ -341,13 +381,10 @@ class Batch {
   }
 
   // shadePhong of a directional light, lane by lane, in its operation order.
-  void shadePhongV(const VF albedo[4], VF color[3]) const {
+  void shadePhongV(const VF albedo[4], const VF g[3], VF color[3]) const {
     const PhongParams& ph = s_.phong;
-    VF g[3], L[3], V[3], n[3], r[3];
-    for (int a = 0; a < 3; ++a) {
-      g[a] = hn::Load(d_, S_.gradient[a]);
-      L[a] = set(s_.light.toLightWorld[a]);
-    }
+    VF L[3], V[3], n[3], r[3];
+    for (int a = 0; a < 3; ++a) L[a] = set(s_.light.toLightWorld[a]);
     V[0] = hn::Neg(hn::Load(d_, L_.dx));
     V[1] = hn::Neg(hn::Load(d_, L_.dy));
     V[2] = hn::Neg(hn::Load(d_, L_.dz));

@@ -1,6 +1,7 @@
 // @brief Shadow rays (the paper's section 3.1), the twin of reference/shadow_rays.h: a feeler
 // from the sample towards the light, in the raycaster's fragment shader (and in the shadow-
-// volume pass for the cached variants). Frame.feeler = (offset, step, stepRatio, tau).
+// volume pass for the cached variants). Frame.feeler = (offset, step, stepRatio, tau);
+// Frame.technique.z = the transmittance feeler's stop depth (the cutoff's, else the floor).
 
 float feelerFirst(float startWorld) { return max(feeler.x, startWorld); }
 
@@ -23,10 +24,10 @@ bool feelerHits(vec3 pWorld, vec3 dirWorld, float first, int j, int n) {
                       texFromWorld(feelerSampleWorld(pWorld, dirWorld, first, j))) >= feeler.w;
 }
 
-// One feeler sample's optical depth (j beyond n, or nothing left: no change); an opaque
-// sample sets the depth to kOpaqueDepthLog2, where the reference returns 0.
+// One feeler sample's optical depth (j beyond n, or stopped: no change); an opaque sample sets
+// the depth to kOpaqueDepthLog2, where the reference returns 0.
 void feelerAbsorb(vec3 pWorld, vec3 dirWorld, float first, int j, int n, inout float depthLog2) {
-  if (j > n || !(depthLog2 < kOpaqueDepthLog2)) return;
+  if (j > n || !(depthLog2 < technique.z)) return;
   float a = sampleTransfer(sampleVolume(uVolume, dims.xyz, dimsReal.xyz,
                                         texFromWorld(feelerSampleWorld(pWorld, dirWorld, first, j)))).a;
   if (a >= 1.0) {
@@ -68,9 +69,10 @@ float shadowRayTransmittance(vec3 pWorld) {
   lightPath(pWorld, dirWorld, startWorld, lengthWorld);
   float first = feelerFirst(startWorld);
   int n = feelerSampleCount(first, lengthWorld);
-  // Step 2: accumulate optical depth; stop when nothing is left (an opaque sample or the floor).
-  float depthLog2 = 0.0;
-  for (int j = 1; j <= n && depthLog2 < kOpaqueDepthLog2; j += 8) {
+  // Step 2: accumulate optical depth; stop when nothing is left (an opaque sample or the floor)
+  // or at the cutoff's depth.
+  float depthLog2 = 0.0, stopDepthLog2 = technique.z;
+  for (int j = 1; j <= n && depthLog2 < stopDepthLog2; j += 8) {
     feelerAbsorb(pWorld, dirWorld, first, j, n, depthLog2);
     feelerAbsorb(pWorld, dirWorld, first, j + 1, n, depthLog2);
     feelerAbsorb(pWorld, dirWorld, first, j + 2, n, depthLog2);

@@ -155,6 +155,29 @@ TEST(GpuParity, TheLightSweepComputePassHoldsToTheReferenceCells) {
   expectSweepParity("rays-cached");
 }
 
+// The feelers stop at `shadow_cutoff` on both sides (Frame.technique.z): a cutoff of 0.3 changes
+// the CPU image (so a shader that ignored it would differ) and parity holds, for the per-sample
+// feeler and the shadow volume's cell feelers.
+TEST(GpuParity, AShadowCutoffStopsTheShadersFeelersWhereTheReferenceStops) {
+  for (const char* technique : {"rays", "rays-cached"}) {
+    auto scene = [&](const char* cutoff) {
+      std::vector<Override> o = {{"render.width", "32"},
+                                 {"render.height", "32"},
+                                 {"technique.name", technique},
+                                 {"technique.shadow_cutoff", cutoff}};
+      if (techniqueTakes(technique, "shadow_volume_resolution"))
+        o.push_back({"technique.shadow_volume_resolution", "[16,16,16]"});
+      return prepareScene(loadScene("builtin:synthetic", o));
+    };
+    const PreparedScene whole = scene("0"), cut = scene("0.3");
+    EXPECT_NE(renderPrepared(whole).pixels, renderPrepared(cut).pixels)
+        << technique << ": the cutoff changed nothing the test could see";
+    gpu::GpuRenderer gpu;
+    gpu::ParityRun run = gpu::runParity(cut, gpu, gpu::ParityTolerance{}, 1);
+    EXPECT_TRUE(withinTolerance(run, std::string("synthetic_cutoff_") + technique));
+  }
+}
+
 // The opaque twin (passes; left out of the suite's time budget: run with
 // --gtest_also_run_disabled_tests).
 TEST(GpuParity, DISABLED_TheOpaqueLightSweepComputePassHoldsToTheReferenceCells) {

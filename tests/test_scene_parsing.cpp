@@ -172,6 +172,19 @@ TEST(SceneParsing, OutOfRangeValuesAreErrors) {
   expectFieldError(d, "transfer_function.keys[0]", "[0, 1]");
 }
 
+TEST(SceneParsing, AShadowCutoffIsATransmittanceFeelersAndNotTheSweeps) {
+  json d = minimal();
+  d["technique"] = {{"name", "rays"}, {"shadow_cutoff", 1.5}};
+  expectFieldError(d, "technique.shadow_cutoff", "out of range");
+  d["technique"] = {{"name", "rays-cached"}, {"build", "sweep"}, {"shadow_cutoff", 0.04}};
+  expectFieldError(d, "technique.shadow_cutoff", "sweep");
+  d["technique"] = {{"name", "rays-opaque"}, {"shadow_cutoff", 0.04}};
+  expectFieldError(d, "technique.shadow_cutoff", "unknown key");
+  d["technique"] = {{"name", "rays-cached"}, {"shadow_cutoff", 0.04}};
+  EXPECT_EQ(parseScene(d, "scene.json").technique.shadowCutoff, 0.04);
+  EXPECT_EQ(parseScene(minimal(), "scene.json").technique.shadowCutoff, 0.0);  // the default
+}
+
 TEST(SceneParsing, VolumeNeedsExactlyOneSource) {
   expectFieldError(json{{"render", json::object()}}, "volume", "missing");
   expectFieldError(json{{"volume", {{"builtin", "synthetic"}, {"file", "a.raw"}}}}, "volume",

@@ -93,6 +93,63 @@ TEST(ShadowRays, DiscreteTransmittanceConvergesToExactAtFirstOrder) {
   EXPECT_GT(rmsError(0.125, false), 10 * e8);
 }
 
+// A ball of alpha 0.2 per world unit, radius 20 (world = voxels), lit along +z; feelers of step
+// 0.5 from inside it, so each sample's opacity-corrected alpha is 1 - 0.8^0.5.
+struct CutoffFixture {
+  static constexpr double kAlpha = 0.2, kStep = 0.5;
+  PreparedScene p = prepare(ball(48, 20), stepAlpha(kAlpha), {0, 0, 1}, 4096);
+  RaycastSetup s = makeRaycastSetup(p);
+  LightSpace ls = lightSpaceOf(s, false);
+  FeelerSetup feeler(double cutoff) const {
+    FeelerSetup f;
+    f.stepWorld = f.offsetWorld = Real(kStep);
+    f.stepRatio = Real(kStep);  // reference step = 1 world unit
+    f.stopDepthLog2 = feelerStopDepthLog2(cutoff);
+    return f;
+  }
+};
+
+TEST(ShadowRays, ACutoffStopsTheFeelerAtTheFirstSampleAtOrBelowIt) {
+  CutoffFixture fx;
+  const vec3 centre(Real(0.3), Real(0.2), Real(0));
+  // Each sample keeps 0.8^0.5 of the light: the first at or below c is sample
+  // k = ceil(ln c / (0.5 ln 0.8)); 16 world units of ball lie beyond the centre, 32 samples.
+  for (double c : {0.04, 0.2, 0.5}) {
+    const double k = std::ceil(std::log(c) / (CutoffFixture::kStep * std::log(0.8)));
+    ASSERT_LT(k, 32) << c;
+    const double expected = std::pow(0.8, CutoffFixture::kStep * k);
+    EXPECT_NEAR(shadowRayTransmittance(fx.s, fx.ls, fx.feeler(c), centre), expected,
+                1e-5 * expected)
+        << "cutoff " << c;
+  }
+  // Without a cutoff the feeler crosses the whole ball: far darker (the test can fail).
+  EXPECT_LT(shadowRayTransmittance(fx.s, fx.ls, fx.feeler(0), centre), 0.02);
+}
+
+TEST(ShadowRays, ACutoffChangesOnlyShadowsAtOrBelowItAndByAtMostIt) {
+  CutoffFixture fx;
+  constexpr double kCutoff = 0.05;
+  constexpr double kExp2Slack = 1e-5;  // exp2's relative error is 2 ulp: far below this
+  const FeelerSetup whole = fx.feeler(0), cut = fx.feeler(kCutoff);
+  int changed = 0, kept = 0;
+  for (int i = -22; i <= 22; i += 2)
+    for (int k = -22; k <= 22; k += 1) {
+      const vec3 q(Real(i) + Real(0.25), Real(0.5), Real(k) + Real(0.125));
+      const Real sWhole = shadowRayTransmittance(fx.s, fx.ls, whole, q);
+      const Real sCut = shadowRayTransmittance(fx.s, fx.ls, cut, q);
+      if (sWhole > kCutoff * (1 + kExp2Slack)) {
+        EXPECT_EQ(sCut, sWhole) << i << " " << k;  // never stopped: every bit the same
+        ++kept;
+      } else {
+        EXPECT_GE(sCut, sWhole) << i << " " << k;
+        EXPECT_LE(sCut, kCutoff * (1 + kExp2Slack)) << i << " " << k;
+        changed += sCut != sWhole;
+      }
+    }
+  EXPECT_GT(changed, 100);  // both cases are exercised
+  EXPECT_GT(kept, 100);
+}
+
 // An opaque box x, y in [-10, 10], z in [0, 10] (world) in a 64^3 volume, anti-aliased so
 // that its 0.5 level is the geometric surface.
 RawGrid opaqueBox() {
@@ -401,12 +458,18 @@ TEST(TechniqueTable, EachRowIsThePapersTechnique) {
 // key, naming it.
 TEST(TechniqueTable, TheSceneAcceptsExactlyTheRowsKeys) {
   const std::vector<std::pair<std::string, std::string>> values = {
-      {"tau", "0.5"},         {"feeler_step", "1"},
-      {"offset", "1"},        {"bias", "1"},
-      {"pcf", "3"},           {"epsilon", "0.01"},
-      {"layers", "4"},        {"max_segment_samples", "16"},
-      {"resolution", "64"},   {"shadow_volume_resolution", "8,8,8"},
-      {"compression", "avsm"}, {"build", "sweep"}};
+      {"tau", "0.5"},
+      {"feeler_step", "1"},
+      {"offset", "1"},
+      {"bias", "1"},
+      {"pcf", "3"},
+      {"epsilon", "0.01"},
+      {"layers", "4"},
+      {"max_segment_samples", "16"},
+      {"resolution", "64"},
+      {"shadow_volume_resolution", "8,8,8"},
+      {"compression", "avsm"},
+      {"build", "sweep"}};
   for (const TechniqueInfo& row : kTechniques) {
     const std::string name(row.name);
     const std::string keys = " " + std::string(row.keys) + " ";
