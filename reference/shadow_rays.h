@@ -66,6 +66,13 @@ inline Real feelerStopDepthLog2(double cutoff) {
   return Real(std::min(double(kOpaqueDepthLog2), -std::log2(cutoff)));
 }
 
+// A shadow factor that is exactly shadowRayTransmittance(s, *lightSpace, *feeler, p) (technique
+// `rays`, discrete, without meshes: plainFeelerOf): the SIMD march runs such feelers in lanes.
+struct PlainFeeler {
+  const LightSpace* lightSpace = nullptr;
+  const FeelerSetup* feeler = nullptr;
+};
+
 VS_INLINE Real feelerFirst(const FeelerSetup& f, Real startWorld) {
   return std::max(f.offsetWorld, startWorld);
 }

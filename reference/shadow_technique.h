@@ -4,6 +4,7 @@
 #pragma once
 
 #include <memory>
+#include <optional>
 #include <string>
 
 #include "deep_shadow_map.h"
@@ -135,6 +136,16 @@ inline Estimate exactShadow(const ShadowState& st, const RaycastSetup& s, glm::d
 // Calls body(shadowFn) with the technique's callable, shadowFn(pWorld, int* layers) -> S, so
 // the march loop is compiled once per technique with the lookup inlined. In the exact modes
 // the callable is the exact shadow to absolute error `exactError`.
+// The technique's factor as a PlainFeeler where it is exactly one (the `rays` lambda of
+// withShadowFunction without meshes: meshShadow is then 1), else none.
+inline std::optional<PlainFeeler> plainFeelerOf(const ShadowState& st) {
+  const TechniqueInfo& info = techniqueInfo(st.technique);
+  if (usesExactShadows(st.mode) || info.cached || st.meshes ||
+      info.lookup != ShadowLookup::FeelerTransmittance)
+    return std::nullopt;
+  return PlainFeeler{&st.lightSpace, &st.feeler};
+}
+
 template <class Body>
 void withShadowFunction(const ShadowState& st, const RaycastSetup& s, Body&& body,
                         double exactError = kDefaultExactError) {

@@ -101,15 +101,31 @@ HWY_INLINE VF seriesV(DF d, VF x, const Real (&c)[6]) {
   return p;
 }
 
+// log2OneMinus: the series below kSeriesBelow, else log2(1 - a); both computed, one selected.
+HWY_INLINE VF log2OneMinusV(DF d, VF a) {
+  static constexpr Real kLog2Series[6] = {Real(1), Real(0.5), kInv3, Real(0.25), kInv5, kInv6};
+  return hn::IfThenElse(a < hn::Set(d, kSeriesBelow),
+                        hn::Mul(hn::Neg(seriesV(d, a, kLog2Series)), hn::Set(d, kLog2e)),
+                        log2V(d, hn::Sub(hn::Set(d, 1.0f), a)));
+}
+
+// opticalDepthLog2 = -stepRatio log2OneMinus(a).
+HWY_INLINE VF opticalDepthLog2V(DF d, VF a, Real stepRatio) {
+  return hn::Mul(hn::Set(d, -stepRatio), log2OneMinusV(d, a));
+}
+
+// transmittanceOfDepth: 2^-depth below kOpaqueDepthLog2, else 0.
+HWY_INLINE VF transmittanceOfDepthV(DF d, VF depthLog2) {
+  return hn::IfThenElse(depthLog2 < hn::Set(d, kOpaqueDepthLog2), exp2V(d, hn::Neg(depthLog2)),
+                        hn::Zero(d));
+}
+
 // correctOpacity = oneMinusExp2(stepRatio log2OneMinus(a)), both branches of each computed and
 // selected by common.h's tests.
 HWY_INLINE VF correctOpacityV(DF d, VF a, Real stepRatio) {
-  static constexpr Real kLog2Series[6] = {Real(1), Real(0.5), kInv3, Real(0.25), kInv5, kInv6};
   static constexpr Real kExpSeries[6] = {Real(1), Real(0.5), kInv6, kInv24, kInv120, kInv720};
   const VF one = hn::Set(d, 1.0f);
-  VF log2OneMinusA = hn::IfThenElse(
-      a < hn::Set(d, kSeriesBelow),
-      hn::Mul(hn::Neg(seriesV(d, a, kLog2Series)), hn::Set(d, kLog2e)), log2V(d, hn::Sub(one, a)));
+  VF log2OneMinusA = log2OneMinusV(d, a);
   VF y = hn::Mul(hn::Set(d, stepRatio), log2OneMinusA);
   VF z = hn::Mul(y, hn::Set(d, kLn2));
   return hn::IfThenElse(y > hn::Set(d, -kSeriesBelow), hn::Neg(seriesV(d, z, kExpSeries)),
@@ -199,19 +215,52 @@ HWY_INLINE void gradientWorldV(DF d, const VolumeTexture& tex, const VF tc[3], v
   for (int a = 0; a < 3; ++a) g[a] = hn::Div(diff[a], hn::Set(d, twoSpacing[a]));
 }
 
-// sampleTransfer: the two entries' four channels gathered, lerped channel by channel.
-HWY_INLINE void sampleTransferV(DF d, const TransferTexture& tf, VF intensity, VF rgba[4]) {
+// sampleTransfer's two entries (float offsets of their first channel) and the weight between.
+HWY_INLINE void transferEntriesV(DF d, const TransferTexture& tf, VF intensity, VI& j0, VI& j1,
+                                 VF& f) {
   const DI di;
   VF u = hn::Mul(intensity, hn::Set(d, Real(tf.size - 1)));
   VF base = hn::Floor(u);
-  VF f = hn::Sub(u, base);
+  f = hn::Sub(u, base);
   const VI lo = hn::Zero(di), hi = hn::Set(di, tf.size - 1);
   VI b = hn::ConvertTo(di, base);
-  VI j0 = hn::ShiftLeft<2>(clampV(b, lo, hi));
-  VI j1 = hn::ShiftLeft<2>(clampV(hn::Add(b, hn::Set(di, 1)), lo, hi));
-  const float* t = &tf.texels[0].x;  // glm::vec4: four contiguous floats an entry
-  for (int c = 0; c < 4; ++c)
-    rgba[c] = lerpV(hn::GatherIndex(d, t + c, j0), hn::GatherIndex(d, t + c, j1), f);
+  j0 = hn::ShiftLeft<2>(clampV(b, lo, hi));
+  j1 = hn::ShiftLeft<2>(clampV(hn::Add(b, hn::Set(di, 1)), lo, hi));
+}
+
+// Channel c of sampleTransfer: the two entries' values gathered and lerped.
+HWY_INLINE VF transferChannelV(DF d, const TransferTexture& tf, VI j0, VI j1, VF f, int c) {
+  const float* t = &tf.texels[0].x + c;  // glm::vec4: four contiguous floats an entry
+  return lerpV(hn::GatherIndex(d, t, j0), hn::GatherIndex(d, t, j1), f);
+}
+
+// sampleTransfer: the four channels.
+HWY_INLINE void sampleTransferV(DF d, const TransferTexture& tf, VF intensity, VF rgba[4]) {
+  VI j0, j1;
+  VF f;
+  transferEntriesV(d, tf, intensity, j0, j1, f);
+  for (int c = 0; c < 4; ++c) rgba[c] = transferChannelV(d, tf, j0, j1, f, c);
+}
+
+// sampleTransfer(...).a alone (the feelers read no colour).
+HWY_INLINE VF sampleTransferAlphaV(DF d, const TransferTexture& tf, VF intensity) {
+  VI j0, j1;
+  VF f;
+  transferEntriesV(d, tf, intensity, j0, j1, f);
+  return transferChannelV(d, tf, j0, j1, f, 3);
+}
+
+// EmptySpaceGrid::blockOf(texCoord * dims - 0.5) on every lane (b) and the block's index into
+// g.empty.
+HWY_INLINE VI blockIndexV(DF d, const EmptySpaceGrid& g, vec3 dimsReal, const VF tc[3], VI b[3]) {
+  const DI di;
+  for (int a = 0; a < 3; ++a) {
+    VF u = hn::Sub(hn::Mul(tc[a], hn::Set(d, dimsReal[a])), hn::Set(d, Real(0.5)));
+    b[a] = clampV(hn::ConvertTo(di, hn::Floor(hn::Mul(u, hn::Set(d, g.invBlockSize)))),
+                  hn::Zero(di), hn::Set(di, g.blocks[a] - 1));
+  }
+  return hn::Add(b[0], hn::Mul(hn::Set(di, g.blocks.x),
+                               hn::Add(b[1], hn::Mul(hn::Set(di, g.blocks.y), b[2]))));
 }
 
 // The lanes' rays: arrays indexed by lane, loaded into vectors each step. A lane without a ray
@@ -326,13 +375,18 @@ class Batch {
     hn::Store(alpha, d_, S_.alpha);
     uint8_t bits[kMaxLanes / 8 + 8] = {};
     hn::StoreMaskBits(d_, shaded, bits);
+    // Step 5: the shadow factor of every shaded lane, then the shading.
+    if (shadow_.plainFeeler) {
+      feelersV(bits);
+    } else {
+      for (int l = 0; l < int(hn::Lanes(d_)); ++l)
+        if (bits[l / 8] >> (l % 8) & 1) S_.shadow[l] = shadowOfLane(l);
+    }
     if (laneShading_ == LaneShading::Scalar) {
       for (int l = 0; l < int(hn::Lanes(d_)); ++l)
         if (bits[l / 8] >> (l % 8) & 1) shadeLane(l);
       return true;
     }
-    for (int l = 0; l < int(hn::Lanes(d_)); ++l)
-      if (bits[l / 8] >> (l % 8) & 1) S_.shadow[l] = shadowOfLane(l);
     VF color[3];
     if (laneShading_ == LaneShading::Phong) {
       VF gradient[3];
@@ -357,19 +411,123 @@ class Batch {
   // Step 5's shadow factor for lane l (a shaded sample), and the ray's first-sample channels
   // when it is the first: marchStep's bookkeeping, lane by lane.
   Real shadowOfLane(int l) {
+    const vec3 pWorld(S_.p[0][l], S_.p[1][l], S_.p[2][l]);
+    int layers = 0;
+    const bool first = rays_[L_.ray[l]].out.depth < 0;
+    // The call writes `layers`: sequenced before recordShadow reads it.
+    const Real shadowFactor = shadow_(pWorld, first ? &layers : nullptr);
+    return recordShadow(l, shadowFactor, layers);
+  }
+
+  // Lane l's shaded sample with its shadow factor: counted, and the ray's first-sample channels
+  // when it is the first.
+  Real recordShadow(int l, Real shadowFactor, int layers) {
     ++counters_.shaded;
     RayMarch& r = rays_[L_.ray[l]];
-    const vec3 pWorld(S_.p[0][l], S_.p[1][l], S_.p[2][l]);
-    const bool first = r.out.depth < 0;
-    int layers = 0;
-    const Real shadowFactor = shadow_(pWorld, first ? &layers : nullptr);
-    if (first) {
+    if (r.out.depth < 0) {
       r.out.depth = S_.t[l];
       r.out.shadowFirst = shadowFactor;
       r.out.layersFirst = Real(layers);
-      r.out.firstWorld = pWorld;
+      r.out.firstWorld = vec3(S_.p[0][l], S_.p[1][l], S_.p[2][l]);
     }
     return shadowFactor;
+  }
+
+  // The feelers of the shaded lanes (`bits`) at once, for PlainFeeler: shadowRayTransmittance's
+  // bits on every lane. Step 1 per lane through the scalar kernels (the light path, the first
+  // sample and the count, the texel-space ray the jumps use); step 2 in vectors, each lane
+  // leaving the loop where the scalar loop ends it (past its last sample, at the stop depth, or
+  // at an opaque sample, S = 0); a lane in an empty block jumps as the scalar loop jumps.
+  void feelersV(const uint8_t* bits) {
+    const FeelerSetup& f = *shadow_.plainFeeler->feeler;
+    const LightSpace& ls = *shadow_.plainFeeler->lightSpace;
+    const int lanes = int(hn::Lanes(d_));
+    HWY_ALIGN float dir[3][kMaxLanes] = {}, first[kMaxLanes] = {};
+    // A lane without a shaded sample has j = 1 > n = 0: never active.
+    HWY_ALIGN int32_t j[kMaxLanes], n[kMaxLanes] = {};
+    vec3 uO[kMaxLanes], uD[kMaxLanes];
+    // Step 1: the light path from each shaded lane's sample.
+    for (int l = 0; l < lanes; ++l) {
+      j[l] = 1;
+      if (!(bits[l / 8] >> (l % 8) & 1)) continue;
+      const vec3 pWorld(S_.p[0][l], S_.p[1][l], S_.p[2][l]);
+      vec3 dirWorld;
+      Real startWorld, lengthWorld;
+      ls.lightPath(s_, pWorld, dirWorld, startWorld, lengthWorld);
+      first[l] = feelerFirst(f, startWorld);
+      n[l] = feelerSampleCount(f, first[l], lengthWorld);
+      for (int a = 0; a < 3; ++a) dir[a][l] = dirWorld[a];
+      uO[l] = s_.texFromWorld(pWorld) * s_.dimsReal - Real(0.5);
+      uD[l] = dirWorld * s_.invExtentWorld * s_.dimsReal;
+    }
+    // Step 2: accumulate optical depth; stop when nothing is left or at the stop depth.
+    VF p[3], dv[3];
+    for (int a = 0; a < 3; ++a) {
+      p[a] = hn::Load(d_, S_.p[a]);
+      dv[a] = hn::Load(d_, dir[a]);
+    }
+    const VF firstV = hn::Load(d_, first), stop = set(f.stopDepthLog2);
+    const VI nV = hn::Load(di_, n), one = hn::Set(di_, 1);
+    VF depth = hn::Zero(d_);
+    MF opaque = hn::FirstN(d_, 0);
+    uint64_t jumped = 0;
+    for (;;) {
+      const VI jV = hn::Load(di_, j);
+      const MF active =
+          hn::AndNot(opaque, hn::And(hn::RebindMask(d_, hn::Not(jV > nV)), depth < stop));
+      if (hn::AllFalse(d_, active)) break;
+      const VF t = hn::Add(firstV, hn::Mul(hn::ConvertTo(d_, hn::Sub(jV, one)), set(f.stepWorld)));
+      VF tc[3];
+      for (int a = 0; a < 3; ++a)
+        tc[a] = hn::Mul(hn::Sub(hn::Add(p[a], hn::Mul(t, dv[a])), set(s_.boxMinWorld[a])),
+                        set(s_.invExtentWorld[a]));
+      MF evaluate = active;
+      if (f.skip)
+        evaluate = hn::AndNot(
+            jumpFeelers(*f.skip, active, tc, firstV, uO, uD, n, j, f.stepWorld, jumped), active);
+      if (hn::AllFalse(d_, evaluate)) continue;
+      const VF a =
+          sampleTransferAlphaV(d_, s_.transfer, sampleVolumeV(d_, s_.volume, tc[0], tc[1], tc[2]));
+      const MF opaqueHere = hn::And(evaluate, a >= set(Real(1)));
+      opaque = hn::Or(opaque, opaqueHere);
+      const MF absorbs = hn::AndNot(opaqueHere, hn::And(evaluate, a > hn::Zero(d_)));
+      depth = hn::IfThenElse(absorbs, hn::Add(depth, opticalDepthLog2V(d_, a, f.stepRatio)), depth);
+      hn::Store(hn::IfThenElse(hn::RebindMask(di_, evaluate), hn::Add(jV, one), hn::Load(di_, j)),
+                di_, j);
+    }
+    countFeelerSkips(f, jumped);
+    // Step 3: the transmittance of the whole path (0 for a lane that met an opaque sample).
+    HWY_ALIGN float shadow[kMaxLanes];
+    hn::Store(hn::IfThenElse(opaque, hn::Zero(d_), transmittanceOfDepthV(d_, depth)), d_, shadow);
+    for (int l = 0; l < lanes; ++l)
+      if (bits[l / 8] >> (l % 8) & 1) S_.shadow[l] = recordShadow(l, shadow[l], 0);
+  }
+
+  // The feelers' empty-block test (shadowRayTransmittance's): every active lane whose sample j
+  // lies in an empty block moves j past the block's exit (at least one sample, at most n + 1),
+  // its jumped samples added to `jumped`. Returns the mask of the lanes that jumped.
+  MF jumpFeelers(const EmptySpaceGrid& g, MF active, const VF tc[3], VF firstV, const vec3* uO,
+                 const vec3* uD, const int32_t* n, int32_t* j, Real stepWorld, uint64_t& jumped) {
+    VI b[3];
+    HWY_ALIGN int32_t index[kMaxLanes], block[3][kMaxLanes], moved[kMaxLanes] = {};
+    HWY_ALIGN float first[kMaxLanes];
+    hn::Store(blockIndexV(d_, g, s_.dimsReal, tc, b), di_, index);
+    for (int a = 0; a < 3; ++a) hn::Store(b[a], di_, block[a]);
+    hn::Store(firstV, d_, first);
+    uint8_t bits[kMaxLanes / 8 + 8] = {};
+    hn::StoreMaskBits(d_, active, bits);
+    for (int l = 0; l < int(hn::Lanes(d_)); ++l) {
+      if (!(bits[l / 8] >> (l % 8) & 1) || !g.empty[size_t(index[l])]) continue;
+      const ivec3 bl(block[0][l], block[1][l], block[2][l]);
+      // Sample j' sits at first + (j' - 1) dt: the first one past the block's exit.
+      int next = std::max(
+          j[l] + 1, 1 + firstSampleAfter(blockExit(g, bl, uO[l], uD[l]), first[l], stepWorld));
+      next = std::min(next, n[l] + 1);
+      jumped += uint64_t(next - j[l]);
+      j[l] = next;
+      moved[l] = -1;
+    }
+    return hn::RebindMask(d_, hn::Load(di_, moved) != hn::Zero(di_));
   }
 
   // std::max(v, 0): v itself unless v < 0 (so -0 and NaN stay, as std::max keeps them).
@@ -440,15 +598,8 @@ class Batch {
   MF jumpEmptyBlocks(MF active, const VF tc[3]) {
     const EmptySpaceGrid& g = *s_.skip;
     VI b[3];
-    for (int a = 0; a < 3; ++a) {
-      VF u = hn::Sub(hn::Mul(tc[a], set(s_.dimsReal[a])), set(Real(0.5)));
-      b[a] = clampV(hn::ConvertTo(di_, hn::Floor(hn::Mul(u, set(g.invBlockSize)))), hn::Zero(di_),
-                    hn::Set(di_, g.blocks[a] - 1));
-      hn::Store(b[a], di_, S_.block[a]);
-    }
-    VI index = hn::Add(b[0], hn::Mul(hn::Set(di_, g.blocks.x),
-                                     hn::Add(b[1], hn::Mul(hn::Set(di_, g.blocks.y), b[2]))));
-    hn::Store(index, di_, S_.blockIndex);
+    hn::Store(blockIndexV(d_, g, s_.dimsReal, tc, b), di_, S_.blockIndex);
+    for (int a = 0; a < 3; ++a) hn::Store(b[a], di_, S_.block[a]);
     uint8_t bits[kMaxLanes / 8 + 8] = {};
     hn::StoreMaskBits(d_, active, bits);
     HWY_ALIGN int32_t jumped[kMaxLanes] = {};
@@ -466,13 +617,13 @@ class Batch {
     return hn::RebindMask(d_, hn::Load(di_, jumped) != hn::Zero(di_));
   }
 
-  // Step 5 and 6 of marchStep for lane l's sample: shadow factor, gradient, shading,
-  // compositing and early termination, through the scalar kernels.
+  // Step 5 and 6 of marchStep for lane l's sample, its shadow factor in S_.shadow: gradient,
+  // shading, compositing and early termination, through the scalar kernels.
   void shadeLane(int l) {
     RayMarch& r = rays_[L_.ray[l]];
     const vec3 pWorld(S_.p[0][l], S_.p[1][l], S_.p[2][l]);
     const vec3 texCoord(S_.tc[0][l], S_.tc[1][l], S_.tc[2][l]);
-    const Real shadowFactor = shadowOfLane(l);
+    const Real shadowFactor = S_.shadow[l];
     const vec3 gradient =
         needsGradient(s_.phong) ? gradientWorld(s_.volume, texCoord, s_.spacingWorld) : vec3(0);
     const vec3 albedo(S_.rgba[0][l], S_.rgba[1][l], S_.rgba[2][l]);

@@ -18,21 +18,24 @@
 #include <vector>
 
 #include "raycaster.h"
+#include "shadow_rays.h"
 
 namespace vs {
 
 // The technique's shadow callable behind a function pointer: the dispatched march is compiled
-// once, not per technique (one indirect call per shaded sample).
+// once, not per technique (one indirect call per shaded sample). With `plainFeeler` set the
+// callable is never called: the feelers run in lanes with the same bits.
 struct ShadowCallback {
   Real (*fn)(void* context, vec3 pWorld, int* layers) = nullptr;
   void* context = nullptr;
+  const PlainFeeler* plainFeeler = nullptr;
   Real operator()(vec3 pWorld, int* layers) const { return fn(context, pWorld, layers); }
 };
 
 template <class ShadowFn>
-ShadowCallback makeShadowCallback(ShadowFn& shadow) {
+ShadowCallback makeShadowCallback(ShadowFn& shadow, const PlainFeeler* plainFeeler = nullptr) {
   return {[](void* c, vec3 p, int* layers) { return (*static_cast<ShadowFn*>(c))(p, layers); },
-          &shadow};
+          &shadow, plainFeeler};
 }
 
 // Why the SIMD march cannot take a frame (pre-integration, a stored volume window too large for

@@ -7,6 +7,7 @@
 #include <string>
 
 #include "render_plan.h"
+#include "shadow_technique.h"
 #include "simd_march.h"
 #include "technique_table.h"
 #include "test_util.h"
@@ -23,7 +24,7 @@ constexpr const char* kBuiltins[] = {"synthetic", "cloud", "engine", "balls", "m
 // so the corner blocks are empty, in front of a mesh wall it shadows: every path of the march
 // (jumps, fetches, shading, termination, mesh stops) on a 32^3 volume that renders at once.
 constexpr int kBallVoxels = 32;
-PreparedScene litBallBeforeAWall() {
+PreparedScene litBallBeforeAWall(bool wall = true) {
   const ivec3 dims(kBallVoxels);
   RawGrid grid = makeGrid(dims, [&](int x, int y, int z) {
     const glm::dvec3 c = glm::dvec3(dims) * 0.5;
@@ -37,12 +38,12 @@ PreparedScene litBallBeforeAWall() {
   s.render.terminationOpacity = 0.9;  // some rays end early
   s.transfer.keys = {{0.0, {1, 1, 1, 0.0}}, {0.5, {1, 0.6, 0.3, 0.5}}, {1.0, {1, 1, 1, 0.95}}};
   s.light.direction = glm::dvec3(0.3, 0.5, 0.8);
-  MeshDesc wall;
-  wall.builtin = "plane";
-  wall.rotateDeg = glm::dvec3(90, 0, 0);  // the plane's normal +y to +z
-  wall.translate = glm::dvec3(0, 0, -20);
-  wall.scale = glm::dvec3(40);
-  s.meshes.push_back(wall);
+  MeshDesc wallMesh;
+  wallMesh.builtin = "plane";
+  wallMesh.rotateDeg = glm::dvec3(90, 0, 0);  // the plane's normal +y to +z
+  wallMesh.translate = glm::dvec3(0, 0, -20);
+  wallMesh.scale = glm::dvec3(40);
+  if (wall) s.meshes.push_back(wallMesh);
   s.technique.mapResolution = kMapTexels;
   s.technique.shadowVolumeResolution = ivec3(kShadowVolumeCells);
   // Every technique renders this one prepared volume: cropped to its content only.
@@ -75,13 +76,15 @@ Frame renderWith(PreparedScene p, bool simd) {
 
 ::testing::AssertionResult sameCounters(const RenderStats& a, const RenderStats& b) {
   if (a.samplesEvaluated == b.samplesEvaluated && a.samplesSkipped == b.samplesSkipped &&
-      a.samplesShaded == b.samplesShaded && a.meshHits == b.meshHits)
+      a.samplesShaded == b.samplesShaded && a.meshHits == b.meshHits &&
+      a.feelerSkippedInFrame == b.feelerSkippedInFrame)
     return ::testing::AssertionSuccess();
   return ::testing::AssertionFailure()
-         << "counters evaluated/skipped/shaded/mesh hits " << a.samplesEvaluated << "/"
-         << a.samplesSkipped << "/" << a.samplesShaded << "/" << a.meshHits << " against "
-         << b.samplesEvaluated << "/" << b.samplesSkipped << "/" << b.samplesShaded << "/"
-         << b.meshHits;
+         << "counters evaluated/skipped/shaded/mesh hits/feeler samples jumped "
+         << a.samplesEvaluated << "/" << a.samplesSkipped << "/" << a.samplesShaded << "/"
+         << a.meshHits << "/" << a.feelerSkippedInFrame << " against " << b.samplesEvaluated << "/"
+         << b.samplesSkipped << "/" << b.samplesShaded << "/" << b.meshHits << "/"
+         << b.feelerSkippedInFrame;
 }
 
 // The scalar frame against the SIMD frame at every target; the plan names the path that ran.
@@ -155,6 +158,30 @@ TEST(SimdMarch, EveryShadingModelAndAPointLightMatchTheScalarMarchBitForBit) {
   plain.scene.render.emptySpaceSkipping = false;
   plain.skip = EmptySpaceGrid{};
   expectSimdMatchesScalar(plain, "ball_no_skipping");
+}
+
+// `rays` without meshes: the feelers run in lanes (PlainFeeler), with their jumps, their stop
+// at a shadow cutoff, a point light's per-lane directions and no skipping at all.
+TEST(SimdMarch, FeelersInLanesMatchTheScalarFeelersBitForBit) {
+  PreparedScene base = litBallBeforeAWall(false);
+  base.scene.technique.name = "rays";
+  ASSERT_TRUE(plainFeelerOf(*buildShadowState(base, makeRaycastSetup(base), ShadowMode::Discrete)));
+  expectSimdMatchesScalar(base, "ball_feelers");
+  PreparedScene cut = base;
+  cut.scene.technique.shadowCutoff = 0.3;
+  expectSimdMatchesScalar(cut, "ball_feelers_cutoff");
+  PreparedScene point = base;
+  point.scene.light.type = "point";
+  point.scene.light.position = glm::dvec3(30, 60, 90);
+  expectSimdMatchesScalar(point, "ball_feelers_point_light");
+  PreparedScene scattering = base;  // shaded lane by lane, its S from the lanes' feelers
+  scattering.scene.shading.model = "single-scattering";
+  scattering.scene.shading.anisotropy = 0.4;
+  expectSimdMatchesScalar(scattering, "ball_feelers_single_scattering");
+  PreparedScene plain = base;
+  plain.scene.render.emptySpaceSkipping = false;
+  plain.skip = EmptySpaceGrid{};
+  expectSimdMatchesScalar(plain, "ball_feelers_no_skipping");
 }
 
 TEST(SimdMarch, PreIntegrationTakesTheScalarPathAndThePlanSaysSo) {
