@@ -7,6 +7,7 @@
 #include "renderer.h"
 #include "shadow_volume_sparse.h"
 #include "simd_march.h"
+#include "simd_sweep.h"
 
 namespace vs {
 namespace {
@@ -87,6 +88,19 @@ std::string whyShadowVolumeDense(const RenderPlan& plan, const PreparedScene& p)
   return "";
 }
 
+// Whether the light sweep runs its rows in SIMD lanes: the same switch as the primary march's.
+void decideSweepLanes(RenderPlan& plan, const PreparedScene& p) {
+  if (!plan.shadowVolume || plan.shadowVolumeBuild != ShadowVolumeBuild::Sweep) return;
+  if (plan.backend == Backend::Gpu)
+    plan.sweepScalarReason = "the GPU sweeps in its compute pass";
+  else if (!p.scene.render.simd)
+    plan.sweepScalarReason = "render.simd is false";
+  else
+    plan.sweepScalarReason =
+        simdSweepFallback(int64_t(p.volume.storedVoxelCount()), plan.shadowVolumeResolution);
+  plan.simdSweep = plan.sweepScalarReason.empty();
+}
+
 // What the technique keeps, from its name and the mode: the one place this is decided.
 void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
   const TechniqueDesc& td = p.scene.technique;
@@ -106,6 +120,7 @@ void decideTechniqueData(RenderPlan& plan, const PreparedScene& p) {
     plan.shadowVolumeBuild =
         namingFile(p.scene.sourceName, [&] { return parseShadowVolumeBuild(td.build); });
   plan.sparseShadowVolume = plan.shadowVolume && whyShadowVolumeDense(plan, p).empty();
+  decideSweepLanes(plan, p);
   // A pre-integrated sample asks for S when its segment to the next sample has alpha.
   plan.shadowVolumeSegmentTexels =
       p.preint.valid() ? segmentReachTexels(p.scene.render.stepVoxels) : 0;
@@ -247,6 +262,13 @@ void addTechniqueStages(RenderPlan& plan, const PreparedScene& p) {
     if (plan.technique != Technique::DeepShadowMapCached) {
       s.detail["build"] = shadowVolumeBuildName(plan.shadowVolumeBuild);
       s.detail["samples_per_cell_estimate"] = samplesPerCellEstimate(plan, p);
+    }
+    if (plan.shadowVolumeBuild == ShadowVolumeBuild::Sweep) {
+      // Which path filled the sweep's rows, as primary_march says for the march.
+      s.detail["sweep_simd"] = plan.simdSweep;
+      s.detail["sweep_path"] = plan.simdSweep ? "SIMD lanes (" + simdTargetName() + ", " +
+                                                    std::to_string(simdLanes()) + " cells)"
+                                              : "scalar (" + plan.sweepScalarReason + ")";
     }
     plan.stages.push_back(std::move(s));
   } else {

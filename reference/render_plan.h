@@ -67,6 +67,10 @@ struct RenderPlan {
   std::string shadingModel = "phong";  // shading.model; "off" with shading.enabled false
   // The CPU's primary march runs in SIMD lanes (reference/simd_march.h), not the scalar path.
   bool simdMarch = false;
+  // The CPU's light sweep runs its rows in SIMD lanes (reference/simd_sweep.h); the reason it
+  // does not where it is a sweep and does not.
+  bool simdSweep = false;
+  std::string sweepScalarReason;
   std::vector<PlanStage> stages;  // in execution order
 
   const PlanStage* stage(const std::string& name) const;  // null when absent

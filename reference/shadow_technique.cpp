@@ -7,6 +7,7 @@
 #include "renderer.h"
 #include "shadow_volume_sparse.h"
 #include "shadow_volume_sweep.h"
+#include "simd_sweep.h"
 
 namespace vs {
 
@@ -152,6 +153,7 @@ ShadowVolume fillShadowVolume(const PreparedScene& p, const RaycastSetup& s, con
     return makeSweepSetup(s, st.lightSpace, st.feeler, st.technique == Technique::RaysOpaqueCached,
                           plan.shadowVolumeResolution);
   });
+  if (plan.simdSweep) useSimdSweep(w);
   FeelerSkipCounter segments(uint64_t(0));
   w.segmentsWithoutSamples = &segments;
   ShadowVolume v = buildShadowVolumeSweep(w, progress);

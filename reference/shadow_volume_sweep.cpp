@@ -4,18 +4,15 @@
 
 #include <atomic>
 #include <cmath>
-#include <limits>
+#include <stdexcept>
 #include <utility>
 
 #include "error.h"
+#include "simd_sweep.h"
 
 namespace vs {
 
 namespace {
-
-// Products of two normal transmittances can be denormal; GPUs flush those to 0, so both sides
-// do (the same rule as kOpaqueDepthLog2 on a single path).
-constexpr float kSmallestNormal = std::numeric_limits<float>::min();
 
 size_t cellIndex(ivec3 res, ivec3 c) {
   return size_t(c.x) + size_t(res.x) * (size_t(c.y) + size_t(res.y) * size_t(c.z));
@@ -117,7 +114,7 @@ float sweptCell(const SweepSetup& w, const std::vector<float>& swept, ivec3 cell
   const Real up =
       bilinearInSlice(w, swept, upstreamIndex, u[(w.axis + 1) % 3], u[(w.axis + 2) % 3]);
   const Real t = up * segmentFactor(w, pWorld, dirWorld, h, counts);
-  return t < kSmallestNormal ? 0.0f : float(t);
+  return t < kSweepSmallestNormal ? 0.0f : float(t);
 }
 
 }  // namespace
@@ -169,26 +166,47 @@ SweepSetup makeSweepSetup(const RaycastSetup& s, const LightSpace& ls, const Fee
   return w;
 }
 
-// The slice's two lateral axes as (outer, inner), the inner one with the smaller memory stride:
-// rows then run along memory, not across it (a sweep along y visiting z innermost strides
-// 256 KiB a cell on engine). Each cell reads only the upstream slice, so the order changes no
-// value.
-static std::pair<int, int> lateralLoopAxes(int axis) {
-  const int ab = (axis + 1) % 3, ac = (axis + 2) % 3;
-  return {std::max(ab, ac), std::min(ab, ac)};  // x (0) is fastest, then y, then z
+// The cells of row `o` (along `outer`) of slice `index` in order, one by one.
+static void sweepRowScalar(const SweepSetup& w, int index, int o, int upstreamIndex,
+                           std::vector<float>& swept, SweepCounts& counts) {
+  const auto [outer, inner] = sweepRowAxes(w.axis);
+  ivec3 cell;
+  cell[w.axis] = index;
+  cell[outer] = o;
+  for (int i = 0; i < w.res[inner]; ++i) {
+    cell[inner] = i;
+    swept[cellIndex(w.res, cell)] = sweptCell(w, swept, cell, upstreamIndex, counts);
+  }
+}
+
+// The row in SIMD lanes; the cells the lanes hand back (the feeler's) one by one.
+static void sweepRowLanes(const SweepSetup& w, int index, int o, int upstreamIndex,
+                          std::vector<float>& swept, SweepCounts& counts) {
+  const auto [outer, inner] = sweepRowAxes(w.axis);
+  std::vector<int> feelerCells(size_t(w.res[inner]));
+  const int feelers = sweepRowSimd(w, w.emptyWords.data(), index, o, upstreamIndex, swept, counts,
+                                   feelerCells.data());
+  ivec3 cell;
+  cell[w.axis] = index;
+  cell[outer] = o;
+  for (int k = 0; k < feelers; ++k) {
+    cell[inner] = feelerCells[size_t(k)];
+    swept[cellIndex(w.res, cell)] = sweptCell(w, swept, cell, upstreamIndex, counts);
+  }
 }
 
 void sweepSlice(const SweepSetup& w, int index, int upstreamIndex, std::vector<float>& swept) {
-  const auto [outer, inner] = lateralLoopAxes(w.axis);
-  tbb::parallel_for(0, w.res[outer], [&](int o) {
+  const EmptySpaceGrid* grid = w.segmentGrid();
+  if (w.simd && grid && w.emptyWords.size() != grid->empty.size())
+    throw std::logic_error("sweepSlice: simd set without useSimdSweep's empty words");
+  // The light's first slice has no upstream: every cell takes the feeler, on the scalar path.
+  const bool lanes = w.simd && upstreamIndex >= 0 && upstreamIndex < w.res[w.axis];
+  tbb::parallel_for(0, w.res[sweepRowAxes(w.axis).first], [&](int o) {
     SweepCounts counts;
-    ivec3 cell;
-    cell[w.axis] = index;
-    cell[outer] = o;
-    for (int i = 0; i < w.res[inner]; ++i) {
-      cell[inner] = i;
-      swept[cellIndex(w.res, cell)] = sweptCell(w, swept, cell, upstreamIndex, counts);
-    }
+    if (lanes)
+      sweepRowLanes(w, index, o, upstreamIndex, swept, counts);
+    else
+      sweepRowScalar(w, index, o, upstreamIndex, swept, counts);
     // Integer sums per thread: the same totals in any order.
     countFeelerSkips(w.feeler, counts.positions);
     if (w.segmentsWithoutSamples && counts.segments)
@@ -202,7 +220,11 @@ std::vector<float> gatherOffset(const SweepSetup& w, const std::vector<float>& s
   const VolumeTexture tex = makeVolumeTexture(swept.data(), w.res);
   std::vector<float> out(swept.size());
   tbb::parallel_for(0, w.res.z, [&](int z) {
-    for (int y = 0; y < w.res.y; ++y)
+    for (int y = 0; y < w.res.y; ++y) {
+      if (w.simd) {
+        gatherRowSimd(w, tex, y, z, &out[cellIndex(w.res, ivec3(0, y, z))]);
+        continue;
+      }
       for (int x = 0; x < w.res.x; ++x) {
         const vec3 pWorld = shadowCellWorld(s, w.res, x, y, z);
         vec3 dirWorld;
@@ -214,6 +236,7 @@ std::vector<float> gatherOffset(const SweepSetup& w, const std::vector<float>& s
                      : sampleVolume(tex, s.texFromWorld(pWorld + w.gatherShift * dirWorld));
         out[cellIndex(w.res, ivec3(x, y, z))] = float(v);
       }
+    }
   });
   return out;
 }

@@ -27,7 +27,10 @@
 // edge moving under half a cell per slice would freeze), so its values lie in [0, 1].
 #pragma once
 
+#include <algorithm>
+#include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "light_space.h"
@@ -37,6 +40,19 @@
 namespace vs {
 
 enum class ShadowVolumeBuild { Feelers, Sweep };
+
+// Products of two normal transmittances can be denormal; GPUs flush those to 0, so both sides
+// do (the same rule as kOpaqueDepthLog2 on a single path).
+constexpr float kSweepSmallestNormal = std::numeric_limits<float>::min();
+
+// A slice's two lateral axes as (outer, inner), the inner one with the smaller memory stride:
+// rows then run along memory, not across it (a sweep along y visiting z innermost strides
+// 256 KiB a cell on engine). Each cell reads only the upstream slice, so the order changes no
+// value.
+inline std::pair<int, int> sweepRowAxes(int axis) {
+  const int ab = (axis + 1) % 3, ac = (axis + 2) % 3;
+  return {std::max(ab, ac), std::min(ab, ac)};  // x (0) is fastest, then y, then z
+}
 ShadowVolumeBuild parseShadowVolumeBuild(const std::string& name);  // "feelers", "sweep"
 const char* shadowVolumeBuildName(ShadowVolumeBuild build);
 
@@ -66,6 +82,10 @@ struct SweepSetup {
   Real zeroDepthFactor = 1;  // transmittanceOfDepth(0): a segment that adds no optical depth
   // Segments whose every sample lies in a skipped block (segmentGrid), per thread; may be null.
   FeelerSkipCounter* segmentsWithoutSamples = nullptr;
+  // The rows' cells run in SIMD lanes (simd_sweep.h: the same bits); set by useSimdSweep, which
+  // also fills emptyWords (the segment grid's flags as the lanes gather them).
+  bool simd = false;
+  std::vector<int32_t> emptyWords;
   // The blocks a segment's samples may jump, by the feelers' rule: the transmittance feelers'
   // alpha-0 blocks, or the opaque feelers' blocks below tau (null: the plan leaves the jump out,
   // every sample is fetched). The jumped positions go to feeler.skipped.
@@ -84,7 +104,8 @@ SweepSetup makeSweepSetup(const RaycastSetup& s, const LightSpace& ls, const Fee
 // from the values of slice `upstreamIndex`, which the geometry takes to be the adjacent slice
 // towards the light (index + towardsLight; the light's first slice reads none). Parallel over
 // the slice's rows; each cell is a function of the upstream slice alone, so the result is the
-// same whatever the thread count.
+// same whatever the thread count. With w.simd the rows' segment cells run in lanes, the
+// feeler's cells (and the first slice) on the scalar path: the same bits either way.
 void sweepSlice(const SweepSetup& w, int index, int upstreamIndex, std::vector<float>& swept);
 
 // The shadow factor of every cell from the swept field: the gather at offset (see above).

@@ -11,6 +11,8 @@
 #include "render_plan.h"
 #include "shadow_technique.h"
 #include "shadow_volume_sweep.h"
+#include "simd_march.h"
+#include "simd_sweep.h"
 #include "test_util.h"
 
 namespace vs::test {
@@ -248,6 +250,7 @@ PreparedScene blockScene(const std::string& technique) {
 
 struct JumpedSweep {
   std::vector<float> field;
+  std::vector<float> gathered;  // sweepRows: the offset's gather of `field`
   uint64_t positions = 0, segments = 0;
 };
 
@@ -329,6 +332,163 @@ TEST(ShadowVolumeSweep, ThePlanReportsWhichBuildRunsAndItsCost) {
   EXPECT_EQ(plan.stage("shadow_volume")->detail.at("build"), "feelers");
   EXPECT_GT(plan.stage("shadow_volume")->detail.at("samples_per_cell_estimate").get<double>(),
             4 * sweepCost);
+}
+
+// --- The sweep's rows in SIMD lanes (reference/simd_sweep.h) against the scalar rows ---
+
+// A smooth field in a sub-box of an odd-sized grid (the stored window is cropped to it), with a
+// table whose alpha runs from 0 (empty blocks to jump) to 1 (segments that end opaque).
+const ivec3 kLaneDims(34, 21, 15);
+// The shadow volume's cells span 1 to 2 voxels, so lanes of a row take different sample counts
+// under an oblique or point light; rows of 19 and 17 cells leave a partial chunk at every width.
+const ivec3 kLaneRes(19, 17, 9);
+float laneField(int x, int y, int z) {
+  if (x < 17 || y < 3 || z < 2 || y > 18) return 0.0f;  // two empty blocks along x
+  return float(0.5 + 0.48 * std::sin(0.7 * x + 0.3) * std::cos(0.5 * y) * std::sin(0.4 * z + 1));
+}
+
+PreparedScene laneScene(const LightDesc& light, const RawGrid* grid = nullptr) {
+  Scene s;
+  s.transfer.keys = {{0.0, {1, 1, 1, 0.0}},
+                     {0.2, {1, 1, 1, 0.0}},
+                     {0.6, {1, 1, 1, 0.4}},
+                     {0.9, {1, 1, 1, 1.0}},
+                     {1.0, {1, 1, 1, 1.0}}};
+  s.light = light;
+  s.volume.window = glm::dvec2(0, 1);
+  s.technique.build = "sweep";
+  return prepareScene(s, grid ? *grid : makeGrid(kLaneDims, laneField), CropTo::Content);
+}
+
+// The swept field and its jump counts, the rows on the scalar path or in lanes.
+JumpedSweep sweepRows(const PreparedScene& p, bool opaque, bool skipping, bool simd) {
+  const RaycastSetup s = makeRaycastSetup(p);
+  PreparedScene q = p;
+  q.scene.technique.name = opaque ? "rays-opaque-cached" : "rays-cached";
+  auto st = shadowParameters(q, s, makeRenderPlan(q, Backend::Cpu, ShadowMode::Discrete));
+  FeelerSetup f = st->feeler;
+  const EmptySpaceGrid grid = segmentGrid(p, opaque);
+  FeelerSkipCounter positions(uint64_t(0)), segments(uint64_t(0));
+  f.skip = f.thresholdSkip = nullptr;
+  if (skipping) (opaque ? f.thresholdSkip : f.skip) = &grid;
+  f.skipped = &positions;
+  SweepSetup w = makeSweepSetup(s, st->lightSpace, f, opaque, kLaneRes);
+  if (simd) useSimdSweep(w);
+  w.segmentsWithoutSamples = &segments;
+  JumpedSweep out;
+  out.field.assign(size_t(kLaneRes.x) * kLaneRes.y * kLaneRes.z, 1.0f);
+  for (int k = 0; k < w.sliceCount(); ++k)
+    sweepSlice(w, w.sliceIndex(k), w.sliceIndex(k) + w.towardsLight, out.field);
+  out.gathered = gatherOffset(w, out.field);
+  auto sum = [](FeelerSkipCounter& c) {
+    return c.combine([](uint64_t a, uint64_t b) { return a + b; });
+  };
+  out.positions = sum(positions);
+  out.segments = sum(segments);
+  return out;
+}
+
+LightDesc directionalLight(glm::dvec3 toLight) {
+  LightDesc l;
+  l.direction = glm::normalize(toLight);
+  return l;
+}
+
+LightDesc pointLight(glm::dvec3 position) {
+  LightDesc l;
+  l.type = "point";
+  l.position = position;
+  return l;
+}
+
+// Along each axis both ways, two oblique directions, and point lights beyond three faces (the
+// box is about 34 x 21 x 15 world units about the origin).
+std::vector<std::pair<std::string, LightDesc>> laneLights() {
+  std::vector<std::pair<std::string, LightDesc>> lights;
+  const char* axes[3] = {"x", "y", "z"};
+  for (int a = 0; a < 3; ++a)
+    for (const double sign : {1.0, -1.0}) {
+      glm::dvec3 d(0);
+      d[a] = sign;
+      lights.emplace_back(std::string(sign > 0 ? "+" : "-") + axes[a], directionalLight(d));
+    }
+  lights.emplace_back("oblique", directionalLight({0.6, 0.7, 0.4}));
+  lights.emplace_back("oblique2", directionalLight({-0.3, 0.5, -0.8}));
+  lights.emplace_back("point+x", pointLight({45, 3, -2}));
+  lights.emplace_back("point-y", pointLight({5, -30, 4}));
+  lights.emplace_back("point+z", pointLight({-6, 8, 25}));
+  return lights;
+}
+
+// The lanes' field and counts equal the scalar rows' at every target the processor runs.
+void expectLanesMatchScalar(const PreparedScene& p, const std::string& name) {
+  for (const bool opaque : {false, true})
+    for (const bool skipping : {false, true}) {
+      const std::string label =
+          name + (opaque ? " opaque" : " transmittance") + (skipping ? " skipping" : "");
+      const JumpedSweep scalar = sweepRows(p, opaque, skipping, false);
+      if (skipping) EXPECT_GT(scalar.positions, 0u) << label << ": nothing jumped";
+      for (const int64_t target : simdTargets()) {
+        forceSimdTarget(target);
+        const JumpedSweep lanes = sweepRows(p, opaque, skipping, true);
+        EXPECT_EQ(simdTargetName(), simdTargetName(target)) << label;
+        EXPECT_TRUE(bitwiseEqual(lanes.field, scalar.field)) << label << " " << simdTargetName();
+        EXPECT_TRUE(bitwiseEqual(lanes.gathered, scalar.gathered))
+            << label << " gather " << simdTargetName();
+        EXPECT_EQ(lanes.positions, scalar.positions) << label << " " << simdTargetName();
+        EXPECT_EQ(lanes.segments, scalar.segments) << label << " " << simdTargetName();
+      }
+      forceSimdTarget(0);
+    }
+}
+
+TEST(ShadowVolumeSweepSimd, RowsInLanesEqualTheScalarRowsBitForBitAtEveryTarget) {
+  for (const auto& [name, light] : laneLights()) {
+    const PreparedScene p = laneScene(light);
+    ASSERT_TRUE(p.volume.cropped()) << "the stored window should be cropped to the content";
+    ASSERT_GT(p.skip.emptyCount(), 0u);
+    expectLanesMatchScalar(p, name);
+  }
+}
+
+TEST(ShadowVolumeSweepSimd, AOneUlpVolumeChangeIsCaughtByTheSameComparison) {
+  const LightDesc light = directionalLight({0.6, 0.7, 0.4});
+  RawGrid grid = makeGrid(kLaneDims, laneField);
+  const PreparedScene p = laneScene(light, &grid);
+  // Every voxel of the material one ulp up (one voxel alone rounds away in most cells' floats).
+  for (float& v : grid.values)
+    if (v > 0.0f) v = std::nextafter(v, 2.0f);
+  const PreparedScene perturbed = laneScene(light, &grid);
+  // Transmittance: an ulp moves every sample's alpha (the opaque test against tau changes only
+  // where a sample lies within an ulp of tau, so the 0/1 field hides it).
+  const JumpedSweep lanes = sweepRows(p, false, false, true);
+  ASSERT_TRUE(bitwiseEqual(lanes.field, sweepRows(p, false, false, false).field));
+  const JumpedSweep changed = sweepRows(perturbed, false, false, false);
+  EXPECT_FALSE(bitwiseEqual(lanes.field, changed.field));
+  EXPECT_FALSE(bitwiseEqual(lanes.gathered, changed.gathered));
+}
+
+TEST(ShadowVolumeSweepSimd, RenderSimdSelectsThePathThePlanNamesAndChangesNoBit) {
+  PreparedScene p = blockScene("rays-cached");
+  p.scene.technique.shadowVolumeResolution = ivec3(20, 20, 20);
+  RaycastSetup s = makeRaycastSetup(p);
+  std::vector<float> volume[2];
+  for (const bool simd : {false, true}) {
+    p.scene.render.simd = simd;
+    const RenderPlan plan = makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete);
+    EXPECT_EQ(plan.simdSweep, simd);
+    const nlohmann::json& detail = plan.stage("shadow_volume")->detail;
+    EXPECT_EQ(detail.at("sweep_simd").get<bool>(), simd);
+    const std::string path = detail.at("sweep_path").get<std::string>();
+    EXPECT_NE(path.find(simd ? "SIMD lanes" : "render.simd is false"), std::string::npos) << path;
+    volume[simd] = buildShadowState(p, s, ShadowMode::Discrete)->volume.factor;
+  }
+  EXPECT_TRUE(bitwiseEqual(volume[0], volume[1]));
+  p.scene.technique.build = "feelers";
+  EXPECT_EQ(makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete)
+                .stage("shadow_volume")
+                ->detail.count("sweep_simd"),
+            0u);
 }
 
 }  // namespace
