@@ -91,6 +91,40 @@ HWY_INLINE VF lightPathsV(DF d, const SweepSetup& w, const VF p[3], MF valid, VF
   return hn::IfThenElse(hn::And(hit, valid), length, hn::Zero(d));
 }
 
+// The floats at `index` lane by lane: one contiguous load where the lanes' indices are
+// consecutive (neighbouring cells of a row reading neighbouring texels or cells, as under a
+// directional light where the field's grid and the cells' coincide), a gather otherwise. The
+// same elements either way, so the same bits; gathers of 16 lanes are slow on this Zen 5.
+HWY_INLINE VF loadOrGather(DF d, const float* base, VI index) {
+  const DI di;
+  const int32_t first = hn::GetLane(index);
+  if (hn::AllTrue(di, index == hn::Add(hn::Set(di, first), hn::Iota(di, 0))))
+    return hn::LoadU(d, base + first);
+  return hn::GatherIndex(d, base, index);
+}
+
+// sampleVolume lane by lane (sampleVolumeV) with its eight texel reads by loadOrGather.
+HWY_INLINE VF sampleVolumeRowV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz) {
+  const DI di;
+  VI bx, by, bz;
+  VF fx, fy, fz;
+  texelBaseV(d, tex, 0, tx, bx, fx);
+  texelBaseV(d, tex, 1, ty, by, fy);
+  texelBaseV(d, tex, 2, tz, bz, fz);
+  const VI x0 = texelOffsetV(di, tex, 0, bx, 0), x1 = texelOffsetV(di, tex, 0, bx, 1);
+  const VI y0 = texelOffsetV(di, tex, 1, by, 0), y1 = texelOffsetV(di, tex, 1, by, 1);
+  const VI z0 = texelOffsetV(di, tex, 2, bz, 0), z1 = texelOffsetV(di, tex, 2, bz, 1);
+  auto at = [&](VI x, VI y, VI z)
+                HWY_ATTR { return loadOrGather(d, tex.texels, hn::Add(hn::Add(x, y), z)); };
+  VF c00 = lerpV(at(x0, y0, z0), at(x1, y0, z0), fx);
+  VF c10 = lerpV(at(x0, y1, z0), at(x1, y1, z0), fx);
+  VF c01 = lerpV(at(x0, y0, z1), at(x1, y0, z1), fx);
+  VF c11 = lerpV(at(x0, y1, z1), at(x1, y1, z1), fx);
+  VF c0 = lerpV(c00, c10, fy);
+  VF c1 = lerpV(c01, c11, fy);
+  return lerpV(c0, c1, fz);
+}
+
 // One chunk of a row: up to Lanes(d) consecutive cells, lane l at inner index first + l.
 class SweepChunk {
  public:
@@ -170,7 +204,7 @@ class SweepChunk {
     }
     const VI slice = hn::Set(di_, upstream_ * stride_[w_.axis]);
     auto at = [&](VI b, VI c) HWY_ATTR {
-      return hn::GatherIndex(d_, swept_.data(), hn::Add(slice, hn::Add(b, c)));
+      return loadOrGather(d_, swept_.data(), hn::Add(slice, hn::Add(b, c)));
     };
     const VF lo = lerpV(at(i0[0], i0[1]), at(i1[0], i0[1]), f[0]);
     const VF hi = lerpV(at(i0[0], i1[1]), at(i1[0], i1[1]), f[0]);
@@ -224,7 +258,7 @@ class SweepChunk {
         evaluate = hn::AndNot(empty, live);
         if (hn::AllFalse(d_, evaluate)) continue;
       }
-      const VF v = sampleVolumeV(d_, s_.volume, tc[0], tc[1], tc[2]);
+      const VF v = sampleVolumeRowV(d_, s_.volume, tc[0], tc[1], tc[2]);
       if (w_.opaque) {
         stopped = hn::Or(stopped, hn::And(evaluate, v >= set(f.tau)));
         continue;
@@ -294,7 +328,7 @@ void GatherRow(const SweepSetup& w, const VolumeTexture& tex, int y, int z, floa
       tc[a] = hn::Mul(hn::Sub(hn::Add(p[a], hn::Mul(hn::Set(d, w.gatherShift), dir[a])),
                               hn::Set(d, s.boxMinWorld[a])),
                       hn::Set(d, s.invExtentWorld[a]));
-    VF v = sampleVolumeV(d, tex, tc[0], tc[1], tc[2]);
+    VF v = sampleVolumeRowV(d, tex, tc[0], tc[1], tc[2]);
     if (w.gatherShift > Real(0))
       v = hn::IfThenElse(length < hn::Set(d, w.gatherShift), hn::Set(d, Real(1)), v);
     HWY_ALIGN float values[kMaxLanes];

@@ -361,7 +361,8 @@ PreparedScene laneScene(const LightDesc& light, const RawGrid* grid = nullptr) {
 }
 
 // The swept field and its jump counts, the rows on the scalar path or in lanes.
-JumpedSweep sweepRows(const PreparedScene& p, bool opaque, bool skipping, bool simd) {
+JumpedSweep sweepRows(const PreparedScene& p, bool opaque, bool skipping, bool simd,
+                      ivec3 res = kLaneRes) {
   const RaycastSetup s = makeRaycastSetup(p);
   PreparedScene q = p;
   q.scene.technique.name = opaque ? "rays-opaque-cached" : "rays-cached";
@@ -372,11 +373,11 @@ JumpedSweep sweepRows(const PreparedScene& p, bool opaque, bool skipping, bool s
   f.skip = f.thresholdSkip = nullptr;
   if (skipping) (opaque ? f.thresholdSkip : f.skip) = &grid;
   f.skipped = &positions;
-  SweepSetup w = makeSweepSetup(s, st->lightSpace, f, opaque, kLaneRes);
+  SweepSetup w = makeSweepSetup(s, st->lightSpace, f, opaque, res);
   if (simd) useSimdSweep(w);
   w.segmentsWithoutSamples = &segments;
   JumpedSweep out;
-  out.field.assign(size_t(kLaneRes.x) * kLaneRes.y * kLaneRes.z, 1.0f);
+  out.field.assign(size_t(res.x) * size_t(res.y) * size_t(res.z), 1.0f);
   for (int k = 0; k < w.sliceCount(); ++k)
     sweepSlice(w, w.sliceIndex(k), w.sliceIndex(k) + w.towardsLight, out.field);
   out.gathered = gatherOffset(w, out.field);
@@ -421,16 +422,16 @@ std::vector<std::pair<std::string, LightDesc>> laneLights() {
 }
 
 // The lanes' field and counts equal the scalar rows' at every target the processor runs.
-void expectLanesMatchScalar(const PreparedScene& p, const std::string& name) {
+void expectLanesMatchScalar(const PreparedScene& p, const std::string& name, ivec3 res = kLaneRes) {
   for (const bool opaque : {false, true})
     for (const bool skipping : {false, true}) {
       const std::string label =
           name + (opaque ? " opaque" : " transmittance") + (skipping ? " skipping" : "");
-      const JumpedSweep scalar = sweepRows(p, opaque, skipping, false);
+      const JumpedSweep scalar = sweepRows(p, opaque, skipping, false, res);
       if (skipping) EXPECT_GT(scalar.positions, 0u) << label << ": nothing jumped";
       for (const int64_t target : simdTargets()) {
         forceSimdTarget(target);
-        const JumpedSweep lanes = sweepRows(p, opaque, skipping, true);
+        const JumpedSweep lanes = sweepRows(p, opaque, skipping, true, res);
         EXPECT_EQ(simdTargetName(), simdTargetName(target)) << label;
         EXPECT_TRUE(bitwiseEqual(lanes.field, scalar.field)) << label << " " << simdTargetName();
         EXPECT_TRUE(bitwiseEqual(lanes.gathered, scalar.gathered))
@@ -448,6 +449,10 @@ TEST(ShadowVolumeSweepSimd, RowsInLanesEqualTheScalarRowsBitForBitAtEveryTarget)
     ASSERT_TRUE(p.volume.cropped()) << "the stored window should be cropped to the content";
     ASSERT_GT(p.skip.emptyCount(), 0u);
     expectLanesMatchScalar(p, name);
+    // One cell a voxel, as engine has it: neighbouring lanes read neighbouring texels (the
+    // contiguous loads of loadOrGather, simd_sweep.cpp).
+    if (name == "+z" || name == "oblique" || name == "point+x")
+      expectLanesMatchScalar(p, name + " at the volume's resolution", kLaneDims);
   }
 }
 
