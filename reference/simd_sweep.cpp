@@ -73,7 +73,8 @@ HWY_INLINE VF lightPathsV(DF d, const SweepSetup& w, const VF p[3], MF valid, VF
   const RaycastSetup& s = *w.s;
   const vec3 toLight = w.lightSpace.toLightWorld;
   for (int a = 0; a < 3; ++a) dir[a] = hn::Set(d, toLight[a]);
-  // intersectBox with the light's one direction: its reciprocals are the same in every lane.
+  // intersectBox (common.h) with the light's one direction: its reciprocals, with intersectBox's
+  // own guard against a zero component (1e-20, 1e20), are the same in every lane.
   VF tMin[3], tMax[3];
   for (int a = 0; a < 3; ++a) {
     const Real inv = std::abs(toLight[a]) > Real(1e-20) ? Real(1) / toLight[a]
@@ -86,7 +87,7 @@ HWY_INLINE VF lightPathsV(DF d, const SweepSetup& w, const VF p[3], MF valid, VF
   const VF tNear = maxStd(maxStd(tMin[0], tMin[1]), tMin[2]);
   const VF tFar = minStd(minStd(tMax[0], tMax[1]), tMax[2]);
   const MF hit = hn::And(tFar > tNear, tFar > hn::Zero(d));
-  // lightPath's limit: a directional light is 1e30 away.
+  // lightPath's limit (light_space.h's literal): a directional light is 1e30 away.
   const VF length = minStd(maxStd(tFar, hn::Zero(d)), hn::Set(d, Real(1e30)));
   return hn::IfThenElse(hn::And(hit, valid), length, hn::Zero(d));
 }
