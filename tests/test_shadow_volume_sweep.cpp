@@ -251,6 +251,7 @@ PreparedScene blockScene(const std::string& technique) {
 struct JumpedSweep {
   std::vector<float> field;
   std::vector<float> gathered;  // sweepRows: the offset's gather of `field`
+  std::vector<float> built;     // sweepRows: buildShadowVolumeSweep's volume
   uint64_t positions = 0, segments = 0;
 };
 
@@ -386,6 +387,7 @@ JumpedSweep sweepRows(const PreparedScene& p, bool opaque, bool skipping, bool s
   };
   out.positions = sum(positions);
   out.segments = sum(segments);
+  out.built = buildShadowVolumeSweep(w).factor;
   return out;
 }
 
@@ -415,6 +417,7 @@ std::vector<std::pair<std::string, LightDesc>> laneLights() {
     }
   lights.emplace_back("oblique", directionalLight({0.6, 0.7, 0.4}));
   lights.emplace_back("oblique2", directionalLight({-0.3, 0.5, -0.8}));
+  lights.emplace_back("oblique-x", directionalLight({0.85, 0.4, 0.3}));  // sweeps along x
   lights.emplace_back("point+x", pointLight({45, 3, -2}));
   lights.emplace_back("point-y", pointLight({5, -30, 4}));
   lights.emplace_back("point+z", pointLight({-6, 8, 25}));
@@ -428,7 +431,11 @@ void expectLanesMatchScalar(const PreparedScene& p, const std::string& name, ive
       const std::string label =
           name + (opaque ? " opaque" : " transmittance") + (skipping ? " skipping" : "");
       const JumpedSweep scalar = sweepRows(p, opaque, skipping, false, res);
-      if (skipping) EXPECT_GT(scalar.positions, 0u) << label << ": nothing jumped";
+      // The whole build is the slices then the gather.
+      EXPECT_TRUE(bitwiseEqual(scalar.built, scalar.gathered)) << label << " built";
+      if (skipping) {
+        EXPECT_GT(scalar.positions, 0u) << label << ": nothing jumped";
+      }
       for (const int64_t target : simdTargets()) {
         forceSimdTarget(target);
         const JumpedSweep lanes = sweepRows(p, opaque, skipping, true, res);
@@ -436,6 +443,8 @@ void expectLanesMatchScalar(const PreparedScene& p, const std::string& name, ive
         EXPECT_TRUE(bitwiseEqual(lanes.field, scalar.field)) << label << " " << simdTargetName();
         EXPECT_TRUE(bitwiseEqual(lanes.gathered, scalar.gathered))
             << label << " gather " << simdTargetName();
+        EXPECT_TRUE(bitwiseEqual(lanes.built, scalar.gathered))
+            << label << " built " << simdTargetName();
         EXPECT_EQ(lanes.positions, scalar.positions) << label << " " << simdTargetName();
         EXPECT_EQ(lanes.segments, scalar.segments) << label << " " << simdTargetName();
       }
@@ -451,7 +460,7 @@ TEST(ShadowVolumeSweepSimd, RowsInLanesEqualTheScalarRowsBitForBitAtEveryTarget)
     expectLanesMatchScalar(p, name);
     // One cell a voxel, as engine has it: neighbouring lanes read neighbouring texels (the
     // contiguous loads of loadOrGather, simd_sweep.cpp).
-    if (name == "+z" || name == "oblique" || name == "point+x")
+    if (name == "+z" || name == "oblique" || name == "oblique-x" || name == "point+x")
       expectLanesMatchScalar(p, name + " at the volume's resolution", kLaneDims);
   }
 }
