@@ -137,8 +137,10 @@ HWY_INLINE void texelBaseV(DF d, const VolumeTexture& tex, int axis, VF texCoord
   base = hn::ConvertTo(DI(), floorU);
 }
 
-// sampleVolume lane by lane.
-HWY_INLINE VF sampleVolumeV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz) {
+// sampleVolume lane by lane, its eight texel reads by fetch(index vector) (a gather, or a load
+// where the lanes' texels are consecutive: the same values either way).
+template <class Fetch>
+HWY_INLINE VF trilinearV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz, Fetch&& fetch) {
   const DI di;
   VI bx, by, bz;
   VF fx, fy, fz;
@@ -148,8 +150,7 @@ HWY_INLINE VF sampleVolumeV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz)
   const VI x0 = texelOffsetV(di, tex, 0, bx, 0), x1 = texelOffsetV(di, tex, 0, bx, 1);
   const VI y0 = texelOffsetV(di, tex, 1, by, 0), y1 = texelOffsetV(di, tex, 1, by, 1);
   const VI z0 = texelOffsetV(di, tex, 2, bz, 0), z1 = texelOffsetV(di, tex, 2, bz, 1);
-  auto at = [&](VI x, VI y, VI z)
-                HWY_ATTR { return hn::GatherIndex(d, tex.texels, hn::Add(hn::Add(x, y), z)); };
+  auto at = [&](VI x, VI y, VI z) HWY_ATTR { return fetch(hn::Add(hn::Add(x, y), z)); };
   VF c00 = lerpV(at(x0, y0, z0), at(x1, y0, z0), fx);
   VF c10 = lerpV(at(x0, y1, z0), at(x1, y1, z0), fx);
   VF c01 = lerpV(at(x0, y0, z1), at(x1, y0, z1), fx);
@@ -157,6 +158,12 @@ HWY_INLINE VF sampleVolumeV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz)
   VF c0 = lerpV(c00, c10, fy);
   VF c1 = lerpV(c01, c11, fy);
   return lerpV(c0, c1, fz);
+}
+
+// sampleVolume lane by lane, every texel gathered.
+HWY_INLINE VF sampleVolumeV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz) {
+  return trilinearV(d, tex, tx, ty, tz,
+                    [&](VI index) HWY_ATTR { return hn::GatherIndex(d, tex.texels, index); });
 }
 
 // One channel of sampleTransfer (0 .. 3 for r, g, b, a): the two entries' channel gathered

@@ -106,24 +106,8 @@ HWY_INLINE VF loadOrGather(DF d, const float* base, VI index) {
 
 // sampleVolume lane by lane (sampleVolumeV) with its eight texel reads by loadOrGather.
 HWY_INLINE VF sampleVolumeRowV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz) {
-  const DI di;
-  VI bx, by, bz;
-  VF fx, fy, fz;
-  texelBaseV(d, tex, 0, tx, bx, fx);
-  texelBaseV(d, tex, 1, ty, by, fy);
-  texelBaseV(d, tex, 2, tz, bz, fz);
-  const VI x0 = texelOffsetV(di, tex, 0, bx, 0), x1 = texelOffsetV(di, tex, 0, bx, 1);
-  const VI y0 = texelOffsetV(di, tex, 1, by, 0), y1 = texelOffsetV(di, tex, 1, by, 1);
-  const VI z0 = texelOffsetV(di, tex, 2, bz, 0), z1 = texelOffsetV(di, tex, 2, bz, 1);
-  auto at = [&](VI x, VI y, VI z)
-                HWY_ATTR { return loadOrGather(d, tex.texels, hn::Add(hn::Add(x, y), z)); };
-  VF c00 = lerpV(at(x0, y0, z0), at(x1, y0, z0), fx);
-  VF c10 = lerpV(at(x0, y1, z0), at(x1, y1, z0), fx);
-  VF c01 = lerpV(at(x0, y0, z1), at(x1, y0, z1), fx);
-  VF c11 = lerpV(at(x0, y1, z1), at(x1, y1, z1), fx);
-  VF c0 = lerpV(c00, c10, fy);
-  VF c1 = lerpV(c01, c11, fy);
-  return lerpV(c0, c1, fz);
+  return trilinearV(d, tex, tx, ty, tz,
+                    [&](VI index) HWY_ATTR { return loadOrGather(d, tex.texels, index); });
 }
 
 // One chunk of a row: up to Lanes(d) consecutive cells, lane l at inner index first + l.
