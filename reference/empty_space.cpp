@@ -39,6 +39,7 @@ EmptySpaceGrid buildBlockGrid(const Volume& v, int blockSize, Skippable&& skippa
             skippable(vmin, vmax) ? 1 : 0;
       }
   });
+  g.emptyWords.assign(g.empty.begin(), g.empty.end());
   return g;
 }
 

@@ -17,6 +17,8 @@ struct EmptySpaceGrid {
   Real invBlockSize = Real(1) / Real(8);  // exact for a power of two
   ivec3 blocks{0};
   std::vector<uint8_t> empty;  // 1: every lookup in the block has alpha 0
+  // `empty` as 32-bit words, which the SIMD march gathers (hasWords: filled with `empty`).
+  std::vector<int32_t> emptyWords;
 
   bool valid() const { return !empty.empty(); }
   // Block of continuous texel coordinate u (texel centres at integers), clamped to the grid.
@@ -28,6 +30,7 @@ struct EmptySpaceGrid {
     return empty[size_t(b.x) + size_t(blocks.x) * (size_t(b.y) + size_t(blocks.y) * b.z)] != 0;
   }
   size_t emptyCount() const;
+  bool hasWords() const { return emptyWords.size() == empty.size(); }
 };
 
 // A block covering texel coordinates [kB, (k+1)B) is empty when the transfer-function alpha is

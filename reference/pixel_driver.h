@@ -90,21 +90,22 @@ void drivePixels(const RaycastSetup& s, const MeshScene* meshes, const vec3* ori
 }
 
 // `count` pixels through the SIMD march (simd_march.h): the
-// same results as drivePixel on each (for a frame whose plan has simdMarch). `plainFeeler`:
-// where `shadow` is exactly shadowRayTransmittance (plainFeelerOf), its feelers run in lanes.
+// same results as drivePixel on each (for a frame whose plan has simdMarch). `lanes`: where
+// `shadow` is exactly shadowRayTransmittance (plainFeelerOf) or 1 (unshadowedOf), the lanes
+// compute it.
 // Meshes are shaded and rays begun here, as drivePixel does; the lanes march the rays, and each ray
 // is finished as drivePixel finishes it. `march` holds `count` RayMarch of scratch.
 template <class ShadowFn>
 void drivePixelsSimd(const RaycastSetup& s, const MeshScene* meshes, const vec3* originsWorld,
                      const vec3* dirsWorld, int count, PixelResult* results, RayMarch* march,
                      MeshShade* mesh, RayCounters& counters, ShadowFn& shadow,
-                     const PlainFeeler* plainFeeler = nullptr) {
+                     LaneShadow lanes = {}) {
   for (int k = 0; k < count; ++k) {
     mesh[k] = shadeMesh(meshes, s, originsWorld[k], dirsWorld[k], shadow);
     beginRay(s, originsWorld[k], dirsWorld[k], march[k], mesh[k].stop.tStopWorld);
     if (mesh[k].stop.behind) march[k].behind = *mesh[k].stop.behind;
   }
-  marchRaysSimd(s, march, count, counters, makeShadowCallback(shadow, plainFeeler));
+  marchRaysSimd(s, march, count, counters, makeShadowCallback(shadow, lanes));
   for (int k = 0; k < count; ++k) {
     results[k] = endRay(s, march[k]);
     finishPixel(mesh[k], results[k], counters);

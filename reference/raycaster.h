@@ -86,12 +86,13 @@ VS_INLINE int firstSampleAfter(Real tWorld, Real tEntry, Real dt) {
 }
 
 // Parameter where the ray leaves empty block `b`, in texel coordinates u(t) = uO + t * uD.
+// The first and last block own the clamped border, so their outer faces are this far away.
+constexpr Real kFarBlockFace = Real(1e30);
 VS_INLINE Real blockExit(const EmptySpaceGrid& g, ivec3 b, vec3 uO, vec3 uD) {
-  Real tExit = Real(1e30);
+  Real tExit = kFarBlockFace;
   for (int a = 0; a < 3; ++a) {
-    // The first and last block own the clamped border, so their outer faces are far away.
-    Real lo = b[a] == 0 ? Real(-1e30) : Real(b[a] * g.blockSize);
-    Real hi = b[a] == g.blocks[a] - 1 ? Real(1e30) : Real((b[a] + 1) * g.blockSize);
+    Real lo = b[a] == 0 ? -kFarBlockFace : Real(b[a] * g.blockSize);
+    Real hi = b[a] == g.blocks[a] - 1 ? kFarBlockFace : Real((b[a] + 1) * g.blockSize);
     if (uD[a] > 0) tExit = std::min(tExit, (hi - uO[a]) / uD[a]);
     if (uD[a] < 0) tExit = std::min(tExit, (lo - uO[a]) / uD[a]);
   }

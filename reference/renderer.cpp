@@ -308,6 +308,7 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   // The SIMD march where the plan says it runs (simdMarchPath), else the scalar one.
   const bool simd = plan.simdMarch;
   const std::optional<PlainFeeler> plainFeeler = plainFeelerOf(*shadow);
+  const LaneShadow laneShadow{plainFeeler ? &*plainFeeler : nullptr, unshadowedOf(*shadow)};
   auto t0 = std::chrono::steady_clock::now();
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
   stats.threads = arena.max_concurrency();
@@ -359,7 +360,7 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
                 for (int q = 0; q < count; ++q)
                   camera.generateRay(x0 + q % tw, y0 + q / tw, to[size_t(q)], td[size_t(q)]);
                 drivePixelsSimd(setup, meshes, to.data(), td.data(), count, tr.data(), tm.data(),
-                                ts.data(), c, shadowFn, plainFeeler ? &*plainFeeler : nullptr);
+                                ts.data(), c, shadowFn, laneShadow);
                 for (int q = 0; q < count; ++q) write(q, tr[size_t(q)], 0.0, 0.0);
                 size_t done = ++tilesDone;
                 if (options.progress) options.progress(done, tileCount);

@@ -73,6 +73,14 @@ struct PlainFeeler {
   const FeelerSetup* feeler = nullptr;
 };
 
+// What the SIMD march computes in lanes instead of calling the technique's callable (each the
+// callable's bits): the plain feelers, or no shadow at all (S = 1 and no deep-map layers on
+// every sample: unshadowedOf). Neither: the callable, lane by lane.
+struct LaneShadow {
+  const PlainFeeler* plainFeeler = nullptr;
+  bool unshadowed = false;
+};
+
 VS_INLINE Real feelerFirst(const FeelerSetup& f, Real startWorld) {
   return std::max(f.offsetWorld, startWorld);
 }

@@ -146,6 +146,14 @@ inline std::optional<PlainFeeler> plainFeelerOf(const ShadowState& st) {
   return PlainFeeler{&st.lightSpace, &st.feeler};
 }
 
+// Whether the technique's factor is 1 with no layers on every sample (withShadowFunction's
+// `Real(1)` callables: `none`, in the discrete and the exact modes).
+inline bool unshadowedOf(const ShadowState& st) {
+  if (usesExactShadows(st.mode)) return exactFormOf(st.technique) == ExactForm::None;
+  const TechniqueInfo& info = techniqueInfo(st.technique);
+  return !info.cached && info.lookup == ShadowLookup::One;
+}
+
 template <class Body>
 void withShadowFunction(const ShadowState& st, const RaycastSetup& s, Body&& body,
                         double exactError = kDefaultExactError) {

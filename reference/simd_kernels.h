@@ -139,51 +139,243 @@ HWY_INLINE void texelBaseV(DF d, const VolumeTexture& tex, int axis, VF texCoord
 
 // sampleVolume lane by lane, its eight texel reads by fetch(index vector) (a gather, or a load
 // where the lanes' texels are consecutive: the same values either way).
+// A trilinear sample's cell on every lane: the floor texel along x (bx), the offsets of the
+// cell's two texels on each axis (clamped into the window) and the fractions.
+struct TrilinearCellV {
+  VI bx, x0, x1, y0, y1, z0, z1;
+  VF fx, fy, fz;
+};
+HWY_INLINE TrilinearCellV trilinearCellV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz) {
+  const DI di;
+  TrilinearCellV c;
+  VI by, bz;
+  texelBaseV(d, tex, 0, tx, c.bx, c.fx);
+  texelBaseV(d, tex, 1, ty, by, c.fy);
+  texelBaseV(d, tex, 2, tz, bz, c.fz);
+  c.x0 = texelOffsetV(di, tex, 0, c.bx, 0), c.x1 = texelOffsetV(di, tex, 0, c.bx, 1);
+  c.y0 = texelOffsetV(di, tex, 1, by, 0), c.y1 = texelOffsetV(di, tex, 1, by, 1);
+  c.z0 = texelOffsetV(di, tex, 2, bz, 0), c.z1 = texelOffsetV(di, tex, 2, bz, 1);
+  return c;
+}
+
+// sampleVolume's lerps of the cell's texels tXYZ: along x, then y, then z.
+HWY_INLINE VF trilinearLerpV(VF t000, VF t100, VF t010, VF t110, VF t001, VF t101, VF t011, VF t111,
+                             const TrilinearCellV& c) {
+  VF c00 = lerpV(t000, t100, c.fx);
+  VF c10 = lerpV(t010, t110, c.fx);
+  VF c01 = lerpV(t001, t101, c.fx);
+  VF c11 = lerpV(t011, t111, c.fx);
+  return lerpV(lerpV(c00, c10, c.fy), lerpV(c01, c11, c.fy), c.fz);
+}
+
 template <class Fetch>
 HWY_INLINE VF trilinearV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz, Fetch&& fetch) {
-  const DI di;
-  VI bx, by, bz;
-  VF fx, fy, fz;
-  texelBaseV(d, tex, 0, tx, bx, fx);
-  texelBaseV(d, tex, 1, ty, by, fy);
-  texelBaseV(d, tex, 2, tz, bz, fz);
-  const VI x0 = texelOffsetV(di, tex, 0, bx, 0), x1 = texelOffsetV(di, tex, 0, bx, 1);
-  const VI y0 = texelOffsetV(di, tex, 1, by, 0), y1 = texelOffsetV(di, tex, 1, by, 1);
-  const VI z0 = texelOffsetV(di, tex, 2, bz, 0), z1 = texelOffsetV(di, tex, 2, bz, 1);
+  const TrilinearCellV c = trilinearCellV(d, tex, tx, ty, tz);
   auto at = [&](VI x, VI y, VI z) HWY_ATTR { return fetch(hn::Add(hn::Add(x, y), z)); };
-  VF c00 = lerpV(at(x0, y0, z0), at(x1, y0, z0), fx);
-  VF c10 = lerpV(at(x0, y1, z0), at(x1, y1, z0), fx);
-  VF c01 = lerpV(at(x0, y0, z1), at(x1, y0, z1), fx);
-  VF c11 = lerpV(at(x0, y1, z1), at(x1, y1, z1), fx);
-  VF c0 = lerpV(c00, c10, fy);
-  VF c1 = lerpV(c01, c11, fy);
-  return lerpV(c0, c1, fz);
+  return trilinearLerpV(at(c.x0, c.y0, c.z0), at(c.x1, c.y0, c.z0), at(c.x0, c.y1, c.z0),
+                        at(c.x1, c.y1, c.z0), at(c.x0, c.y0, c.z1), at(c.x1, c.y0, c.z1),
+                        at(c.x0, c.y1, c.z1), at(c.x1, c.y1, c.z1), c);
+}
+
+// ---- Block loads: a lane's consecutive floats read by one load, not gathered.
+// On this project's processor (AMD Zen 5) a 16-lane gather costs about 6.5 ns from L1, sixteen
+// 128-bit loads with their inserts about 4.6 ns: four consecutive texels (a footprint row, a
+// transfer entry's rgba) cost a quarter of a gather each. The loads and the transpose move bits
+// and compute nothing, so a value loaded is the value gathered.
+
+// Written for vectors of 4, 8 or 16 floats (SSE4, AVX2, AVX-512); the one-lane HWY_SCALAR
+// target gathers.
+#if HWY_TARGET != HWY_SCALAR
+using D4 = hn::Full128<float>;
+
+// After storing lane offsets to an array: the block loads read them back from memory. Without
+// it GCC extracts each lane from the vector register (two instructions a lane) instead of one
+// scalar load.
+HWY_INLINE void offsetsInMemory(int32_t (&offsets)[kMaxLanes]) { asm volatile("" : "+m"(offsets)); }
+
+// Vector q of the blocked layout: its 128-bit block b holds block(4 b + q), lane 4 b + q's four
+// floats.
+template <class Block>
+HWY_INLINE VF blockedLanesV(DF d, int q, const Block& block) {
+  constexpr size_t kLanes = hn::MaxLanes(DF());
+  if constexpr (kLanes == 4) {
+    return block(q);
+  } else if constexpr (kLanes == 8) {
+    return hn::Combine(d, block(4 + q), block(q));
+  } else {
+    static_assert(kLanes == 16 || sizeof(Block) == 0, "the block layout covers 4, 8 or 16 lanes");
+    const hn::Half<DF> dh;
+    return hn::Combine(d, hn::Combine(dh, block(12 + q), block(8 + q)),
+                       hn::Combine(dh, block(4 + q), block(q)));
+  }
+}
+
+// The 4x4 transpose inside every 128-bit block: block b of z[q] holds lane 4 b + q's floats
+// e0 .. e3; afterwards v[e] holds element e of every lane, in lane order.
+HWY_INLINE void transposeBlocksV(DF d, VF z0, VF z1, VF z2, VF z3, VF v[4]) {
+  const hn::Repartition<double, DF> dd;  // the second stage moves 64-bit pairs
+  auto lower64 = [&](VF a, VF b) HWY_ATTR {
+    return hn::BitCast(d, hn::InterleaveLower(dd, hn::BitCast(dd, a), hn::BitCast(dd, b)));
+  };
+  auto upper64 = [&](VF a, VF b) HWY_ATTR {
+    return hn::BitCast(d, hn::InterleaveUpper(dd, hn::BitCast(dd, a), hn::BitCast(dd, b)));
+  };
+  const VF t0 = hn::InterleaveLower(d, z0, z1), t1 = hn::InterleaveLower(d, z2, z3);  // e0 e1
+  const VF t2 = hn::InterleaveUpper(d, z0, z1), t3 = hn::InterleaveUpper(d, z2, z3);  // e2 e3
+  v[0] = lower64(t0, t1);
+  v[1] = upper64(t0, t1);
+  v[2] = lower64(t2, t3);
+  v[3] = upper64(t2, t3);
+}
+
+// block(l) (a V4 of lane l's four floats) for every lane, transposed: v[e] lane l is element e
+// of block(l).
+template <class Block>
+HWY_INLINE void loadBlocksV(DF d, const Block& block, VF v[4]) {
+  transposeBlocksV(d, blockedLanesV(d, 0, block), blockedLanesV(d, 1, block),
+                   blockedLanesV(d, 2, block), blockedLanesV(d, 3, block), v);
+}
+
+// A row's first texel for a block load of `width` texels: the floor index clamped into
+// [lo, hi - width + 1], so that the whole row lies in the window (width <= the window's width).
+// Every texel the clamped indices base + k (k = 0 .. width - 1) name is in that row.
+HWY_INLINE VI rowStartV(DI di, const VolumeTexture& tex, VI first, int width) {
+  const VI lo = hn::Set(di, tex.lo.x);
+  return hn::Sub(clampV(first, lo, hn::Set(di, tex.hi.x - width + 1)), lo);
+}
+
+#endif  // HWY_TARGET != HWY_SCALAR
+
+// Whether the window is wide enough along x for rows of `width` texels.
+inline bool rowsFit(const VolumeTexture& tex, int width) {
+  return tex.hi.x - tex.lo.x + 1 >= width;
 }
 
 // sampleVolume lane by lane, every texel gathered.
-HWY_INLINE VF sampleVolumeV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz) {
+HWY_INLINE VF sampleVolumeGatherV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz) {
   return trilinearV(d, tex, tx, ty, tz,
                     [&](VI index) HWY_ATTR { return hn::GatherIndex(d, tex.texels, index); });
+}
+
+// Whether every lane's texel base + 1 along `axis` is base + 1 (no clamp at the window's far
+// face): the rows of a footprint are then each lane's first row plus offsets shared by all lanes.
+HWY_INLINE bool nextTexelUnclamped(DI di, const VolumeTexture& tex, int axis, VI offset0,
+                                   VI offset1) {
+  const int32_t stride = int32_t(axis == 1 ? tex.strideY : tex.strideZ);
+  return hn::AllTrue(di, offset1 == hn::Add(offset0, hn::Set(di, stride)));
+}
+
+#if HWY_TARGET != HWY_SCALAR
+// The trilinear cell from pair loads: rowAt(r, l) is the texel index of row r's start on lane
+// l, rows (y0, z0), (y1, z0), (y0, z1), (y1, z1); each lane's x0 and x1 picked from its pairs
+// (x0AtStart, x1AtStart: rowStartV's picks), then sampleVolume's lerps in its order.
+template <class RowAt>
+HWY_INLINE VF trilinearFromPairsV(DF d, const float* texels, const RowAt& rowAt, MF x0AtStart,
+                                  MF x1AtStart, const TrilinearCellV& c) {
+  const hn::Full64<float> d2;
+  auto pairs = [&](int a, int b) HWY_ATTR {
+    return [&, a, b](int l) HWY_ATTR {
+      return hn::Combine(D4(), hn::LoadU(d2, texels + rowAt(b, l)),
+                         hn::LoadU(d2, texels + rowAt(a, l)));
+    };
+  };
+  VF z0Rows[4], z1Rows[4];  // each: x0 y0, x0 + 1 y0, x0 y1, x0 + 1 y1 of its z
+  loadBlocksV(d, pairs(0, 1), z0Rows);
+  loadBlocksV(d, pairs(2, 3), z1Rows);
+  auto texelX0 = [&](const VF* r, int e)
+                     HWY_ATTR { return hn::IfThenElse(x0AtStart, r[e], r[e + 1]); };
+  auto texelX1 = [&](const VF* r, int e)
+                     HWY_ATTR { return hn::IfThenElse(x1AtStart, r[e], r[e + 1]); };
+  return trilinearLerpV(texelX0(z0Rows, 0), texelX1(z0Rows, 0), texelX0(z0Rows, 2),
+                        texelX1(z0Rows, 2), texelX0(z1Rows, 0), texelX1(z1Rows, 0),
+                        texelX0(z1Rows, 2), texelX1(z1Rows, 2), c);
+}
+#endif
+
+// sampleVolume lane by lane with its texels loaded as pairs: each lane's x0 and x1 on a row
+// (y, z) are two floats read by one 64-bit load from the row's start, two rows to a block. The
+// row start keeps both in the window; where the clamp makes x0 = x1 (a sample outside the
+// x range) the texel is picked from the pair by its offset, so every lane gets the texels the
+// gathers read. Where no lane clamps y1 or z1, each lane's four rows are its first row plus the
+// strides (one index a lane). Windows one texel wide gather.
+HWY_INLINE VF sampleVolumeV(DF d, const VolumeTexture& tex, VF tx, VF ty, VF tz) {
+#if HWY_TARGET == HWY_SCALAR
+  return sampleVolumeGatherV(d, tex, tx, ty, tz);
+#else
+  if (!rowsFit(tex, 2)) return sampleVolumeGatherV(d, tex, tx, ty, tz);
+  const DI di;
+  const TrilinearCellV c = trilinearCellV(d, tex, tx, ty, tz);
+  const VI start = rowStartV(di, tex, c.bx, 2);
+  const MF x0AtStart = hn::RebindMask(d, c.x0 == start);
+  const MF x1AtStart = hn::RebindMask(d, c.x1 == start);
+  if (nextTexelUnclamped(di, tex, 1, c.y0, c.y1) && nextTexelUnclamped(di, tex, 2, c.z0, c.z1)) {
+    HWY_ALIGN int32_t first[kMaxLanes];
+    hn::Store(hn::Add(hn::Add(start, c.y0), c.z0), di, first);
+    offsetsInMemory(first);
+    const int64_t rowOffset[4] = {0, tex.strideY, tex.strideZ, tex.strideY + tex.strideZ};
+    return trilinearFromPairsV(
+        d, tex.texels, [&](int r, int l) HWY_ATTR { return first[l] + rowOffset[r]; }, x0AtStart,
+        x1AtStart, c);
+  }
+  HWY_ALIGN int32_t row[4][kMaxLanes];  // (y0, z0), (y1, z0), (y0, z1), (y1, z1)
+  hn::Store(hn::Add(hn::Add(start, c.y0), c.z0), di, row[0]);
+  hn::Store(hn::Add(hn::Add(start, c.y1), c.z0), di, row[1]);
+  hn::Store(hn::Add(hn::Add(start, c.y0), c.z1), di, row[2]);
+  hn::Store(hn::Add(hn::Add(start, c.y1), c.z1), di, row[3]);
+  for (auto& r : row) offsetsInMemory(r);
+  return trilinearFromPairsV(
+      d, tex.texels, [&](int r, int l) HWY_ATTR { return int64_t(row[r][l]); }, x0AtStart,
+      x1AtStart, c);
+#endif
+}
+
+// The two table entries of sampleTransfer on every lane: u = intensity (size - 1), the entry
+// indices floor(u) and floor(u) + 1 clamped into the table, and the fraction.
+HWY_INLINE void transferEntriesV(DF d, const TransferTexture& tf, VF intensity, VI& j0, VI& j1,
+                                 VF& f) {
+  const DI di;
+  VF u = hn::Mul(intensity, hn::Set(d, Real(tf.size - 1)));
+  VF base = hn::Floor(u);
+  f = hn::Sub(u, base);
+  const VI lo = hn::Zero(di), hi = hn::Set(di, tf.size - 1);
+  VI b = hn::ConvertTo(di, base);
+  j0 = clampV(b, lo, hi);
+  j1 = clampV(hn::Add(b, hn::Set(di, 1)), lo, hi);
 }
 
 // One channel of sampleTransfer (0 .. 3 for r, g, b, a): the two entries' channel gathered
 // and lerped, as the scalar vec4 lerp computes each channel on its own.
 HWY_INLINE VF sampleTransferChannelV(DF d, const TransferTexture& tf, VF intensity, int channel) {
-  const DI di;
-  VF u = hn::Mul(intensity, hn::Set(d, Real(tf.size - 1)));
-  VF base = hn::Floor(u);
-  VF f = hn::Sub(u, base);
-  const VI lo = hn::Zero(di), hi = hn::Set(di, tf.size - 1);
-  VI b = hn::ConvertTo(di, base);
-  VI j0 = hn::ShiftLeft<2>(clampV(b, lo, hi));
-  VI j1 = hn::ShiftLeft<2>(clampV(hn::Add(b, hn::Set(di, 1)), lo, hi));
+  VI j0, j1;
+  VF f;
+  transferEntriesV(d, tf, intensity, j0, j1, f);
   const float* t = &tf.texels[0].x + channel;  // glm::vec4: four contiguous floats an entry
-  return lerpV(hn::GatherIndex(d, t, j0), hn::GatherIndex(d, t, j1), f);
+  return lerpV(hn::GatherIndex(d, t, hn::ShiftLeft<2>(j0)),
+               hn::GatherIndex(d, t, hn::ShiftLeft<2>(j1)), f);
 }
 
-// sampleTransfer: its four channels.
+// sampleTransfer: each lane's two entries loaded whole (rgba, 16 bytes) and transposed into
+// channels, each channel lerped as the scalar vec4 lerp does.
 HWY_INLINE void sampleTransferV(DF d, const TransferTexture& tf, VF intensity, VF rgba[4]) {
+#if HWY_TARGET == HWY_SCALAR
   for (int c = 0; c < 4; ++c) rgba[c] = sampleTransferChannelV(d, tf, intensity, c);
+#else
+  const DI di;
+  VI j0, j1;
+  VF f;
+  transferEntriesV(d, tf, intensity, j0, j1, f);
+  HWY_ALIGN int32_t entry[2][kMaxLanes];
+  hn::Store(j0, di, entry[0]);
+  hn::Store(j1, di, entry[1]);
+  for (auto& e : entry) offsetsInMemory(e);
+  auto entries = [&](int which) HWY_ATTR {
+    return [&, which](int l) HWY_ATTR { return hn::LoadU(D4(), &tf.texels[entry[which][l]].x); };
+  };
+  VF e0[4], e1[4];
+  loadBlocksV(d, entries(0), e0);
+  loadBlocksV(d, entries(1), e1);
+  for (int c = 0; c < 4; ++c) rgba[c] = lerpV(e0[c], e1[c], f);
+#endif
 }
 
 }  // namespace HWY_NAMESPACE

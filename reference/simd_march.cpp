@@ -54,30 +54,112 @@ HWY_INLINE VF footprintCellV(const VF (&t)[4][4][4], const VF f[3], int i, int j
   return lerpV(lerpV(c00, c10, f[1]), lerpV(c01, c11, f[1]), f[2]);
 }
 
-// gradientWorldReference lane by lane: the footprint base - 1 .. base + 2 on each axis, each of
-// the 32 texels the six cells read gathered once, each cell lerped along x, then y, then z, the
-// central differences divided by 2 spacing, all in the reference's order.
-HWY_INLINE void gradientWorldV(DF d, const VolumeTexture& tex, const VF tc[3], vec3 spacingWorld,
-                               VF g[3]) {
-  const DI di;
-  VI base[3], o[3][4];
-  VF f[3];
-  for (int a = 0; a < 3; ++a) {
-    texelBaseV(d, tex, a, tc[a], base[a], f[a]);
-    for (int k = 0; k < 4; ++k) o[a][k] = texelOffsetV(di, tex, a, base[a], k - 1);
-  }
-  VF t[4][4][4];
-  for (int i = 0; i < 4; ++i)
-    for (int j = 0; j < 4; ++j)
-      for (int k = 0; k < 4; ++k)
-        if (gradientReadsTexel(i, j, k))
-          t[i][j][k] = hn::GatherIndex(d, tex.texels, hn::Add(hn::Add(o[0][i], o[1][j]), o[2][k]));
+// The central differences of the six cells, divided by 2 spacing (gradientWorldReference's end).
+HWY_INLINE void gradientOfFootprintV(DF d, const VF (&t)[4][4][4], const VF f[3], vec3 spacingWorld,
+                                     VF g[3]) {
   const VF diff[3] = {hn::Sub(footprintCellV(t, f, 2, 1, 1), footprintCellV(t, f, 0, 1, 1)),
                       hn::Sub(footprintCellV(t, f, 1, 2, 1), footprintCellV(t, f, 1, 0, 1)),
                       hn::Sub(footprintCellV(t, f, 1, 1, 2), footprintCellV(t, f, 1, 1, 0))};
   const vec3 twoSpacing = Real(2) * spacingWorld;
   for (int a = 0; a < 3; ++a) g[a] = hn::Div(diff[a], hn::Set(d, twoSpacing[a]));
 }
+
+// The footprint base - 1 .. base + 2 on each axis: its texel offsets per axis (o) and fractions.
+HWY_INLINE void footprintV(DF d, const VolumeTexture& tex, const VF tc[3], VI base[3],
+                           VI (&o)[3][4], VF f[3]) {
+  const DI di;
+  for (int a = 0; a < 3; ++a) {
+    texelBaseV(d, tex, a, tc[a], base[a], f[a]);
+    for (int k = 0; k < 4; ++k) o[a][k] = texelOffsetV(di, tex, a, base[a], k - 1);
+  }
+}
+
+// gradientWorldReference lane by lane, each of the 32 texels the six cells read gathered once,
+// each cell lerped along x, then y, then z, the central differences divided by 2 spacing, all in
+// the reference's order.
+HWY_INLINE void gradientWorldGatherV(DF d, const VolumeTexture& tex, const VF tc[3],
+                                     vec3 spacingWorld, VF g[3]) {
+  VI base[3], o[3][4];
+  VF f[3];
+  footprintV(d, tex, tc, base, o, f);
+  VF t[4][4][4];
+  for (int i = 0; i < 4; ++i)
+    for (int j = 0; j < 4; ++j)
+      for (int k = 0; k < 4; ++k)
+        if (gradientReadsTexel(i, j, k))
+          t[i][j][k] = hn::GatherIndex(d, tex.texels, hn::Add(hn::Add(o[0][i], o[1][j]), o[2][k]));
+  gradientOfFootprintV(d, t, f, spacingWorld, g);
+}
+
+// gradientWorldGatherV with the footprint's 12 rows (j, k) loaded, not gathered: each lane's
+// row of four texels along x is one 128-bit load from a start that keeps the row in the window
+// (rowStartV); where the clamp repeats a border texel, texel i is picked from the row by its
+// offset. The same texels, so the same bits. Windows under four texels wide gather.
+HWY_INLINE void gradientWorldV(DF d, const VolumeTexture& tex, const VF tc[3], vec3 spacingWorld,
+                               VF g[3]) {
+#if HWY_TARGET == HWY_SCALAR
+  gradientWorldGatherV(d, tex, tc, spacingWorld, g);
+#else
+  if (!rowsFit(tex, 4)) return gradientWorldGatherV(d, tex, tc, spacingWorld, g);
+  const DI di;
+  VI base[3], o[3][4];
+  VF f[3];
+  footprintV(d, tex, tc, base, o, f);
+  const VI start = rowStartV(di, tex, hn::Sub(base[0], hn::Set(di, 1)), 4);
+  // Texel i of the footprint is element o[0][i] - start of the row: i itself unless clamped.
+  VI element[4];
+  bool clamped = false;
+  for (int i = 0; i < 4; ++i) {
+    element[i] = hn::Sub(o[0][i], start);
+    clamped = clamped || !hn::AllTrue(di, element[i] == hn::Set(di, i));
+  }
+  VF t[4][4][4];
+  // Row (j, k) from its lanes' starts: t[i][j][k] is element i, or element[i] where clamped.
+  auto rowFrom = [&](int j, int k, auto&& rowStart) HWY_ATTR {
+    VF r[4];
+    loadBlocksV(
+        d, [&](int l) HWY_ATTR { return hn::LoadU(D4(), tex.texels + rowStart(l)); }, r);
+    for (int i = 0; i < 4; ++i) {
+      if (!gradientReadsTexel(i, j, k)) continue;
+      if (!clamped) {
+        t[i][j][k] = r[i];
+        continue;
+      }
+      const VI e = element[i];
+      t[i][j][k] = hn::IfThenElse(
+          hn::RebindMask(d, e == hn::Zero(di)), r[0],
+          hn::IfThenElse(hn::RebindMask(d, e == hn::Set(di, 1)), r[1],
+                         hn::IfThenElse(hn::RebindMask(d, e == hn::Set(di, 2)), r[2], r[3])));
+    }
+  };
+  // Where no lane clamps y or z, every row is the lanes' centre row (j, k = 1) plus strides.
+  bool yzInside = true;
+  for (int a = 1; a < 3; ++a)
+    for (int k = 0; k < 3; ++k)
+      yzInside = yzInside && nextTexelUnclamped(di, tex, a, o[a][k], o[a][k + 1]);
+  HWY_ALIGN int32_t row[kMaxLanes];
+  if (yzInside) {
+    hn::Store(hn::Add(hn::Add(start, o[1][1]), o[2][1]), di, row);
+    offsetsInMemory(row);
+  }
+  for (int j = 0; j < 4; ++j)
+    for (int k = 0; k < 4; ++k) {
+      if (!gradientReadsTexel(1, j, k)) continue;  // rows the cells never read
+      if (yzInside) {
+        const int64_t offset = int64_t(j - 1) * tex.strideY + int64_t(k - 1) * tex.strideZ;
+        rowFrom(j, k, [&](int l) HWY_ATTR { return row[l] + offset; });
+        continue;
+      }
+      hn::Store(hn::Add(hn::Add(start, o[1][j]), o[2][k]), di, row);
+      offsetsInMemory(row);
+      rowFrom(j, k, [&](int l) HWY_ATTR { return int64_t(row[l]); });
+    }
+  gradientOfFootprintV(d, t, f, spacingWorld, g);
+#endif
+}
+
+// Floats in [-kIntRange, kIntRange) convert to int32 exactly (integers there are exact floats).
+constexpr Real kIntRange = Real(2147483648.0);
 
 // EmptySpaceGrid::blockOf(texCoord * dims - 0.5) on every lane (b) and the block's index into
 // g.empty.
@@ -98,16 +180,30 @@ struct Lanes {
   HWY_ALIGN float ox[kMaxLanes], oy[kMaxLanes], oz[kMaxLanes];
   HWY_ALIGN float dx[kMaxLanes], dy[kMaxLanes], dz[kMaxLanes];
   HWY_ALIGN float t0[kMaxLanes];
+  HWY_ALIGN float uO[3][kMaxLanes], uD[3][kMaxLanes];  // the ray in texel coordinates
   HWY_ALIGN int32_t i[kMaxLanes], n[kMaxLanes];
+  HWY_ALIGN int32_t needsFirst[kMaxLanes];  // -1 while the ray has no shaded sample yet
   HWY_ALIGN float dst[4][kMaxLanes];
-  int ray[kMaxLanes];
+  HWY_ALIGN int32_t ray[kMaxLanes];
+};
+
+// Shaded samples waiting for Phong's gradient and shading (Batch::enqueueShading): a step
+// shades about half its lanes, the queue shades full vectors. Each entry keeps what the
+// shading and the colour's compositing need: the ray, its compositing weight w = (1 - a) alpha,
+// the albedo, the texture position, the ray direction and the shadow factor.
+struct ShadeQueue {
+  static constexpr int kCapacity = 2 * kMaxLanes;  // a full vector and a step's lanes
+  HWY_ALIGN float w[kCapacity] = {}, albedo[3][kCapacity] = {}, tc[3][kCapacity] = {};
+  HWY_ALIGN float dir[3][kCapacity] = {}, shadow[kCapacity] = {};
+  HWY_ALIGN int32_t ray[kCapacity] = {};
+  int count = 0;
 };
 
 // A sample's values, stored lane by lane for the scalar work on some lanes.
 struct LaneSample {
   HWY_ALIGN float t[kMaxLanes], p[3][kMaxLanes], tc[3][kMaxLanes];
   HWY_ALIGN float rgba[4][kMaxLanes], alpha[kMaxLanes];
-  HWY_ALIGN int32_t block[3][kMaxLanes], blockIndex[kMaxLanes];
+  HWY_ALIGN int32_t blockIndex[kMaxLanes];
   HWY_ALIGN float shadow[kMaxLanes];
 };
 
@@ -126,12 +222,20 @@ class Batch {
     const int lanes = int(hn::Lanes(d_));
     for (int l = 0; l < lanes; ++l) take(l);
     while (step()) {
+      // The lanes whose ray has ended (i >= n; a lane without a ray has i = n = 0 and ray -1).
+      const MF ended =
+          hn::RebindMask(d_, hn::AndNot(hn::Load(di_, L_.ray) < hn::Zero(di_),
+                                        hn::Not(hn::Load(di_, L_.i) < hn::Load(di_, L_.n))));
+      if (hn::AllFalse(d_, ended)) continue;
+      uint8_t bits[kMaxLanes / 8 + 8] = {};
+      hn::StoreMaskBits(d_, ended, bits);
       for (int l = 0; l < lanes; ++l)
-        if (L_.ray[l] >= 0 && L_.i[l] >= L_.n[l]) {
+        if (bits[l / 8] >> (l % 8) & 1) {
           give(l);
           take(l);
         }
     }
+    if (Q_.count > 0) flushShading(Q_.count);
   }
 
  private:
@@ -142,6 +246,8 @@ class Batch {
       L_.ray[l] = -1;
       L_.i[l] = L_.n[l] = 0;
       L_.ox[l] = L_.oy[l] = L_.oz[l] = L_.dx[l] = L_.dy[l] = L_.dz[l] = L_.t0[l] = 0;
+      for (int a = 0; a < 3; ++a) L_.uO[a][l] = L_.uD[a][l] = 0;
+      L_.needsFirst[l] = 0;
       for (auto& c : L_.dst) c[l] = 0;
       return;
     }
@@ -150,6 +256,11 @@ class Batch {
     L_.ox[l] = r.originWorld.x, L_.oy[l] = r.originWorld.y, L_.oz[l] = r.originWorld.z;
     L_.dx[l] = r.dirWorld.x, L_.dy[l] = r.dirWorld.y, L_.dz[l] = r.dirWorld.z;
     L_.t0[l] = r.tEntry;
+    for (int a = 0; a < 3; ++a) {
+      L_.uO[a][l] = r.uO[a];
+      L_.uD[a][l] = r.uD[a];
+    }
+    L_.needsFirst[l] = r.out.depth < 0 ? -1 : 0;
     L_.i[l] = r.i;
     L_.n[l] = r.n;
     for (int c = 0; c < 4; ++c) L_.dst[c][l] = r.dst[c];
@@ -160,7 +271,10 @@ class Batch {
     RayMarch& r = rays_[L_.ray[l]];
     r.i = L_.i[l];
     r.n = L_.n[l];
-    r.dst = vec4(L_.dst[0][l], L_.dst[1][l], L_.dst[2][l], L_.dst[3][l]);
+    // With queued shading the colour is composited into r.dst itself (flushShading).
+    if (laneShading_ != LaneShading::Phong)
+      for (int c = 0; c < 3; ++c) r.dst[c] = L_.dst[c][l];
+    r.dst.a = L_.dst[3][l];
     L_.ray[l] = -1;
   }
 
@@ -205,7 +319,10 @@ class Batch {
     uint8_t bits[kMaxLanes / 8 + 8] = {};
     hn::StoreMaskBits(d_, shaded, bits);
     // Step 5: the shadow factor of every shaded lane, then the shading.
-    if (shadow_.plainFeeler) {
+    if (shadow_.lanes.unshadowed) {
+      hn::Store(set(Real(1)), d_, S_.shadow);
+      recordUnshadowed(shaded);
+    } else if (shadow_.lanes.plainFeeler) {
       feelersV(bits);
     } else {
       for (int l = 0; l < int(hn::Lanes(d_)); ++l)
@@ -216,15 +333,65 @@ class Batch {
         if (bits[l / 8] >> (l % 8) & 1) shadeLane(l);
       return true;
     }
-    VF color[3];
     if (laneShading_ == LaneShading::Phong) {
-      VF gradient[3];
-      gradientWorldV(d_, s_.volume, tc, s_.spacingWorld, gradient);
-      shadePhongV(rgba, gradient, color);
-    } else
-      for (int c = 0; c < 3; ++c) color[c] = rgba[c];  // the albedo itself
-    compositeV(shaded, color, alpha);
+      enqueueShading(shaded, compositeAlphaV(shaded, alpha), rgba, tc);
+      return true;
+    }
+    compositeV(shaded, rgba, alpha);  // the albedo itself
     return true;
+  }
+
+  // Phong's shading of the shaded lanes, queued: alpha and early termination are composited
+  // now (compositeAlphaV: they need only alpha), the colour w * c once a full vector waits.
+  void enqueueShading(MF shaded, VF w, const VF rgba[4], const VF tc[3]) {
+    const int at = Q_.count;
+    auto put = [&](float* queue, VF v)
+                   HWY_ATTR { hn::StoreU(hn::Compress(v, shaded), d_, queue + at); };
+    put(Q_.w, w);
+    for (int a = 0; a < 3; ++a) {
+      put(Q_.albedo[a], rgba[a]);
+      put(Q_.tc[a], tc[a]);
+    }
+    put(Q_.dir[0], hn::Load(d_, L_.dx));
+    put(Q_.dir[1], hn::Load(d_, L_.dy));
+    put(Q_.dir[2], hn::Load(d_, L_.dz));
+    put(Q_.shadow, hn::Load(d_, S_.shadow));
+    hn::StoreU(hn::Compress(hn::Load(di_, L_.ray), hn::RebindMask(di_, shaded)), di_, Q_.ray + at);
+    Q_.count += int(hn::CountTrue(d_, shaded));
+    if (Q_.count >= int(hn::Lanes(d_))) flushShading(int(hn::Lanes(d_)));
+  }
+
+  // The queue's first `entries` (at most a vector) shaded: gradient, Phong, and w * colour added
+  // to each entry's ray in queue order, which is each ray's sample order, so every ray's sums
+  // are compositeFrontToBack's. The entries left move to the front.
+  void flushShading(int entries) {
+    VF tc[3], albedo[4], dir[3], g[3], color[3];
+    for (int a = 0; a < 3; ++a) {
+      tc[a] = hn::Load(d_, Q_.tc[a]);
+      albedo[a] = hn::Load(d_, Q_.albedo[a]);
+      dir[a] = hn::Load(d_, Q_.dir[a]);
+    }
+    gradientWorldV(d_, s_.volume, tc, s_.spacingWorld, g);
+    shadePhongV(albedo, g, dir, hn::Load(d_, Q_.shadow), color);
+    HWY_ALIGN float contribution[3][kMaxLanes];
+    const VF w = hn::Load(d_, Q_.w);
+    for (int c = 0; c < 3; ++c) hn::Store(hn::Mul(w, color[c]), d_, contribution[c]);
+    for (int e = 0; e < entries; ++e) {
+      RayMarch& r = rays_[Q_.ray[e]];
+      for (int c = 0; c < 3; ++c) r.dst[c] = r.dst[c] + contribution[c][e];
+    }
+    Q_.count -= entries;
+    if (Q_.count == 0) return;
+    const size_t lanes = hn::Lanes(d_);  // entries < lanes only at the last flush, which empties
+    auto move = [&](float* queue) HWY_ATTR { hn::Store(hn::LoadU(d_, queue + lanes), d_, queue); };
+    move(Q_.w);
+    for (int a = 0; a < 3; ++a) {
+      move(Q_.albedo[a]);
+      move(Q_.tc[a]);
+      move(Q_.dir[a]);
+    }
+    move(Q_.shadow);
+    hn::Store(hn::LoadU(di_, Q_.ray + lanes), di_, Q_.ray);
   }
 
   // How the lanes shade: Phong of a directional light and the albedo-only models in vectors,
@@ -242,7 +409,7 @@ class Batch {
   Real shadowOfLane(int l) {
     const vec3 pWorld(S_.p[0][l], S_.p[1][l], S_.p[2][l]);
     int layers = 0;
-    const bool first = rays_[L_.ray[l]].out.depth < 0;
+    const bool first = L_.needsFirst[l] != 0;
     // The call writes `layers`: sequenced before recordShadow reads it.
     const Real shadowFactor = shadow_(pWorld, first ? &layers : nullptr);
     return recordShadow(l, shadowFactor, layers);
@@ -252,14 +419,31 @@ class Batch {
   // when it is the first.
   Real recordShadow(int l, Real shadowFactor, int layers) {
     ++counters_.shaded;
-    RayMarch& r = rays_[L_.ray[l]];
-    if (r.out.depth < 0) {
-      r.out.depth = S_.t[l];
-      r.out.shadowFirst = shadowFactor;
-      r.out.layersFirst = Real(layers);
-      r.out.firstWorld = vec3(S_.p[0][l], S_.p[1][l], S_.p[2][l]);
-    }
+    if (L_.needsFirst[l]) recordFirst(l, shadowFactor, layers);
     return shadowFactor;
+  }
+
+  // Lane l's shaded sample is its ray's first: its channels.
+  void recordFirst(int l, Real shadowFactor, int layers) {
+    RayMarch& r = rays_[L_.ray[l]];
+    r.out.depth = S_.t[l];
+    r.out.shadowFirst = shadowFactor;
+    r.out.layersFirst = Real(layers);
+    r.out.firstWorld = vec3(S_.p[0][l], S_.p[1][l], S_.p[2][l]);
+    L_.needsFirst[l] = 0;
+  }
+
+  // recordShadow of every shaded lane for a technique without shadows (S = 1, no layers): the
+  // count in one step, the first-sample channels on the lanes whose ray has none yet.
+  void recordUnshadowed(MF shaded) {
+    counters_.shaded += hn::CountTrue(d_, shaded);
+    const MF firsts =
+        hn::And(shaded, hn::RebindMask(d_, hn::Load(di_, L_.needsFirst) != hn::Zero(di_)));
+    if (hn::AllFalse(d_, firsts)) return;
+    uint8_t bits[kMaxLanes / 8 + 8] = {};
+    hn::StoreMaskBits(d_, firsts, bits);
+    for (int l = 0; l < int(hn::Lanes(d_)); ++l)
+      if (bits[l / 8] >> (l % 8) & 1) recordFirst(l, Real(1), 0);
   }
 
   // The feelers of the shaded lanes (`bits`) at once, for PlainFeeler: shadowRayTransmittance's
@@ -268,8 +452,8 @@ class Batch {
   // leaving the loop where the scalar loop ends it (past its last sample, at the stop depth, or
   // at an opaque sample, S = 0); a lane in an empty block jumps as the scalar loop jumps.
   void feelersV(const uint8_t* bits) {
-    const FeelerSetup& f = *shadow_.plainFeeler->feeler;
-    const LightSpace& ls = *shadow_.plainFeeler->lightSpace;
+    const FeelerSetup& f = *shadow_.lanes.plainFeeler->feeler;
+    const LightSpace& ls = *shadow_.lanes.plainFeeler->lightSpace;
     const int lanes = int(hn::Lanes(d_));
     HWY_ALIGN float dir[3][kMaxLanes] = {}, first[kMaxLanes] = {};
     // A lane without a shaded sample has j = 1 > n = 0: never active.
@@ -369,13 +553,15 @@ class Batch {
   }
 
   // shadePhong of a directional light, lane by lane, in its operation order.
-  void shadePhongV(const VF albedo[4], const VF g[3], VF color[3]) const {
+  // The view direction is -dir (the ray's direction).
+  void shadePhongV(const VF albedo[4], const VF g[3], const VF dir[3], VF shadow,
+                   VF color[3]) const {
     const PhongParams& ph = s_.phong;
     VF L[3], V[3], n[3], r[3];
-    for (int a = 0; a < 3; ++a) L[a] = set(s_.light.toLightWorld[a]);
-    V[0] = hn::Neg(hn::Load(d_, L_.dx));
-    V[1] = hn::Neg(hn::Load(d_, L_.dy));
-    V[2] = hn::Neg(hn::Load(d_, L_.dz));
+    for (int a = 0; a < 3; ++a) {
+      L[a] = set(s_.light.toLightWorld[a]);
+      V[a] = hn::Neg(dir[a]);
+    }
     const VF len = hn::Sqrt(dotV(g, g));
     // A zero toLight (no direction) never has a normal.
     const MF normal = hn::And(len > set(kMinGradientMagnitude), s_.light.toLightWorld != vec3(0)
@@ -397,7 +583,6 @@ class Batch {
       }
     }
     const VF specular = hn::Mul(set(ph.specular), highlight);
-    const VF shadow = hn::Load(d_, S_.shadow);
     const VF diffuseK = hn::Mul(set(ph.diffuse), nDotL);
     for (int c = 0; c < 3; ++c) {
       const VF ambient = hn::Mul(set(ph.ambient), albedo[c]);
@@ -410,41 +595,102 @@ class Batch {
 
   // Step 6 on the shaded lanes: compositeFrontToBack and early termination.
   void compositeV(MF shaded, const VF color[3], VF alpha) {
-    const VF a = hn::Load(d_, L_.dst[3]);
-    const VF w = hn::Mul(hn::Sub(set(Real(1)), a), alpha);
+    const VF w = compositeAlphaV(shaded, alpha);
     for (int c = 0; c < 3; ++c) {
       const VF dst = hn::Load(d_, L_.dst[c]);
       hn::Store(hn::IfThenElse(shaded, hn::Add(dst, hn::Mul(w, color[c])), dst), d_, L_.dst[c]);
     }
+  }
+
+  // compositeFrontToBack's alpha on the shaded lanes, and early termination: returns the
+  // sample's weight w = (1 - a) alpha, which its colour is composited with.
+  VF compositeAlphaV(MF shaded, VF alpha) {
+    const VF a = hn::Load(d_, L_.dst[3]);
+    const VF w = hn::Mul(hn::Sub(set(Real(1)), a), alpha);
     const VF a2 = hn::IfThenElse(shaded, hn::Add(a, w), a);
     hn::Store(a2, d_, L_.dst[3]);
     const MF ends = hn::And(shaded, a2 >= set(s_.terminationOpacity));
     hn::Store(hn::IfThenElse(hn::RebindMask(di_, ends), hn::Load(di_, L_.i), hn::Load(di_, L_.n)),
               di_, L_.n);
+    return w;
   }
 
   // The empty-space test of every active lane (blockOf, isEmpty); a lane in an empty block
-  // jumps past it as marchStep does. Returns the mask of the lanes that jumped.
+  // jumps past it as marchStep does, the jump's exit and sample index computed in lanes
+  // (blockExitV). Returns the mask of the lanes that jumped.
   MF jumpEmptyBlocks(MF active, const VF tc[3]) {
     const EmptySpaceGrid& g = *s_.skip;
     VI b[3];
     hn::Store(blockIndexV(d_, g, s_.dimsReal, tc, b), di_, S_.blockIndex);
-    for (int a = 0; a < 3; ++a) hn::Store(b[a], di_, S_.block[a]);
+    const MF jumps = hn::And(active, emptyBlocksV(g, active));
+    if (hn::AllFalse(d_, jumps)) return jumps;
+    // firstSampleAfter(blockExit(...), tEntry, dt): ceil((tExit - tEntry) / dt) as an int; a
+    // quotient outside the int range (a ray that never leaves the border blocks) converts
+    // as the scalar conversion does only lane by lane.
+    VF uO[3], uD[3];
+    for (int a = 0; a < 3; ++a) {
+      uO[a] = hn::Load(d_, L_.uO[a]);
+      uD[a] = hn::Load(d_, L_.uD[a]);
+    }
+    const VF after = hn::Ceil(
+        hn::Div(hn::Sub(blockExitV(g, b, uO, uD), hn::Load(d_, L_.t0)), set(s_.stepWorld)));
+    const MF fits = hn::And(after >= set(-kIntRange), after < set(kIntRange));
+    const VI i = hn::Load(di_, L_.i), n = hn::Load(di_, L_.n);
+    const VI next = hn::Min(hn::Max(hn::Add(i, hn::Set(di_, 1)), hn::ConvertTo(di_, after)), n);
+    const MF inLanes = hn::And(jumps, fits);
+    hn::Store(hn::IfThenElse(hn::RebindMask(di_, inLanes), next, i), di_, L_.i);
+    counters_.skipped += uint64_t(hn::GetLane(hn::SumOfLanes(
+        di_, hn::IfThenElse(hn::RebindMask(di_, inLanes), hn::Sub(next, i), hn::Zero(di_)))));
+    if (hn::AllTrue(d_, hn::Or(fits, hn::Not(jumps)))) return jumps;
+    // The lanes whose quotient does not fit, through the scalar kernels.
+    HWY_ALIGN int32_t blocks[3][kMaxLanes];
+    for (int a = 0; a < 3; ++a) hn::Store(b[a], di_, blocks[a]);
+    uint8_t slowBits[kMaxLanes / 8 + 8] = {};
+    hn::StoreMaskBits(d_, hn::AndNot(fits, jumps), slowBits);
+    for (int l = 0; l < int(hn::Lanes(d_)); ++l) {
+      if (!(slowBits[l / 8] >> (l % 8) & 1)) continue;
+      const RayMarch& r = rays_[L_.ray[l]];
+      const int iLane = L_.i[l];
+      const ivec3 block(blocks[0][l], blocks[1][l], blocks[2][l]);
+      const int jump = std::max(
+          iLane + 1, firstSampleAfter(blockExit(g, block, r.uO, r.uD), r.tEntry, s_.stepWorld));
+      L_.i[l] = std::min(jump, L_.n[l]);
+      counters_.skipped += uint64_t(L_.i[l] - iLane);
+    }
+    return jumps;
+  }
+
+  // isEmpty of each lane's block (S_.blockIndex): the flags gathered from the grid's words,
+  // or read lane by lane (active lanes only) from a grid without them.
+  MF emptyBlocksV(const EmptySpaceGrid& g, MF active) {
+    const VI index = hn::Load(di_, S_.blockIndex);
+    if (g.hasWords())
+      return hn::RebindMask(d_, hn::GatherIndex(di_, g.emptyWords.data(), index) != hn::Zero(di_));
     uint8_t bits[kMaxLanes / 8 + 8] = {};
     hn::StoreMaskBits(d_, active, bits);
-    HWY_ALIGN int32_t jumped[kMaxLanes] = {};
-    for (int l = 0; l < int(hn::Lanes(d_)); ++l) {
-      if (!(bits[l / 8] >> (l % 8) & 1) || !g.empty[size_t(S_.blockIndex[l])]) continue;
-      const RayMarch& r = rays_[L_.ray[l]];
-      const int i = L_.i[l];
-      const ivec3 block(S_.block[0][l], S_.block[1][l], S_.block[2][l]);
-      const int next = std::max(
-          i + 1, firstSampleAfter(blockExit(g, block, r.uO, r.uD), r.tEntry, s_.stepWorld));
-      L_.i[l] = std::min(next, L_.n[l]);
-      counters_.skipped += uint64_t(L_.i[l] - i);
-      jumped[l] = -1;
+    HWY_ALIGN int32_t empty[kMaxLanes] = {};
+    for (int l = 0; l < int(hn::Lanes(d_)); ++l)
+      if (bits[l / 8] >> (l % 8) & 1 && g.empty[size_t(S_.blockIndex[l])]) empty[l] = -1;
+    return hn::RebindMask(d_, hn::Load(di_, empty) != hn::Zero(di_));
+  }
+
+  // blockExit lane by lane: per axis the face the ray leaves by (both computed, one selected),
+  // tExit = min(tExit, (face - uO) / uD) as std::min keeps it ((x < tExit) ? x : tExit).
+  VF blockExitV(const EmptySpaceGrid& g, const VI b[3], const VF uO[3], const VF uD[3]) const {
+    VF tExit = set(kFarBlockFace);
+    for (int a = 0; a < 3; ++a) {
+      const VI size = hn::Set(di_, g.blockSize);
+      const VF lo = hn::IfThenElse(hn::RebindMask(d_, b[a] == hn::Zero(di_)), set(-kFarBlockFace),
+                                   hn::ConvertTo(d_, hn::Mul(b[a], size)));
+      const VF hi = hn::IfThenElse(
+          hn::RebindMask(d_, b[a] == hn::Set(di_, g.blocks[a] - 1)), set(kFarBlockFace),
+          hn::ConvertTo(d_, hn::Mul(hn::Add(b[a], hn::Set(di_, 1)), size)));
+      const VF toHi = hn::Div(hn::Sub(hi, uO[a]), uD[a]);
+      tExit = hn::IfThenElse(hn::And(uD[a] > hn::Zero(d_), toHi < tExit), toHi, tExit);
+      const VF toLo = hn::Div(hn::Sub(lo, uO[a]), uD[a]);
+      tExit = hn::IfThenElse(hn::And(uD[a] < hn::Zero(d_), toLo < tExit), toLo, tExit);
     }
-    return hn::RebindMask(d_, hn::Load(di_, jumped) != hn::Zero(di_));
+    return tExit;
   }
 
   // Step 5 and 6 of marchStep for lane l's sample, its shadow factor in S_.shadow: gradient,
@@ -478,11 +724,44 @@ class Batch {
   int next_ = 0;
   Lanes L_;
   LaneSample S_;
+  ShadeQueue Q_;
 };
 
 void MarchRays(const RaycastSetup& s, RayMarch* rays, int count, RayCounters& counters,
                const ShadowCallback& shadow) {
   Batch(s, rays, count, counters, shadow).run();
+}
+
+void LaneKernels(const VolumeTexture& tex, const TransferTexture& tf, vec3 spacingWorld,
+                 const std::vector<vec3>& texCoords, const std::vector<Real>& intensity,
+                 LaneKernelResults& out) {
+  const DF d;
+  const size_t lanes = hn::Lanes(d), count = texCoords.size();
+  out.intensity.resize(count);
+  out.rgba.resize(count);
+  out.gradient.resize(count);
+  for (size_t first = 0; first < count; first += lanes) {
+    // A short last batch repeats its last point in the spare lanes.
+    HWY_ALIGN float tc[3][kMaxLanes], in[kMaxLanes], value[kMaxLanes], rgba[4][kMaxLanes],
+        g[3][kMaxLanes];
+    for (size_t l = 0; l < lanes; ++l) {
+      const size_t k = std::min(first + l, count - 1);
+      for (int a = 0; a < 3; ++a) tc[a][l] = texCoords[k][a];
+      in[l] = intensity[k];
+    }
+    const VF tcV[3] = {hn::Load(d, tc[0]), hn::Load(d, tc[1]), hn::Load(d, tc[2])};
+    hn::Store(sampleVolumeV(d, tex, tcV[0], tcV[1], tcV[2]), d, value);
+    VF rgbaV[4], gV[3];
+    sampleTransferV(d, tf, hn::Load(d, in), rgbaV);
+    gradientWorldV(d, tex, tcV, spacingWorld, gV);
+    for (int c = 0; c < 4; ++c) hn::Store(rgbaV[c], d, rgba[c]);
+    for (int a = 0; a < 3; ++a) hn::Store(gV[a], d, g[a]);
+    for (size_t l = 0; l < lanes && first + l < count; ++l) {
+      out.intensity[first + l] = value[l];
+      out.rgba[first + l] = vec4(rgba[0][l], rgba[1][l], rgba[2][l], rgba[3][l]);
+      out.gradient[first + l] = vec3(g[0][l], g[1][l], g[2][l]);
+    }
+  }
 }
 
 int64_t DispatchedTarget() { return HWY_TARGET; }
@@ -498,6 +777,7 @@ namespace vs {
 
 #ifndef VOLSHADOW_DOUBLE
 HWY_EXPORT(MarchRays);
+HWY_EXPORT(LaneKernels);
 HWY_EXPORT(DispatchedTarget);
 HWY_EXPORT(LanesOfTarget);
 
@@ -515,12 +795,24 @@ void marchRaysSimd(const RaycastSetup& s, RayMarch* rays, int count, RayCounters
   HWY_DYNAMIC_DISPATCH(MarchRays)(s, rays, count, counters, shadow);
 }
 
+LaneKernelResults laneKernelsForTest(const VolumeTexture& tex, const TransferTexture& tf,
+                                     vec3 spacingWorld, const std::vector<vec3>& texCoords,
+                                     const std::vector<Real>& intensity) {
+  LaneKernelResults out;
+  HWY_DYNAMIC_DISPATCH(LaneKernels)(tex, tf, spacingWorld, texCoords, intensity, out);
+  return out;
+}
+
 std::string simdTargetName() { return hwy::TargetName(HWY_DYNAMIC_DISPATCH(DispatchedTarget)()); }
 int simdLanes() { return HWY_DYNAMIC_DISPATCH(LanesOfTarget)(); }
 #else
 std::string simdMarchFallback(bool, int64_t) { return "the double build"; }
 void marchRaysSimd(const RaycastSetup&, RayMarch*, int, RayCounters&, const ShadowCallback&) {
   throw std::logic_error("marchRaysSimd in the double build (see simdMarchFallback)");
+}
+LaneKernelResults laneKernelsForTest(const VolumeTexture&, const TransferTexture&, vec3,
+                                     const std::vector<vec3>&, const std::vector<Real>&) {
+  throw std::logic_error("laneKernelsForTest in the double build");
 }
 std::string simdTargetName() { return "none"; }
 int simdLanes() { return 1; }

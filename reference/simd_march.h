@@ -23,19 +23,19 @@
 namespace vs {
 
 // The technique's shadow callable behind a function pointer: the dispatched march is compiled
-// once, not per technique (one indirect call per shaded sample). With `plainFeeler` set the
-// callable is never called: the feelers run in lanes with the same bits.
+// once, not per technique (one indirect call per shaded sample). Where `lanes` says what the
+// callable computes (laneShadowOf), it is never called: the lanes compute the same bits.
 struct ShadowCallback {
   Real (*fn)(void* context, vec3 pWorld, int* layers) = nullptr;
   void* context = nullptr;
-  const PlainFeeler* plainFeeler = nullptr;
+  LaneShadow lanes;
   Real operator()(vec3 pWorld, int* layers) const { return fn(context, pWorld, layers); }
 };
 
 template <class ShadowFn>
-ShadowCallback makeShadowCallback(ShadowFn& shadow, const PlainFeeler* plainFeeler = nullptr) {
+ShadowCallback makeShadowCallback(ShadowFn& shadow, LaneShadow lanes = {}) {
   return {[](void* c, vec3 p, int* layers) { return (*static_cast<ShadowFn*>(c))(p, layers); },
-          &shadow, plainFeeler};
+          &shadow, lanes};
 }
 
 // Why the SIMD march cannot take a frame (pre-integration, a stored volume window too large for
@@ -58,5 +58,17 @@ int simdLanes();
 std::vector<int64_t> simdTargets();
 std::string simdTargetName(int64_t target);
 void forceSimdTarget(int64_t target);
+
+// Tests: the lane kernels of the dispatched target on a list of points, lanes filled in order:
+// sampleVolume and gradientWorld at each texCoords[k], sampleTransfer at each intensity[k]
+// (the two lists of one length). The block loads' clamp picks are what these pin.
+struct LaneKernelResults {
+  std::vector<Real> intensity;
+  std::vector<vec4> rgba;
+  std::vector<vec3> gradient;
+};
+LaneKernelResults laneKernelsForTest(const VolumeTexture& tex, const TransferTexture& tf,
+                                     vec3 spacingWorld, const std::vector<vec3>& texCoords,
+                                     const std::vector<Real>& intensity);
 
 }  // namespace vs

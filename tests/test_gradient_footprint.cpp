@@ -3,7 +3,6 @@
 // points inside and outside the box (clamped borders) and cropped windows.
 #include <bit>
 #include <cstdint>
-#include <random>
 #include <vector>
 
 #include "common.h"
@@ -16,28 +15,6 @@ constexpr int kVolumes = 40;           // random volumes (dims, window, values)
 constexpr int kPointsPerVolume = 400;  // random points in each
 // Points reach this far outside [0, 1]^3 in texture space, so every clamped border is read.
 constexpr double kOutside = 0.4;
-
-// A random texture of random dims (1 .. 12 per axis, so 1-texel axes clamp the whole footprint)
-// storing a random window of itself, as a cropped volume stores its content.
-struct RandomTexture {
-  std::vector<float> window;
-  VolumeTexture tex;
-  RandomTexture(std::mt19937& rng, bool cropped) {
-    std::uniform_int_distribution<int> dim(1, 12);
-    const ivec3 dims(dim(rng), dim(rng), dim(rng));
-    ivec3 lo(0), size = dims;
-    if (cropped) {
-      for (int a = 0; a < 3; ++a) {
-        lo[a] = std::uniform_int_distribution<int>(0, dims[a] - 1)(rng);
-        size[a] = std::uniform_int_distribution<int>(1, dims[a] - lo[a])(rng);
-      }
-    }
-    std::uniform_real_distribution<float> value(0.0f, 1.0f);
-    window.resize(size_t(size.x) * size.y * size.z);
-    for (float& v : window) v = value(rng);
-    tex = makeVolumeTexture(window.data(), dims, lo, size);
-  }
-};
 
 bool sameBits(vec3 a, vec3 b) {
   for (int c = 0; c < 3; ++c)

@@ -8,6 +8,7 @@
 #include <cstring>
 #include <filesystem>
 #include <functional>
+#include <random>
 #include <string>
 
 #include "image_io.h"
@@ -112,5 +113,27 @@ inline ::testing::AssertionResult imagesIdentical(const Image& image, const Imag
   return ::testing::AssertionFailure()
          << name << ": " << differing << " values differ; images written to " << dir;
 }
+
+// A random texture of random dims (1 .. 12 per axis, so 1-texel axes clamp the whole footprint)
+// storing a random window of itself, as a cropped volume stores its content.
+struct RandomTexture {
+  std::vector<float> window;
+  VolumeTexture tex;
+  RandomTexture(std::mt19937& rng, bool cropped) {
+    std::uniform_int_distribution<int> dim(1, 12);
+    const ivec3 dims(dim(rng), dim(rng), dim(rng));
+    ivec3 lo(0), size = dims;
+    if (cropped) {
+      for (int a = 0; a < 3; ++a) {
+        lo[a] = std::uniform_int_distribution<int>(0, dims[a] - 1)(rng);
+        size[a] = std::uniform_int_distribution<int>(1, dims[a] - lo[a])(rng);
+      }
+    }
+    std::uniform_real_distribution<float> value(0.0f, 1.0f);
+    window.resize(size_t(size.x) * size.y * size.z);
+    for (float& v : window) v = value(rng);
+    tex = makeVolumeTexture(window.data(), dims, lo, size);
+  }
+};
 
 }  // namespace vs::test

@@ -1,0 +1,182 @@
+// The lane kernels that load a lane's consecutive texels as one block (simd_kernels.h: the
+// trilinear fetch's pairs, the transfer table's entries, the gradient's footprint rows) give the
+// scalar kernels' bits at every target, on random volumes and cropped windows 1 to 12 texels
+// wide and on points up to 0.4 outside the box, where the clamp repeats a border texel and the
+// kernels pick it out of the block.
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+#include "common.h"
+#include "simd_march.h"
+#include "test_util.h"
+
+namespace vs::test {
+namespace {
+
+constexpr int kVolumes = 40;           // random volumes (dims, window, values) of each kind
+constexpr int kPointsPerVolume = 400;  // random points in each
+constexpr double kOutside = 0.4;       // points reach this far outside [0, 1]^3 (texture space)
+constexpr int kMaxTableEntries = 300;  // random transfer tables of 1 .. this many entries
+// Intensities reach this far outside [0, 1], so both ends of the table clamp.
+constexpr double kIntensityOutside = 0.2;
+// Clustered points: groups of a vector's widest lane count, within kClusterRadius (texture
+// space) of a centre at least kClusterInset inside the box.
+constexpr int kClusterPoints = 16;
+constexpr double kClusterRadius = 0.02;
+constexpr double kClusterInset = 0.3;
+
+bool sameBits(Real a, Real b) {
+  return std::bit_cast<uint32_t>(float(a)) == std::bit_cast<uint32_t>(float(b));
+}
+template <int N>
+bool sameBits(glm::vec<N, Real> a, glm::vec<N, Real> b) {
+  for (int c = 0; c < N; ++c)
+    if (!sameBits(a[c], b[c])) return false;
+  return true;
+}
+
+// One random case: a texture, a transfer table and points with their scalar kernels' values.
+struct Case {
+  RandomTexture texture;
+  std::vector<glm::vec4> table;
+  TransferTexture tf;
+  vec3 spacingWorld;
+  std::vector<vec3> texCoords;
+  std::vector<Real> intensity;
+  Case(std::mt19937& rng, bool cropped) : texture(rng, cropped) {
+    std::uniform_real_distribution<float> unit(0.0f, 1.0f);
+    table.resize(std::uniform_int_distribution<int>(1, kMaxTableEntries)(rng));
+    for (glm::vec4& e : table) e = glm::vec4(unit(rng), unit(rng), unit(rng), unit(rng));
+    tf = TransferTexture{table.data(), int(table.size())};
+    std::uniform_real_distribution<double> spacing(0.25, 3.0);
+    spacingWorld = vec3(spacing(rng), spacing(rng), spacing(rng));
+    std::uniform_real_distribution<double> coord(-kOutside, 1.0 + kOutside);
+    std::uniform_real_distribution<double> in(-kIntensityOutside, 1.0 + kIntensityOutside);
+    for (int p = 0; p < kPointsPerVolume; ++p) {
+      texCoords.push_back(vec3(coord(rng), coord(rng), coord(rng)));
+      intensity.push_back(Real(in(rng)));
+    }
+    // Then clusters of kClusterPoints near one point inside the box, as neighbouring rays
+    // sample: whole vectors of lanes whose footprints no border clamps.
+    std::uniform_real_distribution<double> centre(kClusterInset, 1.0 - kClusterInset);
+    std::uniform_real_distribution<double> jitter(-kClusterRadius, kClusterRadius);
+    for (int p = 0; p < kPointsPerVolume; p += kClusterPoints) {
+      const vec3 c(centre(rng), centre(rng), centre(rng));
+      for (int q = 0; q < kClusterPoints; ++q) {
+        texCoords.push_back(c + vec3(jitter(rng), jitter(rng), jitter(rng)));
+        intensity.push_back(Real(in(rng)));
+      }
+    }
+  }
+};
+
+// Whether the gradient's footprint row (base - 1 .. base + 2 along x) at texCoord is clamped:
+// the row the block load reads is then not the footprint's row, and a pick is needed.
+bool footprintRowClamped(const VolumeTexture& tex, vec3 texCoord) {
+  const int base = int(std::floor(texCoord.x * tex.size.x - Real(0.5)));
+  return base - 1 < tex.lo.x || base + 2 > tex.hi.x;
+}
+
+// Whether the gradient's footprint (base - 1 .. base + 2) at texCoord is clamped along y or z.
+bool footprintClampedInYZ(const VolumeTexture& tex, vec3 texCoord) {
+  for (int a = 1; a < 3; ++a) {
+    const int base = int(std::floor(texCoord[a] * tex.size[a] - Real(0.5)));
+    if (base - 1 < tex.lo[a] || base + 2 > tex.hi[a]) return true;
+  }
+  return false;
+}
+
+struct Tally {
+  int compared = 0, intensity = 0, rgba = 0, gradient = 0;
+  int clampedRows = 0;  // points whose footprint row is clamped, in windows wide enough for rows
+  // Vectors of the dispatched width whose lanes' footprints are all unclamped in y and z (their
+  // rows are the centre row plus strides) and vectors with a clamped one.
+  int vectorsInside = 0, vectorsClamped = 0;
+};
+
+Tally compareAtTheDispatchedTarget(bool cropped) {
+  std::mt19937 rng(cropped ? 41 : 43);
+  Tally t;
+  for (int v = 0; v < kVolumes; ++v) {
+    const Case c(rng, cropped);
+    const VolumeTexture& tex = c.texture.tex;
+    const LaneKernelResults lanes =
+        laneKernelsForTest(tex, c.tf, c.spacingWorld, c.texCoords, c.intensity);
+    for (size_t k = 0; k < c.texCoords.size(); ++k) {
+      ++t.compared;
+      t.intensity += !sameBits(lanes.intensity[k], sampleVolume(tex, c.texCoords[k]));
+      t.rgba += !sameBits(lanes.rgba[k], sampleTransfer(c.tf, c.intensity[k]));
+      t.gradient +=
+          !sameBits(lanes.gradient[k], gradientWorldReference(tex, c.texCoords[k], c.spacingWorld));
+      t.clampedRows += tex.hi.x - tex.lo.x + 1 >= 4 && footprintRowClamped(tex, c.texCoords[k]);
+    }
+    const size_t width = size_t(simdLanes());
+    for (size_t first = 0; first + width <= c.texCoords.size(); first += width) {
+      bool clamped = false;
+      for (size_t k = first; k < first + width; ++k)
+        clamped = clamped || footprintClampedInYZ(tex, c.texCoords[k]);
+      ++(clamped ? t.vectorsClamped : t.vectorsInside);
+    }
+  }
+  return t;
+}
+
+void expectEveryTargetMatches(bool cropped) {
+  for (int64_t target : simdTargets()) {
+    forceSimdTarget(target);
+    const Tally t = compareAtTheDispatchedTarget(cropped);
+    const std::string label = simdTargetName(target);
+    EXPECT_EQ(t.intensity, 0) << label << ": sampleVolume differs";
+    EXPECT_EQ(t.rgba, 0) << label << ": sampleTransfer differs";
+    EXPECT_EQ(t.gradient, 0) << label << ": gradientWorld differs";
+    // The border picks are exercised, not only the plain rows, and both row layouts.
+    EXPECT_GT(t.clampedRows, t.compared / 10) << label;
+    // Cropped windows of a few texels clamp nearly every footprint; whole volumes do not.
+    if (!cropped) EXPECT_GT(t.vectorsInside, kVolumes) << label;
+    EXPECT_GT(t.vectorsClamped, kVolumes) << label;
+  }
+  forceSimdTarget(0);
+}
+
+TEST(SimdBlockLoads, MatchTheScalarKernelsBitForBitOnRandomVolumes) {
+  expectEveryTargetMatches(false);
+}
+
+TEST(SimdBlockLoads, MatchTheScalarKernelsBitForBitInCroppedWindows) {
+  expectEveryTargetMatches(true);
+}
+
+// The border points tell a pick from no pick: sampleVolume with the row pair read from the row
+// start as it lies (x0 = start, x1 = start + 1, no pick) differs from the kernel on many of them.
+TEST(SimdBlockLoads, ARowReadWithoutTheBorderPickIsCaught) {
+  std::mt19937 rng(43);
+  int differing = 0, compared = 0;
+  for (int v = 0; v < kVolumes; ++v) {
+    const Case c(rng, false);
+    const VolumeTexture& tex = c.texture.tex;
+    if (tex.hi.x - tex.lo.x + 1 < 2) continue;  // one-texel rows gather
+    for (const vec3& tc : c.texCoords) {
+      const vec3 u = tc * tex.size - Real(0.5);
+      const vec3 base = glm::floor(u), f = u - base;
+      const int start = std::clamp(int(base.x), tex.lo.x, tex.hi.x - 1);
+      auto texel = [&](int x, int dy, int dz) {
+        return texelFetch(tex, x, std::clamp(int(base.y) + dy, tex.lo.y, tex.hi.y),
+                          std::clamp(int(base.z) + dz, tex.lo.z, tex.hi.z));
+      };
+      auto row = [&](int dy, int dz) {
+        return lerp(texel(start, dy, dz), texel(start + 1, dy, dz), f.x);
+      };
+      const Real noPick =
+          lerp(lerp(row(0, 0), row(1, 0), f.y), lerp(row(0, 1), row(1, 1), f.y), f.z);
+      ++compared;
+      differing += !sameBits(noPick, sampleVolume(tex, tc));
+    }
+  }
+  EXPECT_GT(differing, compared / 10);
+}
+
+}  // namespace
+}  // namespace vs::test
