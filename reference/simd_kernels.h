@@ -66,12 +66,14 @@ HWY_INLINE VF log2V(DF d, VF x) {
   VI field = hn::ShiftRight<kFloatMantissaBits>(bits);
   VI e = hn::Sub(field, hn::Set(di, kFloatExponentBias));
   const auto denormal = field == hn::Zero(di);
-  VI bitsScaled = hn::BitCast(di, hn::Mul(x, hn::Set(d, kDenormalScale)));
-  VI eScaled = hn::Sub(
-      hn::Sub(hn::ShiftRight<kFloatMantissaBits>(bitsScaled), hn::Set(di, kFloatExponentBias)),
-      hn::Set(di, kDenormalScaleLog2));
-  bits = hn::IfThenElse(denormal, bitsScaled, bits);
-  e = hn::IfThenElse(denormal, eScaled, e);
+  if (!hn::AllFalse(di, denormal)) {  // the scaled branch where a lane needs it
+    VI bitsScaled = hn::BitCast(di, hn::Mul(x, hn::Set(d, kDenormalScale)));
+    VI eScaled = hn::Sub(
+        hn::Sub(hn::ShiftRight<kFloatMantissaBits>(bitsScaled), hn::Set(di, kFloatExponentBias)),
+        hn::Set(di, kDenormalScaleLog2));
+    bits = hn::IfThenElse(denormal, bitsScaled, bits);
+    e = hn::IfThenElse(denormal, eScaled, e);
+  }
   VF m = hn::BitCast(
       d, hn::Or(hn::And(bits, hn::Set(di, kFloatMantissaMask)), hn::Set(di, kFloatOneBits)));
   const MF above = m > hn::Set(d, kSqrt2);
@@ -94,11 +96,17 @@ HWY_INLINE VF seriesV(DF d, VF x, const Real (&c)[6]) {
 
 // log2OneMinus lane by lane: the series below kSeriesBelow, log2(1 - a) above, both computed
 // and one selected.
+// A branch no lane takes is not computed: the selected values are the same.
 HWY_INLINE VF log2OneMinusV(DF d, VF a) {
   static constexpr Real kLog2Series[6] = {Real(1), Real(0.5), kInv3, Real(0.25), kInv5, kInv6};
-  return hn::IfThenElse(a < hn::Set(d, kSeriesBelow),
-                        hn::Mul(hn::Neg(seriesV(d, a, kLog2Series)), hn::Set(d, kLog2e)),
-                        log2V(d, hn::Sub(hn::Set(d, 1.0f), a)));
+  const MF series = a < hn::Set(d, kSeriesBelow);
+  auto seriesBranch = [&]() HWY_ATTR {
+    return hn::Mul(hn::Neg(seriesV(d, a, kLog2Series)), hn::Set(d, kLog2e));
+  };
+  auto logBranch = [&]() HWY_ATTR { return log2V(d, hn::Sub(hn::Set(d, 1.0f), a)); };
+  if (hn::AllFalse(d, series)) return logBranch();
+  if (hn::AllTrue(d, series)) return seriesBranch();
+  return hn::IfThenElse(series, seriesBranch(), logBranch());
 }
 
 // correctOpacity = oneMinusExp2(stepRatio log2OneMinus(a)), both branches of each computed and
@@ -107,9 +115,14 @@ HWY_INLINE VF correctOpacityV(DF d, VF a, Real stepRatio) {
   static constexpr Real kExpSeries[6] = {Real(1), Real(0.5), kInv6, kInv24, kInv120, kInv720};
   const VF one = hn::Set(d, 1.0f);
   VF y = hn::Mul(hn::Set(d, stepRatio), log2OneMinusV(d, a));
-  VF z = hn::Mul(y, hn::Set(d, kLn2));
-  return hn::IfThenElse(y > hn::Set(d, -kSeriesBelow), hn::Neg(seriesV(d, z, kExpSeries)),
-                        hn::Sub(one, exp2V(d, y)));
+  const MF series = y > hn::Set(d, -kSeriesBelow);
+  auto seriesBranch = [&]() HWY_ATTR {
+    return hn::Neg(seriesV(d, hn::Mul(y, hn::Set(d, kLn2)), kExpSeries));
+  };
+  auto expBranch = [&]() HWY_ATTR { return hn::Sub(one, exp2V(d, y)); };
+  if (hn::AllFalse(d, series)) return expBranch();
+  if (hn::AllTrue(d, series)) return seriesBranch();
+  return hn::IfThenElse(series, seriesBranch(), expBranch());
 }
 
 // opticalDepthLog2 = -stepRatio log2OneMinus(a), with a step ratio per lane.

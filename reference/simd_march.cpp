@@ -764,6 +764,24 @@ void LaneKernels(const VolumeTexture& tex, const TransferTexture& tf, vec3 spaci
   }
 }
 
+void LaneOpacity(const std::vector<Real>& alphas, Real stepRatio, std::vector<Real>& corrected,
+                 std::vector<Real>& log2) {
+  const DF d;
+  const size_t lanes = hn::Lanes(d), count = alphas.size();
+  corrected.resize(count);
+  log2.resize(count);
+  for (size_t first = 0; first < count; first += lanes) {
+    HWY_ALIGN float a[kMaxLanes], c[kMaxLanes], l2[kMaxLanes];
+    for (size_t l = 0; l < lanes; ++l) a[l] = alphas[std::min(first + l, count - 1)];
+    hn::Store(correctOpacityV(d, hn::Load(d, a), stepRatio), d, c);
+    hn::Store(log2V(d, hn::Load(d, a)), d, l2);
+    for (size_t l = 0; l < lanes && first + l < count; ++l) {
+      corrected[first + l] = c[l];
+      log2[first + l] = l2[l];
+    }
+  }
+}
+
 int64_t DispatchedTarget() { return HWY_TARGET; }
 int LanesOfTarget() { return int(hn::Lanes(DF())); }
 
@@ -778,6 +796,7 @@ namespace vs {
 #ifndef VOLSHADOW_DOUBLE
 HWY_EXPORT(MarchRays);
 HWY_EXPORT(LaneKernels);
+HWY_EXPORT(LaneOpacity);
 HWY_EXPORT(DispatchedTarget);
 HWY_EXPORT(LanesOfTarget);
 
@@ -793,6 +812,11 @@ std::string simdMarchFallback(bool preintegrated, int64_t storedTexels) {
 void marchRaysSimd(const RaycastSetup& s, RayMarch* rays, int count, RayCounters& counters,
                    const ShadowCallback& shadow) {
   HWY_DYNAMIC_DISPATCH(MarchRays)(s, rays, count, counters, shadow);
+}
+
+void laneOpacityForTest(const std::vector<Real>& alphas, Real stepRatio,
+                        std::vector<Real>& corrected, std::vector<Real>& log2) {
+  HWY_DYNAMIC_DISPATCH(LaneOpacity)(alphas, stepRatio, corrected, log2);
 }
 
 LaneKernelResults laneKernelsForTest(const VolumeTexture& tex, const TransferTexture& tf,
@@ -813,6 +837,9 @@ void marchRaysSimd(const RaycastSetup&, RayMarch*, int, RayCounters&, const Shad
 LaneKernelResults laneKernelsForTest(const VolumeTexture&, const TransferTexture&, vec3,
                                      const std::vector<vec3>&, const std::vector<Real>&) {
   throw std::logic_error("laneKernelsForTest in the double build");
+}
+void laneOpacityForTest(const std::vector<Real>&, Real, std::vector<Real>&, std::vector<Real>&) {
+  throw std::logic_error("laneOpacityForTest in the double build");
 }
 std::string simdTargetName() { return "none"; }
 int simdLanes() { return 1; }

@@ -67,6 +67,10 @@ struct LaneKernelResults {
   std::vector<vec4> rgba;
   std::vector<vec3> gradient;
 };
+// Tests: correctOpacity(alpha, stepRatio) and log2Poly(alpha) of each alpha through the lane
+// kernels of the dispatched target (lanes filled in order), into `corrected` and `log2`.
+void laneOpacityForTest(const std::vector<Real>& alphas, Real stepRatio,
+                        std::vector<Real>& corrected, std::vector<Real>& log2);
 LaneKernelResults laneKernelsForTest(const VolumeTexture& tex, const TransferTexture& tf,
                                      vec3 spacingWorld, const std::vector<vec3>& texCoords,
                                      const std::vector<Real>& intensity);

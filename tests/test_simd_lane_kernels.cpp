@@ -1,8 +1,9 @@
-// The lane kernels that load a lane's consecutive texels as one block (simd_kernels.h: the
-// trilinear fetch's pairs, the transfer table's entries, the gradient's footprint rows) give the
-// scalar kernels' bits at every target, on random volumes and cropped windows 1 to 12 texels
-// wide and on points up to 0.4 outside the box, where the clamp repeats a border texel and the
-// kernels pick it out of the block.
+// The lane kernels (simd_kernels.h) give the scalar kernels' bits at every target. Those that
+// load a lane's consecutive texels as one block (the trilinear fetch's pairs, the transfer
+// table's entries, the gradient's footprint rows): on random volumes and cropped windows 1 to 12
+// texels wide and on points up to 0.4 outside the box, where the clamp repeats a border texel and
+// the kernels pick it out of the block. The opacity correction and log2, which compute only the
+// branches their lanes take: on alphas of every branch.
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -141,17 +142,17 @@ void expectEveryTargetMatches(bool cropped) {
   forceSimdTarget(0);
 }
 
-TEST(SimdBlockLoads, MatchTheScalarKernelsBitForBitOnRandomVolumes) {
+TEST(SimdLaneKernels, MatchTheScalarKernelsBitForBitOnRandomVolumes) {
   expectEveryTargetMatches(false);
 }
 
-TEST(SimdBlockLoads, MatchTheScalarKernelsBitForBitInCroppedWindows) {
+TEST(SimdLaneKernels, MatchTheScalarKernelsBitForBitInCroppedWindows) {
   expectEveryTargetMatches(true);
 }
 
 // The border points tell a pick from no pick: sampleVolume with the row pair read from the row
 // start as it lies (x0 = start, x1 = start + 1, no pick) differs from the kernel on many of them.
-TEST(SimdBlockLoads, ARowReadWithoutTheBorderPickIsCaught) {
+TEST(SimdLaneKernels, ARowReadWithoutTheBorderPickIsCaught) {
   std::mt19937 rng(43);
   int differing = 0, compared = 0;
   for (int v = 0; v < kVolumes; ++v) {
@@ -176,6 +177,46 @@ TEST(SimdBlockLoads, ARowReadWithoutTheBorderPickIsCaught) {
     }
   }
   EXPECT_GT(differing, compared / 10);
+}
+
+// Alphas of every branch of correctOpacity and log2 (the series below kSeriesBelow, the
+// logarithm above it, denormals, 0 and 1), in vectors that take one branch only and vectors
+// that mix them: each lane kernel computes only the branches its lanes take.
+std::vector<Real> alphasOfEveryBranch() {
+  std::mt19937 rng(47);
+  std::uniform_real_distribution<float> small(0.0f, float(kSeriesBelow));
+  std::uniform_real_distribution<float> large(float(kSeriesBelow), 1.0f);
+  std::uniform_real_distribution<float> denormal(0.0f, 1e-38f);
+  std::uniform_int_distribution<int> kind(0, 4);
+  std::vector<Real> a;
+  constexpr int kGroups = 64;  // groups of kClusterPoints alphas of one kind, then mixed ones
+  for (int g = 0; g < kGroups; ++g)
+    for (int q = 0; q < kClusterPoints; ++q) {
+      const int k = g % 4 == 3 ? kind(rng) : g % 3;
+      a.push_back(k == 0   ? small(rng)
+                  : k == 1 ? large(rng)
+                  : k == 2 ? denormal(rng)
+                  : k == 3 ? 0.0f
+                           : 1.0f);
+    }
+  return a;
+}
+
+TEST(SimdLaneKernels, OpacityCorrectionAndLog2MatchTheScalarKernelsOnEveryBranch) {
+  const std::vector<Real> alphas = alphasOfEveryBranch();
+  for (Real stepRatio : {Real(0.5), Real(1), Real(3)}) {
+    for (int64_t target : simdTargets()) {
+      forceSimdTarget(target);
+      std::vector<Real> corrected, log2;
+      laneOpacityForTest(alphas, stepRatio, corrected, log2);
+      int differing = 0;
+      for (size_t k = 0; k < alphas.size(); ++k)
+        differing += !sameBits(corrected[k], correctOpacity(alphas[k], stepRatio)) ||
+                     !sameBits(log2[k], kernelLog2(alphas[k]));
+      EXPECT_EQ(differing, 0) << simdTargetName(target) << " step ratio " << stepRatio;
+    }
+  }
+  forceSimdTarget(0);
 }
 
 }  // namespace
