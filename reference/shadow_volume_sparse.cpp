@@ -1,6 +1,9 @@
 #include "shadow_volume_sparse.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
 
 #include <algorithm>
 #include <cmath>
@@ -15,6 +18,11 @@ constexpr double kMapSlackCells = 1.0 / 64.0;
 
 // The float rounding of a step's per-axis length in texels, relative (a few ulp of it).
 constexpr double kStepRoundingSlack = 1e-6;
+
+// Cell planes per task of the range pass. A task filters the 1 + 2w texel planes its windows
+// reach beyond its own planes once more (the task beside it filters them too): an overhead of
+// (1 + 2w) / kPlanesPerTask, against scratch of one window of planes per thread.
+constexpr int kPlanesPerTask = 16;
 
 struct Range {
   int lo = 0, hi = -1;  // inclusive
@@ -38,43 +46,11 @@ Range readerCells(int c, int r, int d, int n, int reach) {
   return v;
 }
 
-size_t at(ivec3 n, int x, int y, int z) {
-  return size_t(x) + size_t(n.x) * (size_t(y) + size_t(n.y) * size_t(z));
+// The texels of trilinear cell c widened by w along a line of `len` texels, clamped to it.
+Range cellWindow(int c, int w, int len) {
+  return {std::max(c - w, 0), std::min(c + 1 + w, len - 1)};
 }
 
-// In place along `axis`: each line's element c becomes the min (lo) and max (hi) of the line's
-// elements c - w .. c + 1 + w (clamped to the line): over three axes, the value range of the
-// texels of trilinear cell c widened by w.
-void windowRangeAxis(std::vector<float>& lo, std::vector<float>& hi, ivec3 d, int axis, int w) {
-  const ivec3 other = axis == 0 ? ivec3(1, 2, 0) : axis == 1 ? ivec3(0, 2, 1) : ivec3(0, 1, 2);
-  const int len = d[axis], lines1 = d[other.x], lines2 = d[other.y];
-  tbb::parallel_for(0, lines2, [&](int b) {
-    std::vector<float> lineLo(static_cast<size_t>(len)), lineHi(static_cast<size_t>(len));
-    for (int a = 0; a < lines1; ++a) {
-      ivec3 p(0);
-      p[other.x] = a;
-      p[other.y] = b;
-      for (int k = 0; k < len; ++k) {
-        p[axis] = k;
-        lineLo[size_t(k)] = lo[at(d, p.x, p.y, p.z)];
-        lineHi[size_t(k)] = hi[at(d, p.x, p.y, p.z)];
-      }
-      for (int c = 0; c < len; ++c) {
-        float l = lineLo[size_t(c)], h = lineHi[size_t(c)];
-        for (int k = std::max(c - w, 0); k <= std::min(c + 1 + w, len - 1); ++k) {
-          l = std::min(l, lineLo[size_t(k)]);
-          h = std::max(h, lineHi[size_t(k)]);
-        }
-        p[axis] = c;
-        lo[at(d, p.x, p.y, p.z)] = l;
-        hi[at(d, p.x, p.y, p.z)] = h;
-      }
-    }
-  });
-}
-
-// 1 for each trilinear volume cell (n = dims - 1 per axis, at least 1) where a sample asking
-// for S can lie.
 // The texels whose ranges decide the mask: the stored window grown by the widening `w` and one
 // more (clamped to the grid). Every texel beyond it reads as the window's clamped edge
 // (Volume::at), so a cell farther out has the footprint of the region's outermost cell on that
@@ -85,59 +61,169 @@ VoxelRegion rangeRegion(const Volume& v, int w) {
   return {lo, hi - lo + 1};
 }
 
-// The region's voxels, x fastest.
-std::vector<float> regionVoxels(const Volume& v, const VoxelRegion& r) {
-  std::vector<float> out(size_t(r.dims.x) * r.dims.y * r.dims.z);
-  tbb::parallel_for(0, r.dims.z, [&](int z) {
-    for (int y = 0; y < r.dims.y; ++y)
-      for (int x = 0; x < r.dims.x; ++x)
-        out[at(r.dims, x, y, z)] = v.at(r.lo.x + x, r.lo.y + y, r.lo.z + z);
-  });
+// The region's trilinear cells lo .. lo + dims - 2 (at least one per axis), counted from lo.
+ivec3 regionCells(const VoxelRegion& r) { return glm::max(r.dims - 1, ivec3(1)); }
+
+// readerCells of every shadow cell along one axis, as region cells: a volume cell outside the
+// region's takes the nearest one, and the clamp is monotone, so a range stays a range.
+std::vector<Range> regionReaders(int res, int dims, int regionLo, int cells, int reach) {
+  const int n = std::max(dims - 1, 1);
+  std::vector<Range> out(size_t(std::max(res, 0)));
+  for (int c = 0; c < res; ++c) {
+    const Range v = readerCells(c, res, dims, n, reach);
+    if (v.lo <= v.hi)
+      out[size_t(c)] = {std::clamp(v.lo - regionLo, 0, cells - 1),
+                        std::clamp(v.hi - regionLo, 0, cells - 1)};
+  }
   return out;
 }
 
-std::vector<uint8_t> cellsThatCanShow(const Volume& v, const TransferTable& t, int w) {
-  const VoxelRegion r = rangeRegion(v, w);
-  std::vector<float> lo = regionVoxels(v, r), hi = lo;
-  for (int a = 0; a < 3; ++a) windowRangeAxis(lo, hi, r.dims, a, w);
-  const ivec3 n = glm::max(v.dims - 1, ivec3(1));
-  // The region's cells are lo .. lo + dims - 2 (at least one): a cell outside takes the nearest.
-  const ivec3 cellLo = r.lo, cellHi = glm::max(r.lo + r.dims - 2, r.lo);
-  std::vector<uint8_t> regionShow(size_t(r.dims.x) * r.dims.y * r.dims.z);
-  tbb::parallel_for(0, r.dims.z, [&](int z) {
-    for (int y = 0; y < r.dims.y; ++y)
-      for (int x = 0; x < r.dims.x; ++x) {
-        const size_t k = at(r.dims, x, y, z);
-        regionShow[k] = t.maxAlphaOver(lo[k], hi[k]) > 0.0f ? 1 : 0;
-      }
-  });
-  std::vector<uint8_t> show(size_t(n.x) * n.y * n.z);
-  tbb::parallel_for(0, n.z, [&](int z) {
-    for (int y = 0; y < n.y; ++y)
-      for (int x = 0; x < n.x; ++x) {
-        const ivec3 c = glm::clamp(ivec3(x, y, z), cellLo, cellHi) - r.lo;
-        show[at(n, x, y, z)] = regionShow[at(r.dims, c.x, c.y, c.z)];
-      }
-  });
-  return show;
+// lo[i] = min(lo[i], inLo[i]) and hi[i] = max(hi[i], inHi[i]) over a row (vectorized).
+void minMaxInto(float* lo, float* hi, const float* inLo, const float* inHi, int n) {
+  for (int i = 0; i < n; ++i) {
+    lo[i] = std::min(lo[i], inLo[i]);
+    hi[i] = std::max(hi[i], inHi[i]);
+  }
 }
 
-// One separable pass: out[.., c, ..] = OR of in[.., i, ..] over i in ranges[c] along `axis`.
-std::vector<uint8_t> dilateAxis(const std::vector<uint8_t>& in, ivec3 nIn, int axis,
-                                const std::vector<Range>& ranges, ivec3& nOut) {
-  nOut = nIn;
-  nOut[axis] = int(ranges.size());
-  std::vector<uint8_t> out(size_t(nOut.x) * nOut.y * nOut.z, 0);
-  tbb::parallel_for(0, nOut.z, [&](int z) {
-    for (int y = 0; y < nOut.y; ++y)
-      for (int x = 0; x < nOut.x; ++x) {
-        ivec3 o(x, y, z), i = o;
-        const Range& r = ranges[size_t(o[axis])];
-        uint8_t any = 0;
-        for (i[axis] = r.lo; i[axis] <= r.hi && !any; ++i[axis]) any = in[at(nIn, i.x, i.y, i.z)];
-        out[at(nOut, x, y, z)] = any;
-      }
-  });
+// dst[i] |= src[i] over a row (vectorized).
+void orInto(uint8_t* dst, const uint8_t* src, size_t n) {
+  for (size_t i = 0; i < n; ++i) dst[i] |= src[i];
+}
+
+// dst = OR of the rows `rows` of `src` (rows of n bytes); 0 for an empty range.
+void orRows(uint8_t* dst, const uint8_t* src, Range rows, size_t n) {
+  std::fill(dst, dst + n, uint8_t(0));
+  for (int k = rows.lo; k <= rows.hi; ++k) orInto(dst, src + size_t(k) * n, n);
+}
+
+// Texel row (y, z) of the region, read as Volume::at reads it (clamped into the window).
+void readRow(const Volume& v, const VoxelRegion& r, int y, int z, float* out) {
+  const ivec3 wLo = v.windowLo, wHi = v.windowLo + v.windowDims - 1;
+  const size_t sy = size_t(std::clamp(r.lo.y + y, wLo.y, wHi.y) - wLo.y);
+  const size_t sz = size_t(std::clamp(r.lo.z + z, wLo.z, wHi.z) - wLo.z);
+  const float* src =
+      v.intensity.data() + size_t(v.windowDims.x) * (sy + size_t(v.windowDims.y) * sz);
+  for (int x = 0; x < r.dims.x; ++x) out[x] = src[std::clamp(r.lo.x + x, wLo.x, wHi.x) - wLo.x];
+}
+
+// lo[c], hi[c] for c < cells: the min and max of in[cellWindow(c, w, len)], one offset at a time
+// so that each pass runs over contiguous elements.
+void windowRow(const float* in, int len, int cells, int w, float* lo, float* hi) {
+  std::copy(in, in + cells, lo);
+  std::copy(in, in + cells, hi);
+  for (int d = 1; d <= w + 1; ++d) minMaxInto(lo, hi, in + d, in + d, std::min(cells, len - d));
+  for (int d = 1; d <= w; ++d) minMaxInto(lo + d, hi + d, in, in, cells - d);
+}
+
+// What one thread reuses from plane to plane (no page faults after its first planes).
+struct RangeScratch {
+  std::vector<float> row;             // a texel row of the region
+  std::vector<float> xLo, xHi;        // a texel plane filtered along x: cells.x by dims.y
+  std::vector<float> ringLo, ringHi;  // 2 + 2w texel planes filtered along x and y
+  std::vector<float> zLo, zHi;        // a row filtered along all three axes
+  std::vector<uint8_t> show, showX;   // a plane of region cells; it dilated along x
+};
+
+// The cell mask's inputs and outputs for one build.
+struct MaskPass {
+  const Volume& v;
+  const NonZeroAlphaQuery alpha;
+  int w;
+  VoxelRegion r;
+  ivec3 cells, res;
+  std::vector<Range> readers[3];  // per axis: the region cells each shadow cell reads
+  int slots;                      // ring slots: a cell's window of texel planes
+  size_t cellPlane() const { return size_t(cells.x) * size_t(cells.y); }
+  size_t resRow() const { return size_t(res.x); }
+};
+
+// Texel plane t of the region filtered along x and y into its ring slot: element (x, y) holds
+// the min and max over texels cellWindow(x) x cellWindow(y) of the plane.
+void filterPlane(const MaskPass& m, int t, RangeScratch& s) {
+  const int X = m.r.dims.x, Y = m.r.dims.y, cx = m.cells.x;
+  for (int y = 0; y < Y; ++y) {
+    readRow(m.v, m.r, y, t, s.row.data());
+    windowRow(s.row.data(), X, cx, m.w, &s.xLo[size_t(y) * cx], &s.xHi[size_t(y) * cx]);
+  }
+  const size_t slot = size_t(t % m.slots) * m.cellPlane();
+  float* lo = &s.ringLo[slot];
+  float* hi = &s.ringHi[slot];
+  for (int c = 0; c < m.cells.y; ++c) {
+    const Range k = cellWindow(c, m.w, Y);
+    float* l = lo + size_t(c) * cx;
+    float* h = hi + size_t(c) * cx;
+    std::copy_n(&s.xLo[size_t(k.lo) * cx], cx, l);
+    std::copy_n(&s.xHi[size_t(k.lo) * cx], cx, h);
+    for (int j = k.lo + 1; j <= k.hi; ++j)
+      minMaxInto(l, h, &s.xLo[size_t(j) * cx], &s.xHi[size_t(j) * cx], cx);
+  }
+}
+
+// Cell plane z of the region: 1 where the value range of its widened cell can show, from the
+// filtered texel planes `planes` in the ring.
+void showPlane(const MaskPass& m, Range planes, RangeScratch& s) {
+  const int cx = m.cells.x;
+  for (int y = 0; y < m.cells.y; ++y) {
+    const size_t row = size_t(y) * cx;
+    const size_t first = size_t(planes.lo % m.slots) * m.cellPlane() + row;
+    std::copy_n(&s.ringLo[first], cx, s.zLo.data());
+    std::copy_n(&s.ringHi[first], cx, s.zHi.data());
+    for (int t = planes.lo + 1; t <= planes.hi; ++t) {
+      const size_t k = size_t(t % m.slots) * m.cellPlane() + row;
+      minMaxInto(s.zLo.data(), s.zHi.data(), &s.ringLo[k], &s.ringHi[k], cx);
+    }
+    for (int x = 0; x < cx; ++x) s.show[row + size_t(x)] = m.alpha.over(s.zLo[x], s.zHi[x]) ? 1 : 0;
+  }
+}
+
+// The shown plane dilated along x and y to the shadow volume's cells: out (res.x by res.y).
+void dilatePlaneXY(const MaskPass& m, RangeScratch& s, uint8_t* out) {
+  const int cx = m.cells.x;
+  for (int y = 0; y < m.cells.y; ++y)
+    for (int c = 0; c < m.res.x; ++c) {
+      const Range& k = m.readers[0][size_t(c)];
+      uint8_t any = 0;
+      for (int i = k.lo; i <= k.hi; ++i) any |= s.show[size_t(y) * cx + size_t(i)];
+      s.showX[size_t(y) * m.resRow() + size_t(c)] = any;
+    }
+  for (int c = 0; c < m.res.y; ++c)
+    orRows(out + size_t(c) * m.resRow(), s.showX.data(), m.readers[1][size_t(c)], m.resRow());
+}
+
+RangeScratch makeScratch(const MaskPass& m) {
+  RangeScratch s;
+  const size_t xPlane = size_t(m.cells.x) * size_t(m.r.dims.y);
+  s.row.resize(size_t(m.r.dims.x));
+  s.xLo.resize(xPlane);
+  s.xHi.resize(xPlane);
+  s.ringLo.resize(size_t(m.slots) * m.cellPlane());
+  s.ringHi.resize(size_t(m.slots) * m.cellPlane());
+  s.zLo.resize(size_t(m.cells.x));
+  s.zHi.resize(size_t(m.cells.x));
+  s.show.resize(m.cellPlane());
+  s.showX.resize(m.resRow() * size_t(m.cells.y));
+  return s;
+}
+
+// Every cell plane of the region, dilated along x and y: cells.z planes of res.x by res.y.
+std::vector<uint8_t> shownPlanesXY(const MaskPass& m) {
+  const size_t plane = m.resRow() * size_t(m.res.y);
+  std::vector<uint8_t> out(plane * size_t(m.cells.z));
+  tbb::enumerable_thread_specific<RangeScratch> scratch([&] { return makeScratch(m); });
+  tbb::parallel_for(
+      tbb::blocked_range<int>(0, m.cells.z, kPlanesPerTask),
+      [&](const tbb::blocked_range<int>& zs) {
+        RangeScratch& s = scratch.local();
+        int next = std::max(zs.begin() - m.w, 0);  // the next texel plane to filter
+        for (int z = zs.begin(); z < zs.end(); ++z) {
+          const Range planes = cellWindow(z, m.w, m.r.dims.z);
+          for (; next <= planes.hi; ++next) filterPlane(m, next, s);
+          showPlane(m, planes, s);
+          dilatePlaneXY(m, s, &out[size_t(z) * plane]);
+        }
+      },
+      tbb::simple_partitioner());
   return out;
 }
 
@@ -147,18 +233,22 @@ int segmentReachTexels(double stepVoxels) {
   return int(std::floor(stepVoxels * (1.0 + kStepRoundingSlack))) + 1;
 }
 
+// Separable throughout: the value range of a widened cell is the min and max over a box, and
+// the cells a shadow cell's readers can show are an OR over a box of region cells. Rows run
+// along x over contiguous memory, and only a window of planes per thread is held as floats.
 std::vector<uint8_t> cellsAlphaSamplesRead(const Volume& v, const TransferTable& t, ivec3 res,
                                            int segmentTexels, int lookupReach) {
-  std::vector<uint8_t> show = cellsThatCanShow(v, t, segmentTexels);
-  ivec3 cur = glm::max(v.dims - 1, ivec3(1));
-  for (int a = 0; a < 3; ++a) {
-    std::vector<Range> ranges;
-    for (int c = 0; c < res[a]; ++c)
-      ranges.push_back(readerCells(c, res[a], v.dims[a], cur[a], lookupReach));
-    ivec3 next;
-    show = dilateAxis(show, cur, a, ranges, next);
-    cur = next;
-  }
+  const VoxelRegion r = rangeRegion(v, segmentTexels);
+  MaskPass m{v,  NonZeroAlphaQuery(t), segmentTexels, r, regionCells(r), res,
+             {}, 2 + 2 * segmentTexels};
+  for (int a = 0; a < 3; ++a)
+    m.readers[a] = regionReaders(res[a], v.dims[a], r.lo[a], m.cells[a], lookupReach);
+  const std::vector<uint8_t> planes = shownPlanesXY(m);
+  const size_t plane = m.resRow() * size_t(res.y);
+  std::vector<uint8_t> show(plane * size_t(std::max(res.z, 0)));
+  tbb::parallel_for(0, res.z, [&](int z) {
+    orRows(&show[size_t(z) * plane], planes.data(), m.readers[2][size_t(z)], plane);
+  });
   return show;
 }
 

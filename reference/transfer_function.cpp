@@ -46,7 +46,7 @@ std::vector<glm::vec4> TransferFunction::buildTable() const {
   return table;
 }
 
-float TransferTable::maxAlphaOver(float lo, float hi) const {
+EntryRange TransferTable::entriesWeighed(float lo, float hi) const {
   const int n = size();
   const double slack = kSampleRangeSlack * (double(hi) - double(lo));
   // The lookup u = x (n - 1) returns e[floor(u)] + f (e[floor(u) + 1] - e[floor(u)]) with
@@ -55,11 +55,21 @@ float TransferTable::maxAlphaOver(float lo, float hi) const {
   // x (n - 1) moves u by under an ulp, never across an integer (integers are floats).
   const double uLo = (double(lo) - slack) * double(n - 1);
   const double uHi = (double(hi) + slack) * double(n - 1);
-  const int j0 = int(std::clamp(std::floor(uLo), 0.0, double(n - 1)));
-  const int j1 = int(std::clamp(std::ceil(uHi), 0.0, double(n - 1)));
+  return {int(std::clamp(std::floor(uLo), 0.0, double(n - 1))),
+          int(std::clamp(std::ceil(uHi), 0.0, double(n - 1)))};
+}
+
+float TransferTable::maxAlphaOver(float lo, float hi) const {
+  const EntryRange e = entriesWeighed(lo, hi);
   float m = 0.0f;
-  for (int j = j0; j <= j1; ++j) m = std::max(m, entries[size_t(j)].a);
+  for (int j = e.first; j <= e.last; ++j) m = std::max(m, entries[size_t(j)].a);
   return m;
+}
+
+NonZeroAlphaQuery::NonZeroAlphaQuery(const TransferTable& table)
+    : table_(&table), positiveBefore_(table.entries.size() + 1, 0) {
+  for (size_t j = 0; j < table.entries.size(); ++j)
+    positiveBefore_[j + 1] = positiveBefore_[j] + (table.entries[j].a > 0.0f ? 1 : 0);
 }
 
 }  // namespace vs

@@ -5,6 +5,7 @@
 // texture with GL_LINEAR and clamp-to-edge read at texture coordinate (v (N - 1) + 0.5) / N.
 #pragma once
 
+#include <cstddef>
 #include <vector>
 
 #include "real.h"
@@ -35,13 +36,34 @@ struct TransferFunction {
 // rounding included (kSampleRangeSlack in the .cpp).
 double sampleUpperBound(float lo, float hi);
 
+// Entries first .. last (inclusive) of a table.
+struct EntryRange {
+  int first = 0, last = -1;
+};
+
 struct TransferTable {
   std::vector<glm::vec4> entries;
   int size() const { return int(entries.size()); }
-  // Largest alpha over the entries a lookup can weigh when the sample is interpolated from
-  // texels in [lo, hi] (see kSampleRangeSlack in the .cpp); 0 means every such lookup has
-  // alpha exactly 0.
+  // The entries a lookup can weigh when the sample is interpolated from texels in [lo, hi]
+  // (see kSampleRangeSlack in the .cpp); never empty for a table of at least one entry.
+  EntryRange entriesWeighed(float lo, float hi) const;
+  // Largest alpha over entriesWeighed(lo, hi); 0 means every such lookup has alpha exactly 0.
   float maxAlphaOver(float lo, float hi) const;
+};
+
+// maxAlphaOver(lo, hi) > 0 in O(1) for a query per texel (the sparse shadow volume's mask): a
+// prefix count of the entries with alpha > 0 over the same entriesWeighed.
+class NonZeroAlphaQuery {
+ public:
+  explicit NonZeroAlphaQuery(const TransferTable& table);
+  bool over(float lo, float hi) const {
+    const EntryRange e = table_->entriesWeighed(lo, hi);
+    return positiveBefore_[size_t(e.last) + 1] > positiveBefore_[size_t(e.first)];
+  }
+
+ private:
+  const TransferTable* table_;
+  std::vector<int> positiveBefore_;  // [j]: entries of index below j with alpha > 0
 };
 
 }  // namespace vs
