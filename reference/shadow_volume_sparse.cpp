@@ -133,7 +133,7 @@ struct MaskPass {
   VoxelRegion r;
   ivec3 cells, res;
   std::vector<Range> readers[3];  // per axis: the region cells each shadow cell reads
-  int slots;                      // ring slots: a cell's window of texel planes
+  int slots;                      // ring slots: windowPlanes(w)
   size_t cellPlane() const { return size_t(cells.x) * size_t(cells.y); }
   size_t resRow() const { return size_t(res.x); }
 };
@@ -191,6 +191,9 @@ void dilatePlaneXY(const MaskPass& m, RangeScratch& s, uint8_t* out) {
     orRows(out + size_t(c) * m.resRow(), s.showX.data(), m.readers[1][size_t(c)], m.resRow());
 }
 
+// Texel planes in one cell's window (cellWindow): the ring's slots.
+int windowPlanes(int w) { return 2 + 2 * w; }
+
 RangeScratch makeScratch(const MaskPass& m) {
   RangeScratch s;
   const size_t xPlane = size_t(m.cells.x) * size_t(m.r.dims.y);
@@ -239,8 +242,8 @@ int segmentReachTexels(double stepVoxels) {
 std::vector<uint8_t> cellsAlphaSamplesRead(const Volume& v, const TransferTable& t, ivec3 res,
                                            int segmentTexels, int lookupReach) {
   const VoxelRegion r = rangeRegion(v, segmentTexels);
-  MaskPass m{v,  NonZeroAlphaQuery(t), segmentTexels, r, regionCells(r), res,
-             {}, 2 + 2 * segmentTexels};
+  MaskPass m{v,  NonZeroAlphaQuery(t),       segmentTexels, r, regionCells(r), res,
+             {}, windowPlanes(segmentTexels)};
   for (int a = 0; a < 3; ++a)
     m.readers[a] = regionReaders(res[a], v.dims[a], r.lo[a], m.cells[a], lookupReach);
   const std::vector<uint8_t> planes = shownPlanesXY(m);
