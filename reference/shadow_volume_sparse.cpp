@@ -97,14 +97,18 @@ void orRows(uint8_t* dst, const uint8_t* src, Range rows, size_t n) {
   for (int k = rows.lo; k <= rows.hi; ++k) orInto(dst, src + size_t(k) * n, n);
 }
 
-// Texel row (y, z) of the region, read as Volume::at reads it (clamped into the window).
+// Texel row (y, z) of the region, read as Volume::at reads it (clamped into the window, which
+// the region holds: copies of the window's edge texels outside it).
 void readRow(const Volume& v, const VoxelRegion& r, int y, int z, float* out) {
   const ivec3 wLo = v.windowLo, wHi = v.windowLo + v.windowDims - 1;
   const size_t sy = size_t(std::clamp(r.lo.y + y, wLo.y, wHi.y) - wLo.y);
   const size_t sz = size_t(std::clamp(r.lo.z + z, wLo.z, wHi.z) - wLo.z);
   const float* src =
       v.intensity.data() + size_t(v.windowDims.x) * (sy + size_t(v.windowDims.y) * sz);
-  for (int x = 0; x < r.dims.x; ++x) out[x] = src[std::clamp(r.lo.x + x, wLo.x, wHi.x) - wLo.x];
+  const int x0 = wLo.x - r.lo.x, x1 = wHi.x - r.lo.x;  // the window's ends in the region
+  std::fill(out, out + x0, src[0]);
+  std::copy(src, src + (x1 - x0 + 1), out + x0);
+  std::fill(out + x1 + 1, out + r.dims.x, src[x1 - x0]);
 }
 
 // lo[c], hi[c] for c < cells: the min and max of in[cellWindow(c, w, len)], one offset at a time
@@ -173,7 +177,17 @@ void showPlane(const MaskPass& m, Range planes, RangeScratch& s) {
       const size_t k = size_t(t % m.slots) * m.cellPlane() + row;
       minMaxInto(s.zLo.data(), s.zHi.data(), &s.ringLo[k], &s.ringHi[k], cx);
     }
-    for (int x = 0; x < cx; ++x) s.show[row + size_t(x)] = m.alpha.over(s.zLo[x], s.zHi[x]) ? 1 : 0;
+    // Runs of equal ranges (empty space above all) ask once: the answer is a function of them.
+    float lastLo = std::nanf(""), lastHi = lastLo;
+    uint8_t lastShow = 0;
+    for (int x = 0; x < cx; ++x) {
+      if (s.zLo[size_t(x)] != lastLo || s.zHi[size_t(x)] != lastHi) {
+        lastLo = s.zLo[size_t(x)];
+        lastHi = s.zHi[size_t(x)];
+        lastShow = m.alpha.over(lastLo, lastHi) ? 1 : 0;
+      }
+      s.show[row + size_t(x)] = lastShow;
+    }
   }
 }
 

@@ -7,11 +7,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <random>
 
+#include "render_plan.h"
 #include "shadow_volume_sparse.h"
+#include "test_util.h"
 
 namespace vs::test {
 namespace {
@@ -300,6 +303,40 @@ TEST(SparseMask, TheNonZeroAlphaQueryIsMaxAlphaOverAboveZero) {
       ASSERT_EQ(q.over(lo, hi), t.maxAlphaOver(lo, hi) > 0.0f)
           << t.size() << " " << lo << " " << hi;
     }
+  }
+}
+
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// The figures README "Sparse shadow volumes" quotes (heavy: run by hand with
+// --gtest_also_run_disabled_tests --gtest_filter='SparseMask.DISABLED_*'): the mask of
+// deep-shadow-map-cached on builtin:engine (its plan's resolution), timed three times, then the
+// same against the single-threaded reference, post-classified and with the pre-integrated
+// reaches of steps 0.5 and 2; prints one JSON line per reach.
+TEST(SparseMask, DISABLED_EngineMaskTimeAndTheReferencesMask) {
+  PreparedScene p = prepareScene(loadScene("builtin:engine"));
+  p.scene.technique.name = "deep-shadow-map-cached";
+  const RenderPlan plan = makeRenderPlan(p, Backend::Cpu, ShadowMode::Discrete);
+  const ivec3 res = plan.shadowVolumeResolution;
+  for (int w : {0, segmentReachTexels(0.5), segmentReachTexels(2.0)}) {
+    std::vector<double> fastMs;
+    std::vector<uint8_t> fast;
+    for (int run = 0; run < 3; ++run) {
+      const auto t0 = std::chrono::steady_clock::now();
+      fast = cellsAlphaSamplesRead(p.volume, p.table, res, w);
+      fastMs.push_back(msSince(t0));
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::vector<uint8_t> reference =
+        referenceMask(p.volume, p.table, res, w, kTrilinearReachCells);
+    const double referenceMs = msSince(t0);
+    EXPECT_EQ(fast, reference) << "segment " << w;
+    std::printf(
+        "{\"segment_texels\": %d, \"fast_ms\": [%.1f, %.1f, %.1f], \"reference_ms\": %.1f, "
+        "\"cells_built\": %zu, \"cells\": %zu}\n",
+        w, fastMs[0], fastMs[1], fastMs[2], referenceMs, countCells(fast), fast.size());
   }
 }
 
