@@ -19,9 +19,9 @@ constexpr double kMapSlackCells = 1.0 / 64.0;
 // The float rounding of a step's per-axis length in texels, relative (a few ulp of it).
 constexpr double kStepRoundingSlack = 1e-6;
 
-// Cell planes per task of the range pass. A task filters the 1 + 2w texel planes its windows
-// reach beyond its own planes once more (the task beside it filters them too): an overhead of
-// (1 + 2w) / kPlanesPerTask, against scratch of one window of planes per thread.
+// Shadow volume planes per task. A task filters the texel planes and dilates the region cell
+// planes its first plane reads once more (the task before it did too): an overhead of about
+// (2 + 2w) / kPlanesPerTask at equal resolutions, against scratch of a few planes per thread.
 constexpr int kPlanesPerTask = 16;
 
 struct Range {
@@ -127,6 +127,7 @@ struct RangeScratch {
   std::vector<float> ringLo, ringHi;  // 2 + 2w texel planes filtered along x and y
   std::vector<float> zLo, zHi;        // a row filtered along all three axes
   std::vector<uint8_t> show, showX;   // a plane of region cells; it dilated along x
+  std::vector<uint8_t> dilated;       // the last readerPlanes cell planes dilated along x and y
 };
 
 // The cell mask's inputs and outputs for one build.
@@ -136,8 +137,9 @@ struct MaskPass {
   int w;
   VoxelRegion r;
   ivec3 cells, res;
-  std::vector<Range> readers[3];  // per axis: the region cells each shadow cell reads
-  int slots;                      // ring slots: windowPlanes(w)
+  std::vector<Range> readers[3]{};  // per axis: the region cells each shadow cell reads
+  int slots = 0;                    // ring slots: windowPlanes(w)
+  int readerPlanes = 1;             // the most region cell planes a shadow volume plane reads
   size_t cellPlane() const { return size_t(cells.x) * size_t(cells.y); }
   size_t resRow() const { return size_t(res.x); }
 };
@@ -220,28 +222,47 @@ RangeScratch makeScratch(const MaskPass& m) {
   s.zHi.resize(size_t(m.cells.x));
   s.show.resize(m.cellPlane());
   s.showX.resize(m.resRow() * size_t(m.cells.y));
+  s.dilated.resize(size_t(m.readerPlanes) * m.resRow() * size_t(m.res.y));
   return s;
 }
 
-// Every cell plane of the region, dilated along x and y: cells.z planes of res.x by res.y.
-std::vector<uint8_t> shownPlanesXY(const MaskPass& m) {
+// The most elements of one range (at least 1).
+int longest(const std::vector<Range>& ranges) {
+  int n = 1;
+  for (const Range& k : ranges) n = std::max(n, k.hi - k.lo + 1);
+  return n;
+}
+
+// Region cell plane z dilated along x and y into its slot of the ring `dilated`, from the texel
+// planes the ring of filtered planes holds or `nextTexel` filters next.
+void dilatedCellPlane(const MaskPass& m, int z, int& nextTexel, RangeScratch& s) {
+  const Range planes = cellWindow(z, m.w, m.r.dims.z);
+  for (; nextTexel <= planes.hi; ++nextTexel) filterPlane(m, nextTexel, s);
+  showPlane(m, planes, s);
   const size_t plane = m.resRow() * size_t(m.res.y);
-  std::vector<uint8_t> out(plane * size_t(m.cells.z));
-  tbb::enumerable_thread_specific<RangeScratch> scratch([&] { return makeScratch(m); });
-  tbb::parallel_for(
-      tbb::blocked_range<int>(0, m.cells.z, kPlanesPerTask),
-      [&](const tbb::blocked_range<int>& zs) {
-        RangeScratch& s = scratch.local();
-        int next = std::max(zs.begin() - m.w, 0);  // the next texel plane to filter
-        for (int z = zs.begin(); z < zs.end(); ++z) {
-          const Range planes = cellWindow(z, m.w, m.r.dims.z);
-          for (; next <= planes.hi; ++next) filterPlane(m, next, s);
-          showPlane(m, planes, s);
-          dilatePlaneXY(m, s, &out[size_t(z) * plane]);
-        }
-      },
-      tbb::simple_partitioner());
-  return out;
+  dilatePlaneXY(m, s, &s.dilated[size_t(z % m.readerPlanes) * plane]);
+}
+
+// Shadow volume planes zs: each the OR of the dilated region cell planes its readers name. The
+// readers' ends rise with the plane (remap and the clamps are monotone), so each task walks the
+// region's cell planes once, in order, and a plane's readers are the ring's last ones.
+void maskPlanes(const MaskPass& m, tbb::blocked_range<int> zs, RangeScratch& s, uint8_t* out) {
+  const size_t plane = m.resRow() * size_t(m.res.y);
+  const std::vector<Range>& readers = m.readers[2];
+  int nextCell = -1, nextTexel = 0;
+  for (int c = zs.begin(); c < zs.end(); ++c) {
+    const Range k = readers[size_t(c)];
+    uint8_t* dst = out + size_t(c) * plane;
+    std::fill(dst, dst + plane, uint8_t(0));
+    if (k.lo > k.hi) continue;
+    if (nextCell < 0) {  // the task's first plane with readers
+      nextCell = k.lo;
+      nextTexel = cellWindow(k.lo, m.w, m.r.dims.z).lo;
+    }
+    for (; nextCell <= k.hi; ++nextCell) dilatedCellPlane(m, nextCell, nextTexel, s);
+    for (int z = k.lo; z <= k.hi; ++z)
+      orInto(dst, &s.dilated[size_t(z % m.readerPlanes) * plane], plane);
+  }
 }
 
 }  // namespace
@@ -256,16 +277,17 @@ int segmentReachTexels(double stepVoxels) {
 std::vector<uint8_t> cellsAlphaSamplesRead(const Volume& v, const TransferTable& t, ivec3 res,
                                            int segmentTexels, int lookupReach) {
   const VoxelRegion r = rangeRegion(v, segmentTexels);
-  MaskPass m{v,  NonZeroAlphaQuery(t),       segmentTexels, r, regionCells(r), res,
-             {}, windowPlanes(segmentTexels)};
+  MaskPass m{v, NonZeroAlphaQuery(t), segmentTexels, r, regionCells(r), res};
+  m.slots = windowPlanes(segmentTexels);
   for (int a = 0; a < 3; ++a)
     m.readers[a] = regionReaders(res[a], v.dims[a], r.lo[a], m.cells[a], lookupReach);
-  const std::vector<uint8_t> planes = shownPlanesXY(m);
-  const size_t plane = m.resRow() * size_t(res.y);
-  std::vector<uint8_t> show(plane * size_t(std::max(res.z, 0)));
-  tbb::parallel_for(0, res.z, [&](int z) {
-    orRows(&show[size_t(z) * plane], planes.data(), m.readers[2][size_t(z)], plane);
-  });
+  m.readerPlanes = longest(m.readers[2]);
+  std::vector<uint8_t> show(m.resRow() * size_t(res.y) * size_t(std::max(res.z, 0)));
+  tbb::enumerable_thread_specific<RangeScratch> scratch([&] { return makeScratch(m); });
+  tbb::parallel_for(
+      tbb::blocked_range<int>(0, std::max(res.z, 0), kPlanesPerTask),
+      [&](const tbb::blocked_range<int>& zs) { maskPlanes(m, zs, scratch.local(), show.data()); },
+      tbb::simple_partitioner());
   return show;
 }
 
