@@ -1,6 +1,7 @@
 #include "shadow_technique.h"
 
 #include <chrono>
+#include <utility>
 
 #include "error.h"
 #include "render_plan.h"
@@ -147,7 +148,7 @@ ShadowVolume fillShadowVolume(const PreparedScene& p, const RaycastSetup& s, con
                                     plan.shadowVolumeSegmentTexels, plan.shadowVolumeReachCells);
     return buildShadowVolume(
         s, plan.shadowVolumeResolution, [&](vec3 q) { return uncachedShadow(st, s, q); }, progress,
-        plan.sparseShadowVolume ? &cells : nullptr);
+        std::move(cells));
   }
   SweepSetup w = namingFile(p.scene.sourceName, [&] {
     return makeSweepSetup(s, st.lightSpace, st.feeler, st.technique == Technique::RaysOpaqueCached,

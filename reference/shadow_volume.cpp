@@ -3,16 +3,17 @@
 #include <tbb/parallel_for.h>
 
 #include <atomic>
+#include <utility>
 
 namespace vs {
 
 ShadowVolume buildShadowVolume(const RaycastSetup& s, ivec3 res,
                                const std::function<Real(vec3)>& shadowAt,
-                               const ProgressFn& progress, const std::vector<uint8_t>* cells) {
+                               const ProgressFn& progress, std::vector<uint8_t> cells) {
   ShadowVolume v;
   v.res = res;
   v.factor.assign(size_t(res.x) * size_t(res.y) * size_t(res.z), kUnbuiltShadowCell);
-  if (cells) v.built = *cells;
+  v.built = std::move(cells);
   std::atomic<size_t> slices{0};
   tbb::parallel_for(0, res.z, [&](int z) {
     for (int y = 0; y < res.y; ++y)

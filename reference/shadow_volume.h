@@ -35,11 +35,11 @@ inline vec3 shadowCellWorld(const RaycastSetup& s, ivec3 res, int x, int y, int 
 using ProgressFn = std::function<void(size_t, size_t)>;
 
 // Fills every cell with shadowAt(cell centre), in parallel over slices; with `cells` (1 per
-// cell to build, x fastest) only those, the rest kUnbuiltShadowCell.
+// cell to build, x fastest; empty: every cell, as ShadowVolume::built) only those, the rest
+// kUnbuiltShadowCell. The mask is taken over, not copied.
 ShadowVolume buildShadowVolume(const RaycastSetup& s, ivec3 res,
                                const std::function<Real(vec3)>& shadowAt,
-                               const ProgressFn& progress = {},
-                               const std::vector<uint8_t>* cells = nullptr);
+                               const ProgressFn& progress = {}, std::vector<uint8_t> cells = {});
 
 VS_INLINE Real shadowVolumeLookup(const VolumeTexture& shadowTexture, const RaycastSetup& s,
                                   vec3 pWorld) {
