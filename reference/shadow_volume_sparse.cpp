@@ -130,7 +130,7 @@ struct RangeScratch {
   std::vector<uint8_t> dilated;       // the last readerPlanes cell planes dilated along x and y
 };
 
-// The cell mask's inputs and outputs for one build.
+// What one build of the mask reads: the volume, the table's query, the region and the readers.
 struct MaskPass {
   const Volume& v;
   const NonZeroAlphaQuery alpha;
@@ -243,17 +243,17 @@ void dilatedCellPlane(const MaskPass& m, int z, int& nextTexel, RangeScratch& s)
   dilatePlaneXY(m, s, &s.dilated[size_t(z % m.readerPlanes) * plane]);
 }
 
-// Shadow volume planes zs: each the OR of the dilated region cell planes its readers name. The
-// readers' ends rise with the plane (remap and the clamps are monotone), so each task walks the
-// region's cell planes once, in order, and a plane's readers are the ring's last ones.
+// Shadow volume planes zs of `out` (0 on entry): each the OR of the dilated region cell planes
+// its readers name. The readers' ends rise with the plane (remap and the clamps are monotone),
+// so each task walks the region's cell planes once, in order, and a plane's readers are the
+// ring's last ones.
 void maskPlanes(const MaskPass& m, tbb::blocked_range<int> zs, RangeScratch& s, uint8_t* out) {
   const size_t plane = m.resRow() * size_t(m.res.y);
   const std::vector<Range>& readers = m.readers[2];
   int nextCell = -1, nextTexel = 0;
   for (int c = zs.begin(); c < zs.end(); ++c) {
     const Range k = readers[size_t(c)];
-    uint8_t* dst = out + size_t(c) * plane;
-    std::fill(dst, dst + plane, uint8_t(0));
+    uint8_t* dst = out + size_t(c) * plane;  // all 0 (a fresh vector)
     if (k.lo > k.hi) continue;
     if (nextCell < 0) {  // the task's first plane with readers
       nextCell = k.lo;
