@@ -5,6 +5,7 @@
 // per cell from the header's contract, on random volumes, crops, tables, resolutions and reaches.
 // A reference with a deliberate off-by-one differs on the same cases, so the comparison can fail.
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include <algorithm>
 #include <chrono>
@@ -290,6 +291,15 @@ TEST(SparseMask, AnOffByOneReferenceDiffersOnTheSameCases) {
     EXPECT_GT(differ, kCases / 10) << int(fault);
     std::printf("fault %d: %d of %d cases differ\n", int(fault), differ, kCases);
   }
+}
+
+TEST(SparseMask, OneThreadBuildsTheSameMaskAsMany) {
+  const std::vector<Case> cases = randomCases();
+  std::vector<std::vector<uint8_t>> many;
+  for (const Case& c : cases) many.push_back(fastMask(c));
+  tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+  for (size_t k = 0; k < cases.size(); ++k)
+    ASSERT_EQ(fastMask(cases[k]), many[k]) << describe(cases[k]);
 }
 
 TEST(SparseMask, TheNonZeroAlphaQueryIsMaxAlphaOverAboveZero) {
