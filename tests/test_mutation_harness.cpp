@@ -10,9 +10,16 @@
 namespace vs {
 namespace {
 
+// Each test's campaign in a folder of its own: ctest runs the tests in parallel, and a campaign
+// folder holds the state --resume reads.
+std::string campaignDir() {
+  return test::outputDir(std::string("mutate/") +
+                         ::testing::UnitTest::GetInstance()->current_test_info()->name());
+}
+
 std::string mutateCommand(const std::string& args) {
   return std::string(VOLSHADOW_SOURCE_DIR) + "/tools/mutate --volshadow " + VOLSHADOW_CLI +
-         " --out " + test::outputDir("mutate") + " " + args;
+         " --out " + campaignDir() + " " + args;
 }
 
 nlohmann::json runMutate(const std::string& args) {
@@ -105,7 +112,7 @@ TEST(MutationHarness, AMutantTheSuiteNeverRunsSurvivesAndIsListedUnexplained) {
   EXPECT_EQ(r["mutants"][0]["status"], "survived") << r.dump(2);
   EXPECT_EQ(r["summary"]["unexplained_survivors"], 1);
   EXPECT_EQ(r["summary"]["score"], 0.0);
-  std::ifstream report(test::outputDir("mutate") + "/report.md");
+  std::ifstream report(campaignDir() + "/report.md");
   std::stringstream text;
   text << report.rdbuf();
   EXPECT_NE(text.str().find("UNEXPLAINED"), std::string::npos) << text.str();
