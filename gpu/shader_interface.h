@@ -85,28 +85,28 @@ static_assert(std::is_standard_layout_v<FrameBlock>);
 
 // The constants of the reference the shaders use, with their C++ values: X(GLSL type, name,
 // value). Written into the preamble with 9 significant digits, which round-trips a float.
-#define VS_SHADER_CONSTANTS(X)                                                      \
-  X(float, kSampleCountEpsilon, float(vs::kSampleCountEpsilon))                     \
-  X(float, kMinGradientMagnitude, float(vs::kMinGradientMagnitude))                 \
-  X(float, kNoHit, vs::kNoHit)                                                      \
-  X(float, kTinyDirection, 1e-20f) /* intersectBox: |dir| below: huge 1/dir */      \
-  X(float, kHugeReciprocal, 1e20f)                                                  \
-  X(float, kFar, 1e30f) /* blockExit, slope windows: "no limit" */                  \
-  X(int, kMaxDeepLayers, kMaxGpuDeepLayers)                                         \
-  X(float, kSeriesBelow, float(vs::kSeriesBelow)) /* common.h: the series' range */ \
-  X(float, kLn2, float(vs::kLn2))                                                   \
-  X(float, kLog2e, float(vs::kLog2e))                                               \
-  X(float, kInv3, float(vs::kInv3))                                                 \
-  X(float, kInv5, float(vs::kInv5))                                                 \
-  X(float, kInv6, float(vs::kInv6))                                                 \
-  X(float, kInv24, float(vs::kInv24))                                               \
-  X(float, kInv120, float(vs::kInv120))                                             \
-  X(float, kInv720, float(vs::kInv720))                                             \
-  X(float, kOpaqueDepthLog2, float(vs::kOpaqueDepthLog2))                           \
-  X(float, kInvFourPi, float(vs::kInvFourPi))                                       \
-  X(int, kModelEmissionAbsorption, int(vs::ShadingModel::EmissionAbsorption))       \
-  X(int, kModelSingleScattering, int(vs::ShadingModel::SingleScattering))           \
-  X(int, kMeshTileTexels, vs::kMeshTileTexels) /* mesh_tiles.h: a tile's side */    \
+#define VS_SHADER_CONSTANTS(X)                                                        \
+  X(float, kSampleCountEpsilon, float(vs::kSampleCountEpsilon))                       \
+  X(float, kMinGradientMagnitude, float(vs::kMinGradientMagnitude))                   \
+  X(float, kNoHit, vs::kNoHit)                                                        \
+  X(float, kTinyDirection, 1e-20f) /* intersectBox: |dir| below: huge 1/dir */        \
+  X(float, kHugeReciprocal, 1e20f)                                                    \
+  X(float, kFar, float(vs::kFarBlockFace)) /* blockExit, slope windows: "no limit" */ \
+  X(int, kMaxDeepLayers, kMaxGpuDeepLayers)                                           \
+  X(float, kSeriesBelow, float(vs::kSeriesBelow)) /* common.h: the series' range */   \
+  X(float, kLn2, float(vs::kLn2))                                                     \
+  X(float, kLog2e, float(vs::kLog2e))                                                 \
+  X(float, kInv3, float(vs::kInv3))                                                   \
+  X(float, kInv5, float(vs::kInv5))                                                   \
+  X(float, kInv6, float(vs::kInv6))                                                   \
+  X(float, kInv24, float(vs::kInv24))                                                 \
+  X(float, kInv120, float(vs::kInv120))                                               \
+  X(float, kInv720, float(vs::kInv720))                                               \
+  X(float, kOpaqueDepthLog2, float(vs::kOpaqueDepthLog2))                             \
+  X(float, kInvFourPi, float(vs::kInvFourPi))                                         \
+  X(int, kModelEmissionAbsorption, int(vs::ShadingModel::EmissionAbsorption))         \
+  X(int, kModelSingleScattering, int(vs::ShadingModel::SingleScattering))             \
+  X(int, kMeshTileTexels, vs::kMeshTileTexels) /* mesh_tiles.h: a tile's side */      \
   VS_TRANSCENDENTAL_CONSTANTS(X)
 
 // transcendental.h's polynomials and range reductions (the shaders' exp2/log2/pow).

@@ -86,7 +86,8 @@ VS_INLINE int firstSampleAfter(Real tWorld, Real tEntry, Real dt) {
 }
 
 // Parameter where the ray leaves empty block `b`, in texel coordinates u(t) = uO + t * uD.
-// The first and last block own the clamped border, so their outer faces are this far away.
+// The first and last block own the clamped border, so their outer faces are this far away (the
+// shaders' kFar, shader_interface.h, takes this value).
 constexpr Real kFarBlockFace = Real(1e30);
 VS_INLINE Real blockExit(const EmptySpaceGrid& g, ivec3 b, vec3 uO, vec3 uD) {
   Real tExit = kFarBlockFace;
