@@ -174,6 +174,38 @@ HWY_INLINE VI blockIndexV(DF d, const EmptySpaceGrid& g, vec3 dimsReal, const VF
                                hn::Add(b[1], hn::Mul(hn::Set(di, g.blocks.y), b[2]))));
 }
 
+// blockExit lane by lane: per axis the face the ray leaves by, selected before the one divide
+// (blockExit divides only on the face its test picks), tExit = min(tExit, (face - uO) / uD) as
+// std::min keeps it ((x < tExit) ? x : tExit). An axis with uD neither > 0 nor < 0 (0, NaN) is
+// left out, as blockExit's two tests leave it out.
+HWY_INLINE VF blockExitV(DF d, const EmptySpaceGrid& g, const VI b[3], const VF uO[3],
+                         const VF uD[3]) {
+  const DI di;
+  const VI size = hn::Set(di, g.blockSize);
+  VF tExit = hn::Set(d, kFarBlockFace);
+  for (int a = 0; a < 3; ++a) {
+    const VF lo = hn::IfThenElse(hn::RebindMask(d, b[a] == hn::Zero(di)),
+                                 hn::Set(d, -kFarBlockFace), hn::ConvertTo(d, hn::Mul(b[a], size)));
+    const VF hi = hn::IfThenElse(hn::RebindMask(d, b[a] == hn::Set(di, g.blocks[a] - 1)),
+                                 hn::Set(d, kFarBlockFace),
+                                 hn::ConvertTo(d, hn::Mul(hn::Add(b[a], hn::Set(di, 1)), size)));
+    const MF up = uD[a] > hn::Zero(d), down = uD[a] < hn::Zero(d);
+    const VF toFace = hn::Div(hn::Sub(hn::IfThenElse(up, hi, lo), uO[a]), uD[a]);
+    tExit = hn::IfThenElse(hn::And(hn::Or(up, down), toFace < tExit), toFace, tExit);
+  }
+  return tExit;
+}
+
+// firstSampleAfter(tWorld, tStart, dt)'s quotient ceil((tWorld - tStart) / dt) on every lane;
+// `converts` marks the lanes where it lies in the int range, so that ConvertTo gives the
+// scalar conversion's int. The other lanes (a ray that never leaves the border blocks) convert
+// as the scalar conversion does only lane by lane.
+HWY_INLINE VF samplesAfterV(DF d, VF tWorld, VF tStart, Real dt, MF& converts) {
+  const VF after = hn::Ceil(hn::Div(hn::Sub(tWorld, tStart), hn::Set(d, dt)));
+  converts = hn::And(after >= hn::Set(d, -kIntRange), after < hn::Set(d, kIntRange));
+  return after;
+}
+
 // The lanes' rays: arrays indexed by lane, loaded into vectors each step. A lane without a ray
 // has i = n = 0.
 struct Lanes {
@@ -458,7 +490,7 @@ class Batch {
     HWY_ALIGN float dir[3][kMaxLanes] = {}, first[kMaxLanes] = {};
     // A lane without a shaded sample has j = 1 > n = 0: never active.
     HWY_ALIGN int32_t j[kMaxLanes], n[kMaxLanes] = {};
-    vec3 uO[kMaxLanes], uD[kMaxLanes];
+    HWY_ALIGN float uO[3][kMaxLanes] = {}, uD[3][kMaxLanes] = {};  // texel-space rays
     // Step 1: the light path from each shaded lane's sample.
     for (int l = 0; l < lanes; ++l) {
       j[l] = 1;
@@ -470,14 +502,21 @@ class Batch {
       first[l] = feelerFirst(f, startWorld);
       n[l] = feelerSampleCount(f, first[l], lengthWorld);
       for (int a = 0; a < 3; ++a) dir[a][l] = dirWorld[a];
-      uO[l] = s_.texFromWorld(pWorld) * s_.dimsReal - Real(0.5);
-      uD[l] = dirWorld * s_.invExtentWorld * s_.dimsReal;
+      const vec3 uOl = s_.texFromWorld(pWorld) * s_.dimsReal - Real(0.5);
+      const vec3 uDl = dirWorld * s_.invExtentWorld * s_.dimsReal;
+      for (int a = 0; a < 3; ++a) {
+        uO[a][l] = uOl[a];
+        uD[a][l] = uDl[a];
+      }
     }
     // Step 2: accumulate optical depth; stop when nothing is left or at the stop depth.
     VF p[3], dv[3];
+    FeelerRays rays;
     for (int a = 0; a < 3; ++a) {
       p[a] = hn::Load(d_, S_.p[a]);
       dv[a] = hn::Load(d_, dir[a]);
+      rays.uO[a] = hn::Load(d_, uO[a]);
+      rays.uD[a] = hn::Load(d_, uD[a]);
     }
     const VF firstV = hn::Load(d_, first), stop = set(f.stopDepthLog2);
     const VI nV = hn::Load(di_, n), one = hn::Set(di_, 1);
@@ -497,7 +536,7 @@ class Batch {
       MF evaluate = active;
       if (f.skip)
         evaluate = hn::AndNot(
-            jumpFeelers(*f.skip, active, tc, firstV, uO, uD, n, j, f.stepWorld, jumped), active);
+            jumpFeelers(*f.skip, active, tc, firstV, rays, n, j, f.stepWorld, jumped), active);
       if (hn::AllFalse(d_, evaluate)) continue;
       const VF a = sampleTransferChannelV(d_, s_.transfer,
                                           sampleVolumeV(d_, s_.volume, tc[0], tc[1], tc[2]), 3);
@@ -517,31 +556,57 @@ class Batch {
       if (bits[l / 8] >> (l % 8) & 1) S_.shadow[l] = recordShadow(l, shadow[l], 0);
   }
 
+  // The feelers' rays in texel coordinates, u(t) = uO + t uD (blockExit's), one lane each.
+  struct FeelerRays {
+    VF uO[3], uD[3];
+  };
+
   // The feelers' empty-block test (shadowRayTransmittance's): every active lane whose sample j
   // lies in an empty block moves j past the block's exit (at least one sample, at most n + 1),
-  // its jumped samples added to `jumped`. Returns the mask of the lanes that jumped.
-  MF jumpFeelers(const EmptySpaceGrid& g, MF active, const VF tc[3], VF firstV, const vec3* uO,
-                 const vec3* uD, const int32_t* n, int32_t* j, Real stepWorld, uint64_t& jumped) {
+  // its jumped samples added to `jumped`. The exit and the sample after it are computed in
+  // lanes (blockExitV, samplesAfterV); a quotient outside the int range goes through the
+  // scalar kernels, as in jumpEmptyBlocks. Returns the mask of the lanes that jumped.
+  MF jumpFeelers(const EmptySpaceGrid& g, MF active, const VF tc[3], VF firstV,
+                 const FeelerRays& rays, const int32_t* n, int32_t* j, Real stepWorld,
+                 uint64_t& jumped) {
     VI b[3];
-    HWY_ALIGN int32_t index[kMaxLanes], block[3][kMaxLanes], moved[kMaxLanes] = {};
-    HWY_ALIGN float first[kMaxLanes];
-    hn::Store(blockIndexV(d_, g, s_.dimsReal, tc, b), di_, index);
-    for (int a = 0; a < 3; ++a) hn::Store(b[a], di_, block[a]);
+    hn::Store(blockIndexV(d_, g, s_.dimsReal, tc, b), di_, S_.blockIndex);
+    const MF jumps = hn::And(active, emptyBlocksV(g, active));
+    if (hn::AllFalse(d_, jumps)) return jumps;
+    // Sample j' sits at first + (j' - 1) dt: the first one past the block's exit.
+    MF fits;
+    const VF after =
+        samplesAfterV(d_, blockExitV(d_, g, b, rays.uO, rays.uD), firstV, stepWorld, fits);
+    const VI one = hn::Set(di_, 1), jV = hn::Load(di_, j);
+    const VI next = hn::Min(hn::Max(hn::Add(jV, one), hn::Add(one, hn::ConvertTo(di_, after))),
+                            hn::Add(hn::Load(di_, n), one));
+    const MF inLanes = hn::And(jumps, fits);
+    hn::Store(hn::IfThenElse(hn::RebindMask(di_, inLanes), next, jV), di_, j);
+    jumped += uint64_t(hn::GetLane(hn::SumOfLanes(
+        di_, hn::IfThenElse(hn::RebindMask(di_, inLanes), hn::Sub(next, jV), hn::Zero(di_)))));
+    if (hn::AllTrue(d_, hn::Or(fits, hn::Not(jumps)))) return jumps;
+    // The lanes whose quotient does not fit, through the scalar kernels.
+    HWY_ALIGN int32_t block[3][kMaxLanes];
+    HWY_ALIGN float first[kMaxLanes], uO[3][kMaxLanes], uD[3][kMaxLanes];
+    for (int a = 0; a < 3; ++a) {
+      hn::Store(b[a], di_, block[a]);
+      hn::Store(rays.uO[a], d_, uO[a]);
+      hn::Store(rays.uD[a], d_, uD[a]);
+    }
     hn::Store(firstV, d_, first);
-    uint8_t bits[kMaxLanes / 8 + 8] = {};
-    hn::StoreMaskBits(d_, active, bits);
+    uint8_t slowBits[kMaxLanes / 8 + 8] = {};
+    hn::StoreMaskBits(d_, hn::AndNot(fits, jumps), slowBits);
     for (int l = 0; l < int(hn::Lanes(d_)); ++l) {
-      if (!(bits[l / 8] >> (l % 8) & 1) || !g.empty[size_t(index[l])]) continue;
+      if (!(slowBits[l / 8] >> (l % 8) & 1)) continue;
       const ivec3 bl(block[0][l], block[1][l], block[2][l]);
-      // Sample j' sits at first + (j' - 1) dt: the first one past the block's exit.
-      int next = std::max(
-          j[l] + 1, 1 + firstSampleAfter(blockExit(g, bl, uO[l], uD[l]), first[l], stepWorld));
+      const vec3 uOl(uO[0][l], uO[1][l], uO[2][l]), uDl(uD[0][l], uD[1][l], uD[2][l]);
+      int next =
+          std::max(j[l] + 1, 1 + firstSampleAfter(blockExit(g, bl, uOl, uDl), first[l], stepWorld));
       next = std::min(next, n[l] + 1);
       jumped += uint64_t(next - j[l]);
       j[l] = next;
-      moved[l] = -1;
     }
-    return hn::RebindMask(d_, hn::Load(di_, moved) != hn::Zero(di_));
+    return jumps;
   }
 
   // std::max(v, 0): v itself unless v < 0 (so -0 and NaN stay, as std::max keeps them).
@@ -624,17 +689,15 @@ class Batch {
     hn::Store(blockIndexV(d_, g, s_.dimsReal, tc, b), di_, S_.blockIndex);
     const MF jumps = hn::And(active, emptyBlocksV(g, active));
     if (hn::AllFalse(d_, jumps)) return jumps;
-    // firstSampleAfter(blockExit(...), tEntry, dt): ceil((tExit - tEntry) / dt) as an int; a
-    // quotient outside the int range (a ray that never leaves the border blocks) converts
-    // as the scalar conversion does only lane by lane.
+    // firstSampleAfter(blockExit(...), tEntry, dt), in lanes where the quotient converts.
     VF uO[3], uD[3];
     for (int a = 0; a < 3; ++a) {
       uO[a] = hn::Load(d_, L_.uO[a]);
       uD[a] = hn::Load(d_, L_.uD[a]);
     }
-    const VF after = hn::Ceil(
-        hn::Div(hn::Sub(blockExitV(g, b, uO, uD), hn::Load(d_, L_.t0)), set(s_.stepWorld)));
-    const MF fits = hn::And(after >= set(-kIntRange), after < set(kIntRange));
+    MF fits;
+    const VF after =
+        samplesAfterV(d_, blockExitV(d_, g, b, uO, uD), hn::Load(d_, L_.t0), s_.stepWorld, fits);
     const VI i = hn::Load(di_, L_.i), n = hn::Load(di_, L_.n);
     const VI next = hn::Min(hn::Max(hn::Add(i, hn::Set(di_, 1)), hn::ConvertTo(di_, after)), n);
     const MF inLanes = hn::And(jumps, fits);
@@ -672,25 +735,6 @@ class Batch {
     for (int l = 0; l < int(hn::Lanes(d_)); ++l)
       if (bits[l / 8] >> (l % 8) & 1 && g.empty[size_t(S_.blockIndex[l])]) empty[l] = -1;
     return hn::RebindMask(d_, hn::Load(di_, empty) != hn::Zero(di_));
-  }
-
-  // blockExit lane by lane: per axis the face the ray leaves by (both computed, one selected),
-  // tExit = min(tExit, (face - uO) / uD) as std::min keeps it ((x < tExit) ? x : tExit).
-  VF blockExitV(const EmptySpaceGrid& g, const VI b[3], const VF uO[3], const VF uD[3]) const {
-    VF tExit = set(kFarBlockFace);
-    for (int a = 0; a < 3; ++a) {
-      const VI size = hn::Set(di_, g.blockSize);
-      const VF lo = hn::IfThenElse(hn::RebindMask(d_, b[a] == hn::Zero(di_)), set(-kFarBlockFace),
-                                   hn::ConvertTo(d_, hn::Mul(b[a], size)));
-      const VF hi = hn::IfThenElse(
-          hn::RebindMask(d_, b[a] == hn::Set(di_, g.blocks[a] - 1)), set(kFarBlockFace),
-          hn::ConvertTo(d_, hn::Mul(hn::Add(b[a], hn::Set(di_, 1)), size)));
-      const VF toHi = hn::Div(hn::Sub(hi, uO[a]), uD[a]);
-      tExit = hn::IfThenElse(hn::And(uD[a] > hn::Zero(d_), toHi < tExit), toHi, tExit);
-      const VF toLo = hn::Div(hn::Sub(lo, uO[a]), uD[a]);
-      tExit = hn::IfThenElse(hn::And(uD[a] < hn::Zero(d_), toLo < tExit), toLo, tExit);
-    }
-    return tExit;
   }
 
   // Step 5 and 6 of marchStep for lane l's sample, its shadow factor in S_.shadow: gradient,
@@ -764,6 +808,50 @@ void LaneKernels(const VolumeTexture& tex, const TransferTexture& tf, vec3 spaci
   }
 }
 
+void LaneJumps(const EmptySpaceGrid& g, const std::vector<ivec3>& blocks,
+               const std::vector<vec3>& uO, const std::vector<vec3>& uD,
+               const std::vector<Real>& tStart, Real dt, LaneJumpResults& out) {
+  const DF d;
+  const DI di;
+  const size_t lanes = hn::Lanes(d), count = blocks.size();
+  out.exit.resize(count);
+  out.sampleAfter.resize(count);
+  out.converts.resize(count);
+  for (size_t first = 0; first < count; first += lanes) {
+    // A short last batch repeats its last case in the spare lanes.
+    HWY_ALIGN int32_t b[3][kMaxLanes], after[kMaxLanes], converts[kMaxLanes];
+    HWY_ALIGN float o[3][kMaxLanes], dir[3][kMaxLanes], t[kMaxLanes], exit[kMaxLanes];
+    for (size_t l = 0; l < lanes; ++l) {
+      const size_t k = std::min(first + l, count - 1);
+      for (int a = 0; a < 3; ++a) {
+        b[a][l] = blocks[k][a];
+        o[a][l] = uO[k][a];
+        dir[a][l] = uD[k][a];
+      }
+      t[l] = tStart[k];
+    }
+    VI bV[3];
+    VF oV[3], dV[3];
+    for (int a = 0; a < 3; ++a) {
+      bV[a] = hn::Load(di, b[a]);
+      oV[a] = hn::Load(d, o[a]);
+      dV[a] = hn::Load(d, dir[a]);
+    }
+    const VF exitV = blockExitV(d, g, bV, oV, dV);
+    MF fits;
+    const VF afterV = samplesAfterV(d, exitV, hn::Load(d, t), dt, fits);
+    hn::Store(exitV, d, exit);
+    // Only the lanes that convert are converted (the others' ConvertTo is not the scalar's).
+    hn::Store(hn::ConvertTo(di, hn::IfThenElseZero(fits, afterV)), di, after);
+    hn::Store(hn::VecFromMask(di, hn::RebindMask(di, fits)), di, converts);
+    for (size_t l = 0; l < lanes && first + l < count; ++l) {
+      out.exit[first + l] = exit[l];
+      out.sampleAfter[first + l] = after[l];
+      out.converts[first + l] = converts[l] != 0;
+    }
+  }
+}
+
 void LaneOpacity(const std::vector<Real>& alphas, Real stepRatio, std::vector<Real>& corrected,
                  std::vector<Real>& log2) {
   const DF d;
@@ -797,6 +885,7 @@ namespace vs {
 HWY_EXPORT(MarchRays);
 HWY_EXPORT(LaneKernels);
 HWY_EXPORT(LaneOpacity);
+HWY_EXPORT(LaneJumps);
 HWY_EXPORT(DispatchedTarget);
 HWY_EXPORT(LanesOfTarget);
 
@@ -817,6 +906,14 @@ void marchRaysSimd(const RaycastSetup& s, RayMarch* rays, int count, RayCounters
 void laneOpacityForTest(const std::vector<Real>& alphas, Real stepRatio,
                         std::vector<Real>& corrected, std::vector<Real>& log2) {
   HWY_DYNAMIC_DISPATCH(LaneOpacity)(alphas, stepRatio, corrected, log2);
+}
+
+LaneJumpResults laneJumpsForTest(const EmptySpaceGrid& g, const std::vector<ivec3>& blocks,
+                                 const std::vector<vec3>& uO, const std::vector<vec3>& uD,
+                                 const std::vector<Real>& tStart, Real dt) {
+  LaneJumpResults out;
+  HWY_DYNAMIC_DISPATCH(LaneJumps)(g, blocks, uO, uD, tStart, dt, out);
+  return out;
 }
 
 LaneKernelResults laneKernelsForTest(const VolumeTexture& tex, const TransferTexture& tf,
@@ -840,6 +937,11 @@ LaneKernelResults laneKernelsForTest(const VolumeTexture&, const TransferTexture
 }
 void laneOpacityForTest(const std::vector<Real>&, Real, std::vector<Real>&, std::vector<Real>&) {
   throw std::logic_error("laneOpacityForTest in the double build");
+}
+LaneJumpResults laneJumpsForTest(const EmptySpaceGrid&, const std::vector<ivec3>&,
+                                 const std::vector<vec3>&, const std::vector<vec3>&,
+                                 const std::vector<Real>&, Real) {
+  throw std::logic_error("laneJumpsForTest in the double build");
 }
 std::string simdTargetName() { return "none"; }
 int simdLanes() { return 1; }

@@ -2,15 +2,17 @@
 // picked at run time by Highway's dynamic dispatch), each lane computing the bits marchStep
 // computes for its ray.
 //
-// The lanes run marchStep's post-classified steps (sample position, empty-space test, trilinear
-// fetch, transfer table, opacity correction with the project's own exp2/log2, Phong shading of a
-// directional light with its pow, compositing, early termination) with the same operations in
-// the same order and no fused multiply-add (-ffp-contract=off; Highway's MulAdd, an FMA, is
-// never used). The rarer or technique-specific work runs lane by lane through the scalar
-// kernels themselves: the empty-space jump, the shadow factor (the technique's callable), the
-// gradient (gradientWorld), and single scattering or a point light's shading. A lane whose ray
-// ends takes the next ray of the batch, so the lanes stay busy. Pre-integrated classification,
-// the double build and the march's observers (the parity trace) stay on the scalar path.
+// The lanes run marchStep's post-classified steps (sample position, empty-space test and jump,
+// trilinear fetch, transfer table, opacity correction with the project's own exp2/log2, the
+// gradient and Phong shading of a directional light with its pow, compositing, early
+// termination) with the same operations in the same order and no fused multiply-add
+// (-ffp-contract=off; Highway's MulAdd, an FMA, is never used). So do the plain transmittance
+// feelers (LaneShadow) and technique none. The rarer or technique-specific work runs lane by
+// lane through the scalar kernels themselves: the other techniques' shadow factor (the
+// technique's callable), single scattering or a point light's shading, and a jump whose sample
+// index lies outside the int range. A lane whose ray ends takes the next ray of the batch, so
+// the lanes stay busy. Pre-integrated classification, the double build and the march's
+// observers (the parity trace) stay on the scalar path.
 #pragma once
 
 #include <cstdint>
@@ -71,6 +73,18 @@ struct LaneKernelResults {
 // kernels of the dispatched target (lanes filled in order), into `corrected` and `log2`.
 void laneOpacityForTest(const std::vector<Real>& alphas, Real stepRatio,
                         std::vector<Real>& corrected, std::vector<Real>& log2);
+// Tests: the empty-space jump's lane kernels of the dispatched target on a list of cases (lanes
+// filled in order): blockExit(g, blocks[k], uO[k], uD[k]) into `exit`, and firstSampleAfter's
+// quotient of that exit from tStart[k] with step dt into `sampleAfter` where `converts` says it
+// lies in the int range (elsewhere the march converts it lane by lane, as the scalar kernel).
+struct LaneJumpResults {
+  std::vector<Real> exit;
+  std::vector<int> sampleAfter;
+  std::vector<uint8_t> converts;
+};
+LaneJumpResults laneJumpsForTest(const EmptySpaceGrid& g, const std::vector<ivec3>& blocks,
+                                 const std::vector<vec3>& uO, const std::vector<vec3>& uD,
+                                 const std::vector<Real>& tStart, Real dt);
 LaneKernelResults laneKernelsForTest(const VolumeTexture& tex, const TransferTexture& tf,
                                      vec3 spacingWorld, const std::vector<vec3>& texCoords,
                                      const std::vector<Real>& intensity);

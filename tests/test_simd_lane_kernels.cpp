@@ -1,9 +1,11 @@
-// The lane kernels (simd_kernels.h) give the scalar kernels' bits at every target. Those that
-// load a lane's consecutive texels as one block (the trilinear fetch's pairs, the transfer
-// table's entries, the gradient's footprint rows): on random volumes and cropped windows 1 to 12
-// texels wide and on points up to 0.4 outside the box, where the clamp repeats a border texel and
-// the kernels pick it out of the block. The opacity correction and log2, which compute only the
-// branches their lanes take: on alphas of every branch.
+// The lane kernels (simd_kernels.h, and the march's empty-space jump) give the scalar kernels'
+// bits at every target. Those that load a lane's consecutive texels as one block (the trilinear
+// fetch's pairs, the transfer table's entries, the gradient's footprint rows): on random volumes
+// and cropped windows 1 to 12 texels wide and on points up to 0.4 outside the box, where the
+// clamp repeats a border texel and the kernels pick it out of the block. The opacity correction and
+// log2, which compute only the branches their lanes take: on alphas of every branch. The jump's
+// block exit and sample index: on random grids and rays, every face and the int-range fallback
+// included.
 #include <bit>
 #include <cmath>
 #include <cstdint>
@@ -217,6 +219,157 @@ TEST(SimdLaneKernels, OpacityCorrectionAndLog2MatchTheScalarKernelsOnEveryBranch
     }
   }
   forceSimdTarget(0);
+}
+
+// ---- The empty-space jump: blockExit and firstSampleAfter's quotient.
+constexpr int kJumpGrids = 60;             // random grids
+constexpr int kJumpsPerGrid = 200;         // random rays in each
+constexpr int kMaxBlocksPerAxis = 8;       // grids of 1 .. this many blocks per axis
+constexpr int kMaxBlockSize = 16;          // texels per block side, 1 .. this
+constexpr double kBorderBlockShare = 0.3;  // blocks on the grid's first or last layer per axis
+
+// A random grid (its flags play no part in the exit) and rays through its blocks: directions
+// with zero, signed-zero, tiny, huge and ordinary components, so that every face, the far faces
+// of the border blocks and quotients outside the int range all occur.
+struct JumpCases {
+  EmptySpaceGrid grid;
+  std::vector<ivec3> blocks;
+  std::vector<vec3> uO, uD;
+  std::vector<Real> tStart;
+  Real dt = 1;
+  explicit JumpCases(std::mt19937& rng) {
+    std::uniform_int_distribution<int> count(1, kMaxBlocksPerAxis), size(1, kMaxBlockSize);
+    grid.blockSize = size(rng);
+    grid.invBlockSize = Real(1) / Real(grid.blockSize);
+    grid.blocks = ivec3(count(rng), count(rng), count(rng));
+    std::uniform_real_distribution<double> unit(0.0, 1.0), start(-50.0, 50.0), step(0.05, 2.0);
+    std::uniform_int_distribution<int> kind(0, 5);
+    dt = Real(step(rng));
+    auto component = [&]() {
+      const double sign = unit(rng) < 0.5 ? -1.0 : 1.0;
+      switch (kind(rng)) {
+        case 0:
+          return Real(0);
+        case 1:
+          return Real(-0.0);
+        case 2:
+          return Real(sign * 1e-30);
+        case 3:
+          return Real(sign * 1e6 * unit(rng));
+        default:
+          return Real(sign * (0.01 + 2.0 * unit(rng)));
+      }
+    };
+    for (int k = 0; k < kJumpsPerGrid; ++k) {
+      ivec3 b;
+      for (int a = 0; a < 3; ++a) {
+        const int last = grid.blocks[a] - 1;
+        b[a] = unit(rng) < kBorderBlockShare ? (unit(rng) < 0.5 ? 0 : last)
+                                             : std::uniform_int_distribution<int>(0, last)(rng);
+      }
+      blocks.push_back(b);
+      // A point in the block, up to one texel outside it (a sample's block is its floor).
+      uO.push_back((vec3(b) + vec3(unit(rng), unit(rng), unit(rng))) * Real(grid.blockSize) +
+                   vec3(unit(rng), unit(rng), unit(rng)) * Real(2) - Real(1));
+      uD.push_back(vec3(component(), component(), component()));
+      tStart.push_back(Real(start(rng)));
+    }
+  }
+};
+
+// firstSampleAfter's quotient in the int range, where the scalar conversion is defined.
+bool quotientConverts(Real tWorld, Real tStart, Real dt) {
+  const Real q = std::ceil((tWorld - tStart) / dt);
+  return q >= Real(-2147483648.0) && q < Real(2147483648.0);
+}
+
+TEST(SimdLaneKernels, TheEmptySpaceJumpMatchesTheScalarKernelsBitForBit) {
+  for (int64_t target : simdTargets()) {
+    forceSimdTarget(target);
+    std::mt19937 rng(53);
+    int compared = 0, exits = 0, afters = 0, convertFlags = 0, farFaces = 0, outsideInt = 0;
+    for (int gi = 0; gi < kJumpGrids; ++gi) {
+      const JumpCases c(rng);
+      const LaneJumpResults lanes = laneJumpsForTest(c.grid, c.blocks, c.uO, c.uD, c.tStart, c.dt);
+      for (size_t k = 0; k < c.blocks.size(); ++k) {
+        ++compared;
+        const Real exit = blockExit(c.grid, c.blocks[k], c.uO[k], c.uD[k]);
+        const bool converts = quotientConverts(exit, c.tStart[k], c.dt);
+        exits += !sameBits(lanes.exit[k], exit);
+        convertFlags += bool(lanes.converts[k]) != converts;
+        if (converts && lanes.converts[k])
+          afters += lanes.sampleAfter[k] != firstSampleAfter(exit, c.tStart[k], c.dt);
+        farFaces += exit == kFarBlockFace;
+        outsideInt += !converts;
+      }
+    }
+    const std::string label = simdTargetName(target);
+    EXPECT_EQ(exits, 0) << label << ": blockExit differs";
+    EXPECT_EQ(convertFlags, 0) << label << ": the int-range test differs";
+    EXPECT_EQ(afters, 0) << label << ": firstSampleAfter differs";
+    // The far faces and the scalar fallback are exercised, and most cases convert in lanes.
+    EXPECT_GT(farFaces, compared / 50) << label;
+    EXPECT_GT(outsideInt, compared / 50) << label;
+    EXPECT_GT(compared - outsideInt, compared / 2) << label;
+  }
+  forceSimdTarget(0);
+}
+
+// The int-range test at its bounds: quotients of exactly 2^31 (outside), 2^31 - 128 (the
+// largest float below it), -2^31 (inside) and -2^31 - 256 (outside), each through the +x face of
+// a block 16 texels wide (exit 2^31 or 0) on a ray along x.
+TEST(SimdLaneKernels, TheJumpsIntRangeTestHoldsAtItsBounds) {
+  constexpr Real kTwo31 = Real(2147483648.0);
+  EmptySpaceGrid g;
+  g.blockSize = 16;
+  g.invBlockSize = Real(1) / Real(16);
+  g.blocks = ivec3(2, 1, 1);
+  const vec3 alongX(std::ldexp(Real(1), -27), 0, 0);  // 16 / 2^-27 = 2^31: exact
+  const std::vector<ivec3> blocks(4, ivec3(0));
+  const std::vector<vec3> uO = {vec3(0), vec3(0), vec3(16, 0, 0), vec3(16, 0, 0)};
+  const std::vector<vec3> uD = {alongX, alongX, vec3(1, 0, 0), vec3(1, 0, 0)};
+  const std::vector<Real> tStart = {0, 128, kTwo31, kTwo31 + 256};
+  const std::vector<bool> inside = {false, true, true, false};
+  for (int64_t target : simdTargets()) {
+    forceSimdTarget(target);
+    const LaneJumpResults lanes = laneJumpsForTest(g, blocks, uO, uD, tStart, 1);
+    for (size_t k = 0; k < blocks.size(); ++k) {
+      const Real exit = blockExit(g, blocks[k], uO[k], uD[k]);
+      ASSERT_EQ(quotientConverts(exit, tStart[k], 1), inside[k]) << "case " << k;
+      EXPECT_EQ(bool(lanes.converts[k]), inside[k]) << simdTargetName(target) << " case " << k;
+      if (inside[k])
+        EXPECT_EQ(lanes.sampleAfter[k], firstSampleAfter(exit, tStart[k], 1))
+            << simdTargetName(target) << " case " << k;
+    }
+  }
+  forceSimdTarget(0);
+}
+
+// The cases tell the faces apart: an exit through the face behind the ray (lo for uD > 0, hi for
+// uD < 0) differs from blockExit on most rays that leave through a near face.
+TEST(SimdLaneKernels, AnExitThroughTheWrongFaceIsCaught) {
+  std::mt19937 rng(53);
+  int differing = 0, compared = 0;
+  for (int gi = 0; gi < kJumpGrids; ++gi) {
+    const JumpCases c(rng);
+    for (size_t k = 0; k < c.blocks.size(); ++k) {
+      const Real exit = blockExit(c.grid, c.blocks[k], c.uO[k], c.uD[k]);
+      if (exit == kFarBlockFace) continue;
+      // blockExit with each axis's faces swapped.
+      Real wrong = kFarBlockFace;
+      for (int a = 0; a < 3; ++a) {
+        const ivec3 b = c.blocks[k];
+        const Real lo = b[a] == 0 ? -kFarBlockFace : Real(b[a] * c.grid.blockSize);
+        const Real hi =
+            b[a] == c.grid.blocks[a] - 1 ? kFarBlockFace : Real((b[a] + 1) * c.grid.blockSize);
+        if (c.uD[k][a] > 0) wrong = std::min(wrong, (lo - c.uO[k][a]) / c.uD[k][a]);
+        if (c.uD[k][a] < 0) wrong = std::min(wrong, (hi - c.uO[k][a]) / c.uD[k][a]);
+      }
+      ++compared;
+      differing += !sameBits(wrong, exit);
+    }
+  }
+  EXPECT_GT(differing, compared * 9 / 10);
 }
 
 }  // namespace
