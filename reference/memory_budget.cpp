@@ -24,6 +24,9 @@ constexpr uint64_t kTableEntryBytes = 16;  // RGBA float
 constexpr uint64_t kDeepVertexBytes = 8;   // (distance, alpha) floats
 constexpr uint64_t kDeepCountBytes = 2;    // uint16 vertex count per texel
 constexpr uint64_t kSkipBlockVoxels = 8 * 8 * 8;
+// Per block of the empty-space grid: its flag, the flag as a 32-bit word (the SIMD march's
+// gather) and its float value range (EmptySpaceGrid::ranges).
+constexpr uint64_t kSkipBytesPerBlock = 1 + 4 + 2 * 4;
 // The GPU path: three RGBA32F frame targets, one readback row set, the mesh camera target;
 // the deep shadow map's four RGBA32F array layers (kMaxGpuDeepLayers / 2) and its R32F count.
 constexpr uint64_t kGpuFrameBytesPerPixel = 3 * 16 + 16 + 4;
@@ -179,7 +182,8 @@ std::vector<MemoryItem> estimateRenderMemory(const Scene& s, const MemoryNeeds& 
                      uint64_t(s.transfer.tableSize) * uint64_t(s.transfer.tableSize) *
                          kTableEntryBytes * (gpu ? 2 : 1)});
   if (s.render.emptySpaceSkipping)
-    items.push_back({"volume", "empty-space grid", vox / kSkipBlockVoxels + 1});
+    items.push_back(
+        {"volume", "empty-space grid", (vox / kSkipBlockVoxels + 1) * kSkipBytesPerBlock});
   if (gpu) {
     items.push_back({"volume", "GPU volume texture", vox * kFloat});
     // A cropped volume goes up whole (gpu_renderer.cpp): the uncropped copy while uploading.

@@ -121,8 +121,12 @@ std::shared_ptr<ShadowState> shadowParameters(const PreparedScene& p, const Rayc
   if (plan.thresholdSkip) {
     // A deep shadow map's samples before the first hit add their alpha: only alpha 0 is jumped.
     const bool alphaZeroToo = techniqueInfo(plan.technique).map == MapData::DeepShadowMap;
+    // From the empty-space grid's block ranges where it has them: O(blocks), not a pass over
+    // the volume.
     st->thresholdGrid = std::make_shared<const EmptySpaceGrid>(
-        buildBelowTauGrid(p.volume, p.table, st->feeler.tau, alphaZeroToo, p.skip.blockSize));
+        p.skip.ranges.valid()
+            ? buildBelowTauGrid(p.skip.ranges, p.table, st->feeler.tau, alphaZeroToo)
+            : buildBelowTauGrid(p.volume, p.table, st->feeler.tau, alphaZeroToo, p.skip.blockSize));
     st->texelSkips = std::make_shared<FeelerSkipCounter>(uint64_t(0));
     st->feeler.thresholdSkip = st->thresholdGrid.get();
     st->feeler.texelsWithoutSamples = st->texelSkips.get();

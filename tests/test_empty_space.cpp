@@ -5,6 +5,7 @@
 
 #include "empty_space.h"
 #include "test_util.h"
+#include "volume_crop.h"
 
 namespace vs::test {
 namespace {
@@ -74,6 +75,79 @@ void expectEmptyBlocksReadZeroAlpha(const TransferFunction& tf, const RawGrid& g
           ASSERT_EQ(a, Real(0)) << "block " << bx << "," << by << "," << bz;
         }
       }
+}
+
+// Each block's widened value range by brute force: the minimum and maximum of Volume::at over
+// texels [kB - 1, (k+1)B + 1] clamped into the volume (at clamps into the stored window).
+std::pair<float, float> widenedRangeByBruteForce(const Volume& v, ivec3 b, int blockSize) {
+  float lo = 1e30f, hi = -1e30f;
+  for (int z = b.z * blockSize - 1; z <= (b.z + 1) * blockSize + 1; ++z)
+    for (int y = b.y * blockSize - 1; y <= (b.y + 1) * blockSize + 1; ++y)
+      for (int x = b.x * blockSize - 1; x <= (b.x + 1) * blockSize + 1; ++x) {
+        const ivec3 t = glm::clamp(ivec3(x, y, z), ivec3(0), v.dims - 1);
+        const float s = v.at(t.x, t.y, t.z);
+        lo = std::min(lo, s);
+        hi = std::max(hi, s);
+      }
+  return {lo, hi};
+}
+
+// The grids marked from the kept block ranges (the threshold grid of the opaque feelers and
+// the deep shadow map, built in O(blocks)) mark what the brute-force ranges mark, on random
+// volumes, tables and tau, whole and cropped to their content.
+TEST(EmptySpace, GridsMarkedFromTheKeptBlockRangesMatchTheBruteForceRanges) {
+  std::mt19937 rng(59);
+  std::uniform_int_distribution<int> side(3, 30);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  int blocksChecked = 0, belowTau = 0, empty = 0;
+  for (int c = 0; c < 12; ++c) {
+    const ivec3 dims(side(rng), side(rng), side(rng));
+    // Zeros around a random box of values, so the content crop has something to cut.
+    const ivec3 lo(dims / 4), hi(dims - dims / 4);
+    std::vector<float> values(size_t(dims.x) * dims.y * dims.z);
+    for (float& x : values) x = float(unit(rng) * unit(rng));
+    const RawGrid grid = makeGrid(dims, [&](int x, int y, int z) {
+      const ivec3 p(x, y, z);
+      if (glm::any(glm::lessThan(p, lo)) || glm::any(glm::greaterThanEqual(p, hi))) return 0.0f;
+      return values[size_t(x) + size_t(dims.x) * (size_t(y) + size_t(dims.y) * size_t(z))];
+    });
+    VolumeCrop crop;
+    const Volume v = c % 2 ? cropToContent(grid, {0.0, 1.0}, crop) : applyWindow(grid, {0.0, 1.0});
+    TransferFunction tf;
+    tf.keys = {{0.0, {1, 1, 1, 0.0}}, {unit(rng), {1, 1, 1, 0.0}}, {1.0, {1, 1, 1, 0.7}}};
+    TransferTable table;
+    table.entries = tf.buildTable();
+    const int blockSize = 1 << std::uniform_int_distribution<int>(1, 3)(rng);
+    const EmptySpaceGrid g = buildEmptySpaceGrid(v, table, blockSize);
+    ASSERT_TRUE(g.ranges.valid());
+    const Real tau = Real(unit(rng) * 0.5);
+    const bool alphaZeroToo = c % 3 == 0;
+    const EmptySpaceGrid kept = buildBelowTauGrid(g.ranges, table, tau, alphaZeroToo);
+    ASSERT_EQ(kept.blocks, g.blocks);
+    ASSERT_EQ(kept.empty.size(), g.empty.size());
+    EXPECT_EQ(kept.empty, buildBelowTauGrid(v, table, tau, alphaZeroToo, blockSize).empty);
+    for (int bz = 0; bz < g.blocks.z; ++bz)
+      for (int by = 0; by < g.blocks.y; ++by)
+        for (int bx = 0; bx < g.blocks.x; ++bx) {
+          const size_t k = size_t(bx) + size_t(g.blocks.x) * (size_t(by) + size_t(g.blocks.y) * bz);
+          const auto [vmin, vmax] = widenedRangeByBruteForce(v, ivec3(bx, by, bz), blockSize);
+          ASSERT_EQ(g.ranges.lo[k], vmin) << c << ": block " << bx << "," << by << "," << bz;
+          ASSERT_EQ(g.ranges.hi[k], vmax) << c << ": block " << bx << "," << by << "," << bz;
+          const bool emptyHere = table.maxAlphaOver(vmin, vmax) == 0.0f;
+          const bool belowHere =
+              sampleUpperBound(vmin, vmax) < double(tau) && (!alphaZeroToo || emptyHere);
+          EXPECT_EQ(g.empty[k] != 0, emptyHere);
+          EXPECT_EQ(kept.empty[k] != 0, belowHere);
+          ++blocksChecked;
+          belowTau += belowHere;
+          empty += emptyHere;
+        }
+  }
+  // Both kinds of block occur, marked and not.
+  EXPECT_GT(belowTau, 0);
+  EXPECT_LT(belowTau, blocksChecked);
+  EXPECT_GT(empty, 0);
+  EXPECT_LT(empty, blocksChecked);
 }
 
 TEST(EmptySpace, EveryLookupInAnEmptyBlockHasZeroAlpha) {

@@ -289,8 +289,9 @@ TEST(MemoryBudget, EstimatesAreTheBuffersClosedFormSizes) {
   EXPECT_EQ(bytesOf("technique.shadow_volume_resolution"), 10u * 20u * 30u * 4u);
   // 11 float channels, the frame and a copy while writing.
   EXPECT_EQ(bytesOf("render.width"), 64u * 32u * 11u * 4u * 2u);
-  // Windowed floats and one byte per 8^3 block of the empty-space grid.
-  EXPECT_EQ(bytesOf("volume"), 8u * 8u * 16u * 4u + 8u * 8u * 16u / 512u + 1u);
+  // Windowed floats, and per 8^3 block of the empty-space grid a byte, its 32-bit word and two
+  // floats of value range.
+  EXPECT_EQ(bytesOf("volume"), 8u * 8u * 16u * 4u + (8u * 8u * 16u / 512u + 1u) * (1u + 4u + 8u));
   // Exact mode builds no shadow data.
   EXPECT_EQ(estimateRenderMemory(s, glm::ivec3(8, 8, 16), true).size(), items.size() - 2);
 }
