@@ -126,16 +126,17 @@ DeepShadowMap buildDeepShadowMap(const RaycastSetup& s, const LightSpace& ls, co
   map.count.assign(size_t(res.x) * size_t(res.y), 0);
   if (p.compression != DeepCompression::Greedy) {
     buildCompressedTexels(s, ls, f, cs, meshDepth, map);
-    return map;
+  } else {
+    tbb::parallel_for(0, res.y, [&](int j) {
+      for (int i = 0; i < res.x; ++i) {
+        size_t t = size_t(j) * size_t(res.x) + size_t(i);
+        map.count[t] = uint16_t(buildDeepShadowTexel(s, ls, f, p, map.res, i, j,
+                                                     &map.vertices[t * size_t(p.layers)],
+                                                     texelStop(meshDepth, t)));
+      }
+    });
   }
-  tbb::parallel_for(0, res.y, [&](int j) {
-    for (int i = 0; i < res.x; ++i) {
-      size_t t = size_t(j) * size_t(res.x) + size_t(i);
-      map.count[t] = uint16_t(buildDeepShadowTexel(s, ls, f, p, map.res, i, j,
-                                                   &map.vertices[t * size_t(p.layers)],
-                                                   texelStop(meshDepth, t)));
-    }
-  });
+  map.countWords.assign(map.count.begin(), map.count.end());
   return map;
 }
 

@@ -123,10 +123,22 @@ struct DeepShadowMap {
   int layers = 0;
   std::vector<glm::vec2> vertices;  // [texel][layer]: (light distance, alpha)
   std::vector<uint16_t> count;      // vertices used per texel
+  // `count` as 32-bit words, which the SIMD march gathers (hasCountWords: filled with `count`).
+  std::vector<int32_t> countWords;
   const glm::vec2* texel(int i, int j) const {
     return &vertices[(size_t(j) * size_t(res.x) + size_t(i)) * size_t(layers)];
   }
   int countAt(int i, int j) const { return count[size_t(j) * size_t(res.x) + size_t(i)]; }
+  bool hasCountWords() const { return countWords.size() == count.size(); }
+};
+
+// A shadow factor that is exactly deepShadowLookup(*map, *lightSpace, biasWorld, p) of a
+// directional light (technique deep-shadow-map, discrete, without meshes: plainDeepMapOf): the
+// SIMD march looks such maps up in lanes.
+struct PlainDeepMap {
+  const DeepShadowMap* map = nullptr;
+  const LightSpace* lightSpace = nullptr;
+  Real biasWorld = 0;
 };
 
 // Builds the polyline of one texel into `out` (room for p.layers vertices); returns its length.

@@ -18,11 +18,8 @@ std::atomic<uint64_t> gLimit{0};  // 0: not set, use the default
 
 // Bytes per element of the buffers estimated below.
 constexpr uint64_t kFloat = 4;
-constexpr uint64_t kFrameChannels = 11;    // frameChannels()
-constexpr uint64_t kWriteCopies = 2;       // the frame and an encoded copy while writing
-constexpr uint64_t kTableEntryBytes = 16;  // RGBA float
-constexpr uint64_t kDeepVertexBytes = 8;   // (distance, alpha) floats
-constexpr uint64_t kDeepCountBytes = 2;    // uint16 vertex count per texel
+constexpr uint64_t kFrameChannels = 11;  // frameChannels()
+constexpr uint64_t kWriteCopies = 2;     // the frame and an encoded copy while writing
 constexpr uint64_t kSkipBlockVoxels = 8 * 8 * 8;
 // Per block of the empty-space grid: its flag, the flag as a 32-bit word (the SIMD march's
 // gather) and its float value range (EmptySpaceGrid::ranges).

@@ -21,6 +21,12 @@ uint64_t physicalMemoryBytes();
 uint64_t defaultMemoryBudget();
 constexpr uint64_t kFallbackMemoryBudget = uint64_t(4) << 30;
 
+// Buffer sizes the estimates count (memory_budget.cpp, and render_plan.cpp's stages).
+constexpr uint64_t kTableEntryBytes = 16;  // RGBA float
+constexpr uint64_t kDeepVertexBytes = 8;   // (distance, alpha) floats
+// Per texel: the uint16 vertex count and its 32-bit word (the SIMD march's gather).
+constexpr uint64_t kDeepCountBytes = 2 + 4;
+
 // The process-wide budget every check uses: defaultMemoryBudget() until set (--memory-limit).
 uint64_t memoryLimitBytes();
 void setMemoryLimitBytes(uint64_t bytes);

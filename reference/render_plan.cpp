@@ -12,11 +12,8 @@
 namespace vs {
 namespace {
 
-// Buffer sizes, as reference/memory_budget.cpp counts them.
+// Buffer sizes, as reference/memory_budget.cpp counts them (the shared ones in memory_budget.h).
 constexpr uint64_t kFloatBytes = 4;
-constexpr uint64_t kTableEntryBytes = 16;  // RGBA32F
-constexpr uint64_t kDeepVertexBytes = 8;   // (distance, alpha) floats
-constexpr uint64_t kDeepCountBytes = 2;    // uint16 vertex count per texel
 constexpr uint64_t kRgba32fBytes = 16;
 constexpr int kGpuDeepTargets = 4;        // RGBA32F layers of two vertices each
 constexpr uint64_t kGpuFrameTargets = 3;  // RGBA32F colour targets per pixel

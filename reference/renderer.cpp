@@ -308,7 +308,9 @@ void renderFrameInto(const PreparedScene& p, const RenderOptions& options, Image
   // The SIMD march where the plan says it runs (simdMarchPath), else the scalar one.
   const bool simd = plan.simdMarch;
   const std::optional<PlainFeeler> plainFeeler = plainFeelerOf(*shadow);
-  const LaneShadow laneShadow{plainFeeler ? &*plainFeeler : nullptr, unshadowedOf(*shadow)};
+  const std::optional<PlainDeepMap> plainDeepMap = plainDeepMapOf(*shadow);
+  const LaneShadow laneShadow{plainFeeler ? &*plainFeeler : nullptr,
+                              plainDeepMap ? &*plainDeepMap : nullptr, unshadowedOf(*shadow)};
   auto t0 = std::chrono::steady_clock::now();
   tbb::task_arena arena(options.threads > 0 ? options.threads : tbb::task_arena::automatic);
   stats.threads = arena.max_concurrency();

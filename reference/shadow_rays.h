@@ -73,11 +73,14 @@ struct PlainFeeler {
   const FeelerSetup* feeler = nullptr;
 };
 
+struct PlainDeepMap;  // deep_shadow_map.h
+
 // What the SIMD march computes in lanes instead of calling the technique's callable (each the
-// callable's bits): the plain feelers, or no shadow at all (S = 1 and no deep-map layers on
-// every sample: unshadowedOf). Neither: the callable, lane by lane.
+// callable's bits): the plain feelers, the plain deep shadow map's lookup, or no shadow at all
+// (S = 1 and no deep-map layers on every sample: unshadowedOf). None: the callable, lane by lane.
 struct LaneShadow {
   const PlainFeeler* plainFeeler = nullptr;
+  const PlainDeepMap* plainDeepMap = nullptr;
   bool unshadowed = false;
 };
 

@@ -146,6 +146,19 @@ inline std::optional<PlainFeeler> plainFeelerOf(const ShadowState& st) {
   return PlainFeeler{&st.lightSpace, &st.feeler};
 }
 
+// Where the technique's factor is exactly deepShadowLookup of a directional light (discrete
+// deep-shadow-map without meshes, whose meshShadow is then 1, and a map whose vertex indices fit
+// the lanes' 32-bit gathers): what the SIMD march looks up in lanes; else none.
+inline std::optional<PlainDeepMap> plainDeepMapOf(const ShadowState& st) {
+  constexpr size_t kMaxGatherFloats = size_t(1) << 31;
+  const TechniqueInfo& info = techniqueInfo(st.technique);
+  if (usesExactShadows(st.mode) || info.cached || st.meshes ||
+      info.lookup != ShadowLookup::DeepShadowMap || !st.lightSpace.directional ||
+      !st.deepMap.hasCountWords() || st.deepMap.vertices.size() * 2 >= kMaxGatherFloats)
+    return std::nullopt;
+  return PlainDeepMap{&st.deepMap, &st.lightSpace, st.biasWorld};
+}
+
 // Whether the technique's factor is 1 with no layers on every sample (withShadowFunction's
 // `Real(1)` callables: `none`, in the discrete and the exact modes).
 inline bool unshadowedOf(const ShadowState& st) {

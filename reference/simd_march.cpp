@@ -13,6 +13,8 @@
 #include <algorithm>
 #include <stdexcept>
 
+#include "deep_shadow_map.h"
+
 // Fewer targets, less build time: SSE4 is the x86-64-v2 baseline (SSSE3 below it is never
 // picked), AVX3_DL adds nothing this march uses over AVX3 (AVX-512).
 #ifndef HWY_DISABLED_TARGETS
@@ -356,6 +358,8 @@ class Batch {
       recordUnshadowed(shaded);
     } else if (shadow_.lanes.plainFeeler) {
       feelersV(bits);
+    } else if (shadow_.lanes.plainDeepMap) {
+      deepMapLookupsV(shaded, bits);
     } else {
       for (int l = 0; l < int(hn::Lanes(d_)); ++l)
         if (bits[l / 8] >> (l % 8) & 1) S_.shadow[l] = shadowOfLane(l);
@@ -554,6 +558,82 @@ class Batch {
     hn::Store(hn::IfThenElse(opaque, hn::Zero(d_), transmittanceOfDepthV(d_, depth)), d_, shadow);
     for (int l = 0; l < lanes; ++l)
       if (bits[l / 8] >> (l % 8) & 1) S_.shadow[l] = recordShadow(l, shadow[l], 0);
+  }
+
+  // deepShadowLookup of a directional light on every shaded lane (`bits`), for PlainDeepMap, in
+  // its operation order: step 1's texel from mapFromWorld, step 2's polyline walked one vertex
+  // a round on every lane still searching (deepShadowAlpha's tests, the first vertex, the
+  // segments, the last vertex), S = 1 - alpha with the texel's count as the first sample's
+  // layers. A lane whose map coordinate lies outside the int range takes the callable.
+  void deepMapLookupsV(MF shaded, const uint8_t* bits) {
+    const PlainDeepMap& m = *shadow_.lanes.plainDeepMap;
+    const DeepShadowMap& map = *m.map;
+    const LightSpace& ls = *m.lightSpace;
+    // Step 1: the texel containing the point (mapFromWorld, directional).
+    VF q[3], right[3], up[3], forward[3];
+    for (int a = 0; a < 3; ++a) {
+      q[a] = hn::Sub(hn::Load(d_, S_.p[a]), set(ls.centreWorld[a]));
+      right[a] = set(ls.rightWorld[a]);
+      up[a] = set(ls.upWorld[a]);
+      forward[a] = set(ls.forwardWorld[a]);
+    }
+    auto mapCoordinate = [&](const VF axis[3], int size) HWY_ATTR {
+      const VF ndc = hn::Div(dotV(q, axis), set(ls.radius));
+      return hn::Mul(hn::Add(hn::Mul(ndc, set(Real(0.5))), set(Real(0.5))), set(Real(size)));
+    };
+    const VF fx = hn::Floor(mapCoordinate(right, map.res.x));
+    const VF fy = hn::Floor(mapCoordinate(up, map.res.y));
+    auto converts = [&](VF v)
+                        HWY_ATTR { return hn::And(v >= set(-kIntRange), v < set(kIntRange)); };
+    const MF inLanes = hn::And(shaded, hn::And(converts(fx), converts(fy)));
+    auto texelIndex = [&](VF v, int size) HWY_ATTR {
+      return clampV(hn::ConvertTo(di_, hn::IfThenElseZero(inLanes, v)), hn::Zero(di_),
+                    hn::Set(di_, size - 1));
+    };
+    const VI texel = hn::Add(hn::Mul(texelIndex(fy, map.res.y), hn::Set(di_, map.res.x)),
+                             texelIndex(fx, map.res.x));
+    // Step 2: the polyline at the point's light distance (lightDistance - bias).
+    const VI count = hn::GatherIndex(di_, map.countWords.data(), texel);
+    const VF dist = hn::Sub(hn::Add(dotV(q, forward), set(ls.radius)), set(m.biasWorld));
+    const float* vertices = &map.vertices[0].x;  // (light distance, alpha) pairs
+    const VI first = hn::Mul(texel, hn::Set(di_, 2 * map.layers));
+    auto vertexX = [&](VI k) HWY_ATTR {
+      return hn::GatherIndex(d_, vertices, hn::Add(first, hn::Add(k, k)));
+    };
+    auto vertexY = [&](VI k) HWY_ATTR {
+      return hn::GatherIndex(d_, vertices, hn::Add(first, hn::Add(hn::Add(k, k), hn::Set(di_, 1))));
+    };
+    const VI zero = hn::Zero(di_), one = hn::Set(di_, 1);
+    const MF empty = hn::RebindMask(d_, count == zero);
+    VF prevX = vertexX(zero), prevY = vertexY(zero);  // vertex k - 1 of each searching lane
+    const MF beforeFirst = hn::AndNot(empty, dist <= prevX);
+    VF alpha = hn::IfThenElse(beforeFirst, prevY, hn::Zero(d_));
+    MF searching = hn::AndNot(hn::Or(empty, beforeFirst), inLanes);
+    for (VI k = one;; k = hn::Add(k, one)) {
+      // A lane past its last vertex without a segment: the last vertex's alpha.
+      const MF inPolyline = hn::RebindMask(d_, k < count);
+      alpha = hn::IfThenElse(hn::AndNot(inPolyline, searching), prevY, alpha);
+      searching = hn::And(searching, inPolyline);
+      if (hn::AllFalse(d_, searching)) break;
+      const VF x = vertexX(k), y = vertexY(k);
+      const MF inSegment = hn::And(searching, dist < x);
+      const VF w = hn::Div(hn::Sub(dist, prevX), hn::Sub(x, prevX));
+      alpha = hn::IfThenElse(inSegment, lerpV(prevY, y, w), alpha);
+      searching = hn::AndNot(inSegment, searching);
+      prevX = hn::IfThenElse(searching, x, prevX);
+      prevY = hn::IfThenElse(searching, y, prevY);
+    }
+    HWY_ALIGN float shadow[kMaxLanes];
+    HWY_ALIGN int32_t layers[kMaxLanes];
+    hn::Store(hn::Sub(set(Real(1)), alpha), d_, shadow);
+    hn::Store(count, di_, layers);
+    uint8_t laneBits[kMaxLanes / 8 + 8] = {};
+    hn::StoreMaskBits(d_, inLanes, laneBits);
+    for (int l = 0; l < int(hn::Lanes(d_)); ++l) {
+      if (!(bits[l / 8] >> (l % 8) & 1)) continue;
+      S_.shadow[l] =
+          laneBits[l / 8] >> (l % 8) & 1 ? recordShadow(l, shadow[l], layers[l]) : shadowOfLane(l);
+    }
   }
 
   // The feelers' rays in texel coordinates, u(t) = uO + t uD (blockExit's), one lane each.

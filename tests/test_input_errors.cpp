@@ -284,8 +284,8 @@ TEST(MemoryBudget, EstimatesAreTheBuffersClosedFormSizes) {
       if (i.key == key) b += i.bytes;
     return b;
   };
-  // (distance, alpha) floats per layer plus a 16-bit count, per texel.
-  EXPECT_EQ(bytesOf("technique.layers"), 100u * 100u * (5u * 8u + 2u));
+  // (distance, alpha) floats per layer plus a 16-bit count and its 32-bit word, per texel.
+  EXPECT_EQ(bytesOf("technique.layers"), 100u * 100u * (5u * 8u + 2u + 4u));
   EXPECT_EQ(bytesOf("technique.shadow_volume_resolution"), 10u * 20u * 30u * 4u);
   // 11 float channels, the frame and a copy while writing.
   EXPECT_EQ(bytesOf("render.width"), 64u * 32u * 11u * 4u * 2u);

@@ -184,6 +184,51 @@ TEST(SimdMarch, FeelersInLanesMatchTheScalarFeelersBitForBit) {
   expectSimdMatchesScalar(plain, "ball_feelers_no_skipping");
 }
 
+// Pixels whose colour differs between two frames (a shadow that changes the image).
+int differingPixels(const Image& a, const Image& b) {
+  int differing = 0;
+  for (int y = 0; y < a.height; ++y)
+    for (int x = 0; x < a.width; ++x)
+      for (int c = 0; c < 3; ++c)
+        if (a.at(x, y, c) != b.at(x, y, c)) {
+          ++differing;
+          break;
+        }
+  return differing;
+}
+
+// The engine's `deep-shadow-map` (a directional light, no meshes): the lookups run in lanes
+// (PlainDeepMap), their texel, polyline walk and layers; with 2 layers most points lie past the
+// last vertex, with 16 and no bias most lie on a segment, and other compressions build other
+// polylines. A point light's map takes the callable.
+TEST(SimdMarch, DeepShadowMapLookupsInLanesMatchTheScalarLookupsBitForBit) {
+  PreparedScene base = smallBuiltin("engine");
+  base.scene.technique.name = "deep-shadow-map";
+  ASSERT_TRUE(
+      plainDeepMapOf(*buildShadowState(base, makeRaycastSetup(base), ShadowMode::Discrete)));
+  PreparedScene unshadowed = base;
+  unshadowed.scene.technique.name = "none";
+  ASSERT_GT(differingPixels(renderWith(base, false).image, renderWith(unshadowed, false).image),
+            kPixels * kPixels / 8)
+      << "the map shadows too little to test";
+  expectSimdMatchesScalar(base, "engine_deep_map");
+  for (int layers : {2, 16}) {
+    PreparedScene p = base;
+    p.scene.technique.layers = layers;
+    p.scene.technique.biasVoxels = layers == 16 ? 0.0 : 2.0;
+    expectSimdMatchesScalar(p, "engine_deep_map_layers_" + std::to_string(layers));
+  }
+  PreparedScene uncompressed = base;
+  uncompressed.scene.technique.compression = "uncompressed";
+  expectSimdMatchesScalar(uncompressed, "engine_deep_map_uncompressed");
+  PreparedScene point = base;
+  point.scene.light.type = "point";
+  point.scene.light.position = glm::dvec3(600, 400, 300);  // outside the bounding sphere
+  EXPECT_FALSE(
+      plainDeepMapOf(*buildShadowState(point, makeRaycastSetup(point), ShadowMode::Discrete)));
+  expectSimdMatchesScalar(point, "engine_deep_map_point_light");
+}
+
 TEST(SimdMarch, PreIntegrationTakesTheScalarPathAndThePlanSaysSo) {
   PreparedScene p = litBallBeforeAWall();
   p.scene.transfer.preintegrated = true;
