@@ -209,7 +209,8 @@ TEST(DsmCompression, TheMemoryCheckCountsEachCompressionsVertices) {
       if (i.key == key) return i.bytes;
     return uint64_t(0);
   };
-  const uint64_t texels = 100 * 100, vertex = 8, count = 2;
+  // Per texel: the vertices, the uint16 count and the count's 32-bit word.
+  const uint64_t texels = 100 * 100, vertex = 8, count = 2 + 4;
   EXPECT_EQ(bytes("avsm", "technique.layers"), texels * (5 * vertex + count));
   EXPECT_EQ(bytes("opacity-slices", "technique.layers"), texels * (10 * vertex + count));
   // The 64^3 box's diagonal, 110.9 voxels, at the feeler step 0.5: 222 steps, 223 samples.
