@@ -147,14 +147,16 @@ inline std::optional<PlainFeeler> plainFeelerOf(const ShadowState& st) {
 }
 
 // Where the technique's factor is exactly deepShadowLookup of a directional light (discrete
-// deep-shadow-map without meshes, whose meshShadow is then 1, and a map whose vertex indices fit
-// the lanes' 32-bit gathers): what the SIMD march looks up in lanes; else none.
+// deep-shadow-map without meshes, whose meshShadow is then 1, and a map with vertices whose
+// indices fit the lanes' 32-bit gathers; the lanes read vertex 0 of every texel, so an empty map
+// takes the callable): what the SIMD march looks up in lanes; else none.
 inline std::optional<PlainDeepMap> plainDeepMapOf(const ShadowState& st) {
   constexpr size_t kMaxGatherFloats = size_t(1) << 31;
   const TechniqueInfo& info = techniqueInfo(st.technique);
   if (usesExactShadows(st.mode) || info.cached || st.meshes ||
       info.lookup != ShadowLookup::DeepShadowMap || !st.lightSpace.directional ||
-      !st.deepMap.hasCountWords() || st.deepMap.vertices.size() * 2 >= kMaxGatherFloats)
+      !st.deepMap.hasCountWords() || st.deepMap.vertices.empty() ||
+      st.deepMap.vertices.size() * 2 >= kMaxGatherFloats)
     return std::nullopt;
   return PlainDeepMap{&st.deepMap, &st.lightSpace, st.biasWorld};
 }
