@@ -163,6 +163,12 @@ HWY_INLINE void gradientWorldV(DF d, const VolumeTexture& tex, const VF tc[3], v
 // Floats in [-kIntRange, kIntRange) convert to int32 exactly (integers there are exact floats).
 constexpr Real kIntRange = Real(2147483648.0);
 
+// The lanes whose integral v lies in [-kIntRange, kIntRange): there ConvertTo gives the scalar
+// conversion's int (outside it Highway saturates, the scalar conversion does not).
+HWY_INLINE MF convertsToIntV(DF d, VF v) {
+  return hn::And(v >= hn::Set(d, -kIntRange), v < hn::Set(d, kIntRange));
+}
+
 // EmptySpaceGrid::blockOf(texCoord * dims - 0.5) on every lane (b) and the block's index into
 // g.empty.
 HWY_INLINE VI blockIndexV(DF d, const EmptySpaceGrid& g, vec3 dimsReal, const VF tc[3], VI b[3]) {
@@ -204,7 +210,7 @@ HWY_INLINE VF blockExitV(DF d, const EmptySpaceGrid& g, const VI b[3], const VF 
 // as the scalar conversion does only lane by lane.
 HWY_INLINE VF samplesAfterV(DF d, VF tWorld, VF tStart, Real dt, MF& converts) {
   const VF after = hn::Ceil(hn::Div(hn::Sub(tWorld, tStart), hn::Set(d, dt)));
-  converts = hn::And(after >= hn::Set(d, -kIntRange), after < hn::Set(d, kIntRange));
+  converts = convertsToIntV(d, after);
   return after;
 }
 
@@ -583,9 +589,7 @@ class Batch {
     };
     const VF fx = hn::Floor(mapCoordinate(right, map.res.x));
     const VF fy = hn::Floor(mapCoordinate(up, map.res.y));
-    auto converts = [&](VF v)
-                        HWY_ATTR { return hn::And(v >= set(-kIntRange), v < set(kIntRange)); };
-    const MF inLanes = hn::And(shaded, hn::And(converts(fx), converts(fy)));
+    const MF inLanes = hn::And(shaded, hn::And(convertsToIntV(d_, fx), convertsToIntV(d_, fy)));
     auto texelIndex = [&](VF v, int size) HWY_ATTR {
       return clampV(hn::ConvertTo(di_, hn::IfThenElseZero(inLanes, v)), hn::Zero(di_),
                     hn::Set(di_, size - 1));
