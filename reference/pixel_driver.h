@@ -76,7 +76,9 @@ void drivePixels(const RaycastSetup& s, const MeshScene* meshes, const vec3* ori
   MeshShade mesh[kRays];
   RayStop stops[kRays];
   for (int k = 0; k < kRays; ++k) {
-    mesh[k] = shadeMesh(meshes, s, originsWorld[k], dirsWorld[k], shadow);
+    // Without meshes shadeMesh returns MeshShade{}; the call itself (its return copied) was 1%
+    // of a frame.
+    mesh[k] = meshes ? shadeMesh(meshes, s, originsWorld[k], dirsWorld[k], shadow) : MeshShade{};
     stops[k] = mesh[k].stop;
   }
   // The march counts into a local (kept in registers, as before the driver), added once.
@@ -101,7 +103,9 @@ void drivePixelsSimd(const RaycastSetup& s, const MeshScene* meshes, const vec3*
                      MeshShade* mesh, RayCounters& counters, ShadowFn& shadow,
                      LaneShadow lanes = {}) {
   for (int k = 0; k < count; ++k) {
-    mesh[k] = shadeMesh(meshes, s, originsWorld[k], dirsWorld[k], shadow);
+    // Without meshes shadeMesh returns MeshShade{}; the call itself (its return copied) was 1%
+    // of a frame.
+    mesh[k] = meshes ? shadeMesh(meshes, s, originsWorld[k], dirsWorld[k], shadow) : MeshShade{};
     beginRay(s, originsWorld[k], dirsWorld[k], march[k], mesh[k].stop.tStopWorld);
     if (mesh[k].stop.behind) march[k].behind = *mesh[k].stop.behind;
   }

@@ -30,6 +30,20 @@ using MF = hn::Mask<DF>;
 // The widest lane count of any target (AVX-512: 16 floats): the size of the lane arrays.
 constexpr int kMaxLanes = 16;
 
+// The lanes' mask as one bit per lane in an integer (at most 16 lanes).
+HWY_INLINE uint32_t laneBits(DF d, MF m) {
+  uint8_t bits[kMaxLanes / 8 + 8] = {};
+  hn::StoreMaskBits(d, m, bits);
+  return uint32_t(bits[0]) | uint32_t(bits[1]) << 8;
+}
+
+// f(l) for each lane l whose bit is set, in lane order: one iteration a set bit (count trailing
+// zeros), not a test of every lane.
+template <class F>
+HWY_INLINE void forEachLane(uint32_t bits, const F& f) {
+  for (; bits != 0; bits &= bits - 1) f(int(__builtin_ctz(bits)));
+}
+
 // lerp(a, b, t) = a + t * (b - a), as common.h spells it.
 HWY_INLINE VF lerpV(VF a, VF b, VF t) { return hn::Add(a, hn::Mul(t, hn::Sub(b, a))); }
 

@@ -225,6 +225,9 @@ struct Lanes {
   HWY_ALIGN int32_t needsFirst[kMaxLanes];  // -1 while the ray has no shaded sample yet
   HWY_ALIGN float dst[4][kMaxLanes];
   HWY_ALIGN int32_t ray[kMaxLanes];
+  // Samples the lane's ray has jumped so far, added to the counters when the ray ends (at most
+  // n, an int): one vector add a jump instead of a sum across the lanes.
+  HWY_ALIGN int32_t skipped[kMaxLanes];
 };
 
 // Shaded samples waiting for Phong's gradient and shading (Batch::enqueueShading): a step
@@ -267,13 +270,10 @@ class Batch {
           hn::RebindMask(d_, hn::AndNot(hn::Load(di_, L_.ray) < hn::Zero(di_),
                                         hn::Not(hn::Load(di_, L_.i) < hn::Load(di_, L_.n))));
       if (hn::AllFalse(d_, ended)) continue;
-      uint8_t bits[kMaxLanes / 8 + 8] = {};
-      hn::StoreMaskBits(d_, ended, bits);
-      for (int l = 0; l < lanes; ++l)
-        if (bits[l / 8] >> (l % 8) & 1) {
-          give(l);
-          take(l);
-        }
+      forEachLane(laneBits(d_, ended), [&](int l) {
+        give(l);
+        take(l);
+      });
     }
     if (Q_.count > 0) flushShading(Q_.count);
   }
@@ -288,6 +288,7 @@ class Batch {
       L_.ox[l] = L_.oy[l] = L_.oz[l] = L_.dx[l] = L_.dy[l] = L_.dz[l] = L_.t0[l] = 0;
       for (int a = 0; a < 3; ++a) L_.uO[a][l] = L_.uD[a][l] = 0;
       L_.needsFirst[l] = 0;
+      L_.skipped[l] = 0;
       for (auto& c : L_.dst) c[l] = 0;
       return;
     }
@@ -303,6 +304,7 @@ class Batch {
     L_.needsFirst[l] = r.out.depth < 0 ? -1 : 0;
     L_.i[l] = r.i;
     L_.n[l] = r.n;
+    L_.skipped[l] = 0;
     for (int c = 0; c < 4; ++c) L_.dst[c][l] = r.dst[c];
   }
 
@@ -311,6 +313,7 @@ class Batch {
     RayMarch& r = rays_[L_.ray[l]];
     r.i = L_.i[l];
     r.n = L_.n[l];
+    counters_.skipped += uint64_t(L_.skipped[l]);
     // With queued shading the colour is composited into r.dst itself (flushShading).
     if (laneShading_ != LaneShading::Phong)
       for (int c = 0; c < 3; ++c) r.dst[c] = L_.dst[c][l];
@@ -356,8 +359,7 @@ class Batch {
     }
     for (int c = 0; c < 4; ++c) hn::Store(rgba[c], d_, S_.rgba[c]);
     hn::Store(alpha, d_, S_.alpha);
-    uint8_t bits[kMaxLanes / 8 + 8] = {};
-    hn::StoreMaskBits(d_, shaded, bits);
+    const uint32_t bits = laneBits(d_, shaded);
     // Step 5: the shadow factor of every shaded lane, then the shading.
     if (shadow_.lanes.unshadowed) {
       hn::Store(set(Real(1)), d_, S_.shadow);
@@ -367,12 +369,10 @@ class Batch {
     } else if (shadow_.lanes.plainDeepMap) {
       deepMapLookupsV(shaded, bits);
     } else {
-      for (int l = 0; l < int(hn::Lanes(d_)); ++l)
-        if (bits[l / 8] >> (l % 8) & 1) S_.shadow[l] = shadowOfLane(l);
+      forEachLane(bits, [&](int l) { S_.shadow[l] = shadowOfLane(l); });
     }
     if (laneShading_ == LaneShading::Scalar) {
-      for (int l = 0; l < int(hn::Lanes(d_)); ++l)
-        if (bits[l / 8] >> (l % 8) & 1) shadeLane(l);
+      forEachLane(bits, [&](int l) { shadeLane(l); });
       return true;
     }
     if (laneShading_ == LaneShading::Phong) {
@@ -482,10 +482,7 @@ class Batch {
     const MF firsts =
         hn::And(shaded, hn::RebindMask(d_, hn::Load(di_, L_.needsFirst) != hn::Zero(di_)));
     if (hn::AllFalse(d_, firsts)) return;
-    uint8_t bits[kMaxLanes / 8 + 8] = {};
-    hn::StoreMaskBits(d_, firsts, bits);
-    for (int l = 0; l < int(hn::Lanes(d_)); ++l)
-      if (bits[l / 8] >> (l % 8) & 1) recordFirst(l, Real(1), 0);
+    forEachLane(laneBits(d_, firsts), [&](int l) { recordFirst(l, Real(1), 0); });
   }
 
   // The feelers of the shaded lanes (`bits`) at once, for PlainFeeler: shadowRayTransmittance's
@@ -493,7 +490,7 @@ class Batch {
   // sample and the count, the texel-space ray the jumps use); step 2 in vectors, each lane
   // leaving the loop where the scalar loop ends it (past its last sample, at the stop depth, or
   // at an opaque sample, S = 0); a lane in an empty block jumps as the scalar loop jumps.
-  void feelersV(const uint8_t* bits) {
+  void feelersV(uint32_t bits) {
     const FeelerSetup& f = *shadow_.lanes.plainFeeler->feeler;
     const LightSpace& ls = *shadow_.lanes.plainFeeler->lightSpace;
     const int lanes = int(hn::Lanes(d_));
@@ -504,7 +501,7 @@ class Batch {
     // Step 1: the light path from each shaded lane's sample.
     for (int l = 0; l < lanes; ++l) {
       j[l] = 1;
-      if (!(bits[l / 8] >> (l % 8) & 1)) continue;
+      if (!(bits >> l & 1)) continue;
       const vec3 pWorld(S_.p[0][l], S_.p[1][l], S_.p[2][l]);
       vec3 dirWorld;
       Real startWorld, lengthWorld;
@@ -562,8 +559,7 @@ class Batch {
     // Step 3: the transmittance of the whole path (0 for a lane that met an opaque sample).
     HWY_ALIGN float shadow[kMaxLanes];
     hn::Store(hn::IfThenElse(opaque, hn::Zero(d_), transmittanceOfDepthV(d_, depth)), d_, shadow);
-    for (int l = 0; l < lanes; ++l)
-      if (bits[l / 8] >> (l % 8) & 1) S_.shadow[l] = recordShadow(l, shadow[l], 0);
+    forEachLane(bits, [&](int l) { S_.shadow[l] = recordShadow(l, shadow[l], 0); });
   }
 
   // deepShadowLookup of a directional light on every shaded lane (`bits`), for PlainDeepMap, in
@@ -571,7 +567,7 @@ class Batch {
   // a round on every lane still searching (deepShadowAlpha's tests, the first vertex, the
   // segments, the last vertex), S = 1 - alpha with the texel's count as the first sample's
   // layers. A lane whose map coordinate lies outside the int range takes the callable.
-  void deepMapLookupsV(MF shaded, const uint8_t* bits) {
+  void deepMapLookupsV(MF shaded, uint32_t bits) {
     const PlainDeepMap& m = *shadow_.lanes.plainDeepMap;
     const DeepShadowMap& map = *m.map;
     const LightSpace& ls = *m.lightSpace;
@@ -631,13 +627,10 @@ class Batch {
     HWY_ALIGN int32_t layers[kMaxLanes];
     hn::Store(hn::Sub(set(Real(1)), alpha), d_, shadow);
     hn::Store(count, di_, layers);
-    uint8_t laneBits[kMaxLanes / 8 + 8] = {};
-    hn::StoreMaskBits(d_, inLanes, laneBits);
-    for (int l = 0; l < int(hn::Lanes(d_)); ++l) {
-      if (!(bits[l / 8] >> (l % 8) & 1)) continue;
-      S_.shadow[l] =
-          laneBits[l / 8] >> (l % 8) & 1 ? recordShadow(l, shadow[l], layers[l]) : shadowOfLane(l);
-    }
+    const uint32_t inLaneBits = laneBits(d_, inLanes);
+    forEachLane(bits, [&](int l) {
+      S_.shadow[l] = inLaneBits >> l & 1 ? recordShadow(l, shadow[l], layers[l]) : shadowOfLane(l);
+    });
   }
 
   // The feelers' rays in texel coordinates, u(t) = uO + t uD (blockExit's), one lane each.
@@ -678,10 +671,7 @@ class Batch {
       hn::Store(rays.uD[a], d_, uD[a]);
     }
     hn::Store(firstV, d_, first);
-    uint8_t slowBits[kMaxLanes / 8 + 8] = {};
-    hn::StoreMaskBits(d_, hn::AndNot(fits, jumps), slowBits);
-    for (int l = 0; l < int(hn::Lanes(d_)); ++l) {
-      if (!(slowBits[l / 8] >> (l % 8) & 1)) continue;
+    forEachLane(laneBits(d_, hn::AndNot(fits, jumps)), [&](int l) {
       const ivec3 bl(block[0][l], block[1][l], block[2][l]);
       const vec3 uOl(uO[0][l], uO[1][l], uO[2][l]), uDl(uD[0][l], uD[1][l], uD[2][l]);
       int next =
@@ -689,7 +679,7 @@ class Batch {
       next = std::min(next, n[l] + 1);
       jumped += uint64_t(next - j[l]);
       j[l] = next;
-    }
+    });
     return jumps;
   }
 
@@ -786,24 +776,22 @@ class Batch {
     const VI next = hn::Min(hn::Max(hn::Add(i, hn::Set(di_, 1)), hn::ConvertTo(di_, after)), n);
     const MF inLanes = hn::And(jumps, fits);
     hn::Store(hn::IfThenElse(hn::RebindMask(di_, inLanes), next, i), di_, L_.i);
-    counters_.skipped += uint64_t(hn::GetLane(hn::SumOfLanes(
-        di_, hn::IfThenElse(hn::RebindMask(di_, inLanes), hn::Sub(next, i), hn::Zero(di_)))));
+    hn::Store(hn::Add(hn::Load(di_, L_.skipped), hn::IfThenElse(hn::RebindMask(di_, inLanes),
+                                                                hn::Sub(next, i), hn::Zero(di_))),
+              di_, L_.skipped);
     if (hn::AllTrue(d_, hn::Or(fits, hn::Not(jumps)))) return jumps;
     // The lanes whose quotient does not fit, through the scalar kernels.
     HWY_ALIGN int32_t blocks[3][kMaxLanes];
     for (int a = 0; a < 3; ++a) hn::Store(b[a], di_, blocks[a]);
-    uint8_t slowBits[kMaxLanes / 8 + 8] = {};
-    hn::StoreMaskBits(d_, hn::AndNot(fits, jumps), slowBits);
-    for (int l = 0; l < int(hn::Lanes(d_)); ++l) {
-      if (!(slowBits[l / 8] >> (l % 8) & 1)) continue;
+    forEachLane(laneBits(d_, hn::AndNot(fits, jumps)), [&](int l) {
       const RayMarch& r = rays_[L_.ray[l]];
       const int iLane = L_.i[l];
       const ivec3 block(blocks[0][l], blocks[1][l], blocks[2][l]);
       const int jump = std::max(
           iLane + 1, firstSampleAfter(blockExit(g, block, r.uO, r.uD), r.tEntry, s_.stepWorld));
       L_.i[l] = std::min(jump, L_.n[l]);
-      counters_.skipped += uint64_t(L_.i[l] - iLane);
-    }
+      L_.skipped[l] += L_.i[l] - iLane;
+    });
     return jumps;
   }
 
@@ -813,11 +801,10 @@ class Batch {
     const VI index = hn::Load(di_, S_.blockIndex);
     if (g.hasWords())
       return hn::RebindMask(d_, hn::GatherIndex(di_, g.emptyWords.data(), index) != hn::Zero(di_));
-    uint8_t bits[kMaxLanes / 8 + 8] = {};
-    hn::StoreMaskBits(d_, active, bits);
     HWY_ALIGN int32_t empty[kMaxLanes] = {};
-    for (int l = 0; l < int(hn::Lanes(d_)); ++l)
-      if (bits[l / 8] >> (l % 8) & 1 && g.empty[size_t(S_.blockIndex[l])]) empty[l] = -1;
+    forEachLane(laneBits(d_, active), [&](int l) {
+      if (g.empty[size_t(S_.blockIndex[l])]) empty[l] = -1;
+    });
     return hn::RebindMask(d_, hn::Load(di_, empty) != hn::Zero(di_));
   }
 

@@ -28,13 +28,6 @@ namespace HWY_NAMESPACE {
 HWY_INLINE VF minStd(VF a, VF b) { return hn::IfThenElse(b < a, b, a); }
 HWY_INLINE VF maxStd(VF a, VF b) { return hn::IfThenElse(a < b, b, a); }
 
-// The lanes' mask as one bit per lane in an integer (at most 16 lanes).
-HWY_INLINE uint32_t laneBits(DF d, MF m) {
-  uint8_t bits[kMaxLanes / 8 + 8] = {};
-  hn::StoreMaskBits(d, m, bits);
-  return uint32_t(bits[0]) | uint32_t(bits[1]) << 8;
-}
-
 // shadowCellWorld of each lane's cell, `cell` with its `inner` coordinate first + l in lane l:
 // (c + 0.5) / res, then boxMin + that times the extent.
 HWY_INLINE void cellPositionsV(DF d, const SweepSetup& w, ivec3 cell, int inner, int first,
