@@ -205,6 +205,10 @@ static bool deepTexelEventDiffers(const DeepShadowMap& cpu, const GpuShadowData&
 // difference is an outcome, not noise.
 static bool opaqueCellEventDiffers(float a, float b) { return a != b; }
 
+bool shadowVolumeCellsAreOutcomes(Technique technique, const std::string& build) {
+  return techniqueInfo(technique).parity == ParityShadow::ThresholdCells && build != "sweep";
+}
+
 ShadowDataEvents shadowDataEventPixels(const PreparedScene& p, const ShadowState& st,
                                        const GpuShadowData& gpu) {
   // Step 1: the texels and cells whose outcome differs.
@@ -230,7 +234,7 @@ ShadowDataEvents shadowDataEventPixels(const PreparedScene& p, const ShadowState
       gpu.shadowMap.size() == st.map.depth.size())
     for (size_t k = 0; k < gpu.shadowMap.size() && !mapTexels; ++k)
       mapTexels = std::memcmp(&st.map.depth[k], &gpu.shadowMap[k], sizeof(float)) != 0;
-  const bool opaqueCells = techniqueInfo(st.technique).parity == ParityShadow::ThresholdCells &&
+  const bool opaqueCells = shadowVolumeCellsAreOutcomes(st.technique, p.scene.technique.build) &&
                            gpu.shadowVolume.size() == st.volume.factor.size();
   size_t opaqueCellEvents = 0;
   if (opaqueCells)

@@ -159,6 +159,14 @@ void checkShadowDataEvents(ParityReport& r, const ParityTolerance& tol);
 // included), or an opaque shadow volume's cell (its threshold test). A query counts when its
 // answer can change with the GPU's data; for a cached technique, when one of the 8 cells it
 // blends was built from such a query or is such a cell. Empty when nothing differs.
+// Whether a differing shadow-volume cell is a discrete outcome: the opaque feelers' cells are
+// their threshold test, 0 or 1 (times the meshes' factor). The light sweep's opaque cells are
+// not: each is its upstream slice's bilinear value times the segment's 0/1 test, and the offset's
+// gather interpolates those, a continuous field compared as values, as the transmittance
+// sweep's is. (On engine the two sides' opaque fields differ only where products approach the
+// smallest normal float, by at most 4.8e-35; counted as outcomes they failed 3.37% of cells.)
+bool shadowVolumeCellsAreOutcomes(Technique technique, const std::string& build);
+
 struct ShadowDataEvents {
   std::vector<uint8_t> pixel;  // per pixel, 1: a query depends on a differing outcome
   std::vector<uint8_t> cell;   // per shadow-volume cell (cached techniques), 1: its outcome

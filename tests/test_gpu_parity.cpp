@@ -178,6 +178,41 @@ TEST(GpuParity, AShadowCutoffStopsTheShadersFeelersWhereTheReferenceStops) {
   }
 }
 
+// The light sweep's opaque cells are continuous (upstream bilinear value times the segment's
+// 0/1 test, then the offset's gather), so parity compares them as values; the feelers' opaque
+// cells stay threshold outcomes.
+TEST(GpuParity, OnlyTheOpaqueFeelersCellsAreOutcomes) {
+  EXPECT_TRUE(gpu::shadowVolumeCellsAreOutcomes(Technique::RaysOpaqueCached, "feelers"));
+  EXPECT_FALSE(gpu::shadowVolumeCellsAreOutcomes(Technique::RaysOpaqueCached, "sweep"));
+  EXPECT_FALSE(gpu::shadowVolumeCellsAreOutcomes(Technique::RaysCached, "feelers"));
+  EXPECT_FALSE(gpu::shadowVolumeCellsAreOutcomes(Technique::DeepShadowMapCached, "feelers"));
+}
+
+// engine's opaque sweep at its default shadow volume (the volume's resolution): the CPU and GPU
+// fields differ in some cells, only where float products approach the smallest normal (4.8e-35
+// at most, measured; 1e-30 is far below any visible shadow and far above that noise). Counted
+// as outcomes, those cells failed parity (3.37% of cells against 0.1% allowed).
+TEST(GpuParity, TheOpaqueLightSweepOnEngineHoldsWithItsCellsComparedAsValues) {
+  PreparedScene p =
+      prepareScene(loadScene("builtin:engine", {{"render.width", "32"},
+                                                {"render.height", "32"},
+                                                {"technique.name", "rays-opaque-cached"},
+                                                {"technique.build", "sweep"}}));
+  gpu::GpuRenderer gpu;
+  gpu::ParityRun run = gpu::runParity(p, gpu, gpu::ParityTolerance{}, 1);
+  EXPECT_TRUE(withinTolerance(run, "engine_opaque_sweep"));
+  bool sawVolume = false;
+  for (const auto& d : run.report.shadowData)
+    if (d.what == "shadow volume") {
+      sawVolume = true;
+      EXPECT_GT(d.differing, d.texels / 1000) << "the two fields no longer differ: the test "
+                                                 "cannot tell values from outcomes";
+      EXPECT_EQ(d.eventDiffers, 0u);
+      EXPECT_LT(d.maxAbs, 1e-30);
+    }
+  EXPECT_TRUE(sawVolume) << "no shadow volume compared";
+}
+
 // The opaque twin (passes; left out of the suite's time budget: run with
 // --gtest_also_run_disabled_tests).
 TEST(GpuParity, DISABLED_TheOpaqueLightSweepComputePassHoldsToTheReferenceCells) {
