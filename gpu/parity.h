@@ -151,14 +151,6 @@ struct ParityReport {
 // different discrete outcome is over `max_discrete_share`.
 void checkShadowDataEvents(ParityReport& r, const ParityTolerance& tol);
 
-// Pixels whose march (or mesh hit) asked for a shadow that depends on shadow data whose
-// discrete outcome differs between the CPU and the GPU: a mesh-depth-map texel (hit or not,
-// which surface: at a mesh's light-space silhouette the rasterizer's 1/256-texel vertex snapping
-// and Embree's exact test can disagree), a deep-shadow texel (its vertex count, or a vertex at
-// another sample: the slope-window test tipped by float noise), a shadow-map depth test (PCF
-// included), or an opaque shadow volume's cell (its threshold test). A query counts when its
-// answer can change with the GPU's data; for a cached technique, when one of the 8 cells it
-// blends was built from such a query or is such a cell. Empty when nothing differs.
 // Whether a differing shadow-volume cell is a discrete outcome: the opaque feelers' cells are
 // their threshold test, 0 or 1 (times the meshes' factor). The light sweep's opaque cells are
 // not: each is its upstream slice's bilinear value times the segment's 0/1 test, and the offset's
@@ -167,6 +159,15 @@ void checkShadowDataEvents(ParityReport& r, const ParityTolerance& tol);
 // smallest normal float, by at most 4.8e-35; counted as outcomes they failed 3.37% of cells.)
 bool shadowVolumeCellsAreOutcomes(Technique technique, const std::string& build);
 
+// Pixels whose march (or mesh hit) asked for a shadow that depends on shadow data whose
+// discrete outcome differs between the CPU and the GPU: a mesh-depth-map texel (hit or not,
+// which surface: at a mesh's light-space silhouette the rasterizer's 1/256-texel vertex snapping
+// and Embree's exact test can disagree), a deep-shadow texel (its vertex count, or a vertex at
+// another sample: the slope-window test tipped by float noise), a shadow-map depth test (PCF
+// included), or an opaque shadow volume's cell where shadowVolumeCellsAreOutcomes (its
+// threshold test). A query counts when its answer can change with the GPU's data; for a cached
+// technique, when one of the 8 cells it blends was built from such a query or is such a cell.
+// Empty when nothing differs.
 struct ShadowDataEvents {
   std::vector<uint8_t> pixel;  // per pixel, 1: a query depends on a differing outcome
   std::vector<uint8_t> cell;   // per shadow-volume cell (cached techniques), 1: its outcome
