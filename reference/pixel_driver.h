@@ -25,22 +25,30 @@ struct MeshShade {
   int triangle = -1;
 };
 
-// Step 1 of a pixel: the nearest mesh on its ray (none without meshes or without a hit).
+// shadeMesh with meshes: the nearest hit shaded (MeshShade{} without a hit).
 template <class ShadowFn>
-MeshShade shadeMesh(const MeshScene* meshes, const RaycastSetup& s, vec3 originWorld, vec3 dirWorld,
-                    ShadowFn& shadowFn) {
+MeshShade shadeMeshHit(const MeshScene& meshes, const RaycastSetup& s, vec3 originWorld,
+                       vec3 dirWorld, ShadowFn& shadowFn) {
   MeshShade m;
   MeshHit hit;
-  if (!meshes || !meshes->intersect(originWorld, dirWorld, Real(0), kNoStop, hit)) return m;
+  if (!meshes.intersect(originWorld, dirWorld, Real(0), kNoStop, hit)) return m;
   m.pWorld = originWorld + hit.t * dirWorld;
   m.shadow = shadowFn(m.pWorld, &m.layers);
   // The normal as a gradient: shadePhong turns -gradient into the surface normal.
-  vec3 color = shadePhong(s.phong, meshes->meshes()[size_t(hit.mesh)].color, -hit.normalWorld,
+  vec3 color = shadePhong(s.phong, meshes.meshes()[size_t(hit.mesh)].color, -hit.normalWorld,
                           s.light.toLight(m.pWorld), -dirWorld, s.light.radiance, m.shadow);
   m.stop.tStopWorld = hit.t;
   m.triangle = hit.triangle;
   m.stop.behind = vec4(color, Real(1));
   return m;
+}
+
+// Step 1 of a pixel: the nearest mesh on its ray (none without meshes or without a hit). The
+// test for no meshes is inline: a call that only returned MeshShade{} was 1% of a frame.
+template <class ShadowFn>
+VS_INLINE MeshShade shadeMesh(const MeshScene* meshes, const RaycastSetup& s, vec3 originWorld,
+                              vec3 dirWorld, ShadowFn& shadowFn) {
+  return meshes ? shadeMeshHit(*meshes, s, originWorld, dirWorld, shadowFn) : MeshShade{};
 }
 
 // Step 3 of a pixel, after its march: a mesh seen through empty space is the pixel's first
@@ -76,9 +84,7 @@ void drivePixels(const RaycastSetup& s, const MeshScene* meshes, const vec3* ori
   MeshShade mesh[kRays];
   RayStop stops[kRays];
   for (int k = 0; k < kRays; ++k) {
-    // Without meshes shadeMesh returns MeshShade{}; the call itself (its return copied) was 1%
-    // of a frame.
-    mesh[k] = meshes ? shadeMesh(meshes, s, originsWorld[k], dirsWorld[k], shadow) : MeshShade{};
+    mesh[k] = shadeMesh(meshes, s, originsWorld[k], dirsWorld[k], shadow);
     stops[k] = mesh[k].stop;
   }
   // The march counts into a local (kept in registers, as before the driver), added once.
@@ -103,9 +109,7 @@ void drivePixelsSimd(const RaycastSetup& s, const MeshScene* meshes, const vec3*
                      MeshShade* mesh, RayCounters& counters, ShadowFn& shadow,
                      LaneShadow lanes = {}) {
   for (int k = 0; k < count; ++k) {
-    // Without meshes shadeMesh returns MeshShade{}; the call itself (its return copied) was 1%
-    // of a frame.
-    mesh[k] = meshes ? shadeMesh(meshes, s, originsWorld[k], dirsWorld[k], shadow) : MeshShade{};
+    mesh[k] = shadeMesh(meshes, s, originsWorld[k], dirsWorld[k], shadow);
     beginRay(s, originsWorld[k], dirsWorld[k], march[k], mesh[k].stop.tStopWorld);
     if (mesh[k].stop.behind) march[k].behind = *mesh[k].stop.behind;
   }
