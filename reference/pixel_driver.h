@@ -17,12 +17,15 @@ namespace vs {
 
 // The mesh a primary ray ends at, Phong-shaded with the technique's shadow factor (a GPU draws
 // the same into the colour and depth buffers before the raycasting pass).
+// A ray that ended at no mesh triangle (PixelResult::meshTriangle).
+constexpr int kNoTriangle = -1;
+
 struct MeshShade {
   RayStop stop;
   Real shadow = 1;
   int layers = 0;
   vec3 pWorld{0};
-  int triangle = -1;
+  int triangle = kNoTriangle;
 };
 
 // shadeMesh with meshes: the nearest hit shaded (MeshShade{} without a hit).
@@ -97,6 +100,20 @@ void drivePixels(const RaycastSetup& s, const MeshScene* meshes, const vec3* ori
   counters.meshHits += local.meshHits;
 }
 
+// drivePixelsSimd without meshes: no mesh to shade, and finishing a pixel only records that
+// its ray ended at no triangle. Without the per-pixel MeshShade a pixel stores 60 bytes less.
+template <class ShadowFn>
+void drivePixelsSimdNoMeshes(const RaycastSetup& s, const vec3* originsWorld, const vec3* dirsWorld,
+                             int count, PixelResult* results, RayMarch* march,
+                             RayCounters& counters, ShadowFn& shadow, LaneShadow lanes) {
+  for (int k = 0; k < count; ++k) beginRay(s, originsWorld[k], dirsWorld[k], march[k]);
+  marchRaysSimd(s, march, count, counters, makeShadowCallback(shadow, lanes));
+  for (int k = 0; k < count; ++k) {
+    endRayInto(march[k], results[k]);
+    results[k].meshTriangle = Real(kNoTriangle);
+  }
+}
+
 // `count` pixels through the SIMD march (simd_march.h): the
 // same results as drivePixel on each (for a frame whose plan has simdMarch). `lanes`: where
 // `shadow` is exactly shadowRayTransmittance (plainFeelerOf) or 1 (unshadowedOf), the lanes
@@ -108,6 +125,9 @@ void drivePixelsSimd(const RaycastSetup& s, const MeshScene* meshes, const vec3*
                      const vec3* dirsWorld, int count, PixelResult* results, RayMarch* march,
                      MeshShade* mesh, RayCounters& counters, ShadowFn& shadow,
                      LaneShadow lanes = {}) {
+  if (!meshes)
+    return drivePixelsSimdNoMeshes(s, originsWorld, dirsWorld, count, results, march, counters,
+                                   shadow, lanes);
   for (int k = 0; k < count; ++k) {
     mesh[k] = shadeMesh(meshes, s, originsWorld[k], dirsWorld[k], shadow);
     beginRay(s, originsWorld[k], dirsWorld[k], march[k], mesh[k].stop.tStopWorld);

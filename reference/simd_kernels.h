@@ -79,7 +79,9 @@ HWY_INLINE VF log2V(DF d, VF x) {
   VI bits = hn::BitCast(di, x);
   VI field = hn::ShiftRight<kFloatMantissaBits>(bits);
   VI e = hn::Sub(field, hn::Set(di, kFloatExponentBias));
-  const auto denormal = field == hn::Zero(di);
+  // A zero has a zero field too, but its result is the -inf selected at the end whatever bits
+  // and e it leaves: left out, a zero does not force the scaled branch (Phong's pow meets many).
+  const auto denormal = hn::AndNot(hn::RebindMask(di, x == hn::Zero(d)), field == hn::Zero(di));
   if (!hn::AllFalse(di, denormal)) {  // the scaled branch where a lane needs it
     VI bitsScaled = hn::BitCast(di, hn::Mul(x, hn::Set(d, kDenormalScale)));
     VI eScaled = hn::Sub(
@@ -231,9 +233,20 @@ HWY_INLINE VF blockedLanesV(DF d, int q, const Block& block) {
     return hn::Combine(d, block(4 + q), block(q));
   } else {
     static_assert(kLanes == 16 || sizeof(Block) == 0, "the block layout covers 4, 8 or 16 lanes");
+#if HWY_ARCH_X86
+    // Three inserts into the first block (each can take its block straight from memory).
+    // Combine zero-extends each half first: one instruction more a vector, for bits the inserts
+    // overwrite anyway (the undefined upper bits of the cast are all overwritten too).
+    (void)d;
+    __m512 v = _mm512_castps128_ps512(block(q).raw);
+    v = _mm512_insertf32x4(v, block(4 + q).raw, 1);
+    v = _mm512_insertf32x4(v, block(8 + q).raw, 2);
+    return VF{_mm512_insertf32x4(v, block(12 + q).raw, 3)};
+#else
     const hn::Half<DF> dh;
     return hn::Combine(d, hn::Combine(dh, block(12 + q), block(8 + q)),
                        hn::Combine(dh, block(4 + q), block(q)));
+#endif
   }
 }
 
@@ -293,18 +306,28 @@ HWY_INLINE bool nextTexelUnclamped(DI di, const VolumeTexture& tex, int axis, VI
 }
 
 #if HWY_TARGET != HWY_SCALAR
+// A block of two float pairs: lo[0], lo[1], hi[0], hi[1]. On x86 the second pair is loaded
+// straight into the upper half (movhps); Combine loads both and then interleaves them, one
+// instruction more a block.
+HWY_INLINE hn::Vec<D4> loadTwoPairsV(const float* lo, const float* hi) {
+#if HWY_ARCH_X86
+  const __m128 low = _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(lo)));
+  return hn::Vec<D4>{_mm_loadh_pi(low, reinterpret_cast<const __m64*>(hi))};
+#else
+  const hn::Full64<float> d2;
+  return hn::Combine(D4(), hn::LoadU(d2, hi), hn::LoadU(d2, lo));
+#endif
+}
+
 // The trilinear cell from pair loads: rowAt(r, l) is the texel index of row r's start on lane
 // l, rows (y0, z0), (y1, z0), (y0, z1), (y1, z1); each lane's x0 and x1 picked from its pairs
 // (x0AtStart, x1AtStart: rowStartV's picks), then sampleVolume's lerps in its order.
 template <class RowAt>
 HWY_INLINE VF trilinearFromPairsV(DF d, const float* texels, const RowAt& rowAt, MF x0AtStart,
                                   MF x1AtStart, const TrilinearCellV& c) {
-  const hn::Full64<float> d2;
   auto pairs = [&](int a, int b) HWY_ATTR {
-    return [&, a, b](int l) HWY_ATTR {
-      return hn::Combine(D4(), hn::LoadU(d2, texels + rowAt(b, l)),
-                         hn::LoadU(d2, texels + rowAt(a, l)));
-    };
+    return [&, a, b](int l)
+               HWY_ATTR { return loadTwoPairsV(texels + rowAt(a, l), texels + rowAt(b, l)); };
   };
   VF z0Rows[4], z1Rows[4];  // each: x0 y0, x0 + 1 y0, x0 y1, x0 + 1 y1 of its z
   loadBlocksV(d, pairs(0, 1), z0Rows);

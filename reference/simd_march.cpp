@@ -93,6 +93,68 @@ HWY_INLINE void gradientWorldGatherV(DF d, const VolumeTexture& tex, const VF tc
   gradientOfFootprintV(d, t, f, spacingWorld, g);
 }
 
+#if HWY_TARGET != HWY_SCALAR
+// Footprint row (j, k) loaded (r: element i of every lane's row) into t: t[i][j][k] is element
+// i, or element[i] where a lane's row start was clamped.
+HWY_INLINE void pickFootprintRow(DF d, int j, int k, const VF (&r)[4], bool clamped,
+                                 const VI (&element)[4], VF (&t)[4][4][4]) {
+  const DI di;
+  for (int i = 0; i < 4; ++i) {
+    if (!gradientReadsTexel(i, j, k)) continue;
+    if (!clamped) {
+      t[i][j][k] = r[i];
+      continue;
+    }
+    const VI e = element[i];
+    t[i][j][k] = hn::IfThenElse(
+        hn::RebindMask(d, e == hn::Zero(di)), r[0],
+        hn::IfThenElse(hn::RebindMask(d, e == hn::Set(di, 1)), r[1],
+                       hn::IfThenElse(hn::RebindMask(d, e == hn::Set(di, 2)), r[2], r[3])));
+  }
+}
+
+// The footprint's 12 rows where no lane clamps y or z: row (j, k) of lane l starts at its
+// centre row's start (centre[l], j = k = 1) plus (j - 1) strideY + (k - 1) strideZ. Each
+// lane's pointer is computed once and each row's load adds the row's offset to it (loaded row
+// by row, each load also recomputed the lane's index, one instruction more a load); the rows go
+// in groups of kRowsAtOnce, the same four lanes' rows one after the other. 1.5% of a frame
+// without shadows. rows(j, k, r) receives each row transposed.
+template <class Rows>
+HWY_INLINE void centredRowsV(DF d, const VolumeTexture& tex, const int32_t (&centre)[kMaxLanes],
+                             const Rows& rows) {
+  constexpr int kRows = 12, kRowsAtOnce = 4;  // 12 rows in 3 groups: 16 vectors live in a group
+  int rowJ[kRows], rowK[kRows];
+  int64_t rowOffset[kRows];
+  int n = 0;
+  for (int j = 0; j < 4; ++j)
+    for (int k = 0; k < 4; ++k) {
+      if (!gradientReadsTexel(1, j, k)) continue;  // rows the cells never read
+      rowJ[n] = j, rowK[n] = k;
+      rowOffset[n++] = int64_t(j - 1) * tex.strideY + int64_t(k - 1) * tex.strideZ;
+    }
+  // The loops below are unrolled, so that the vectors stay in registers: GCC keeps them as
+  // loops otherwise, and blocked[][] in memory made the frame 4% slower than row by row.
+  const float* lane[kMaxLanes];
+  for (size_t l = 0; l < hn::Lanes(d); ++l) lane[l] = tex.texels + centre[l];
+#pragma GCC unroll 3
+  for (int first = 0; first < kRows; first += kRowsAtOnce) {
+    VF blocked[kRowsAtOnce][4];
+#pragma GCC unroll 4
+    for (int q = 0; q < 4; ++q)
+#pragma GCC unroll 4
+      for (int m = 0; m < kRowsAtOnce; ++m)
+        blocked[m][q] = blockedLanesV(
+            d, q, [&](int l) HWY_ATTR { return hn::LoadU(D4(), lane[l] + rowOffset[first + m]); });
+#pragma GCC unroll 4
+    for (int m = 0; m < kRowsAtOnce; ++m) {
+      VF r[4];
+      transposeBlocksV(d, blocked[m][0], blocked[m][1], blocked[m][2], blocked[m][3], r);
+      rows(rowJ[first + m], rowK[first + m], r);
+    }
+  }
+}
+#endif
+
 // gradientWorldGatherV with the footprint's 12 rows (j, k) loaded, not gathered: each lane's
 // row of four texels along x is one 128-bit load from a start that keeps the row in the window
 // (rowStartV); where the clamp repeats a border texel, texel i is picked from the row by its
@@ -116,23 +178,12 @@ HWY_INLINE void gradientWorldV(DF d, const VolumeTexture& tex, const VF tc[3], v
     clamped = clamped || !hn::AllTrue(di, element[i] == hn::Set(di, i));
   }
   VF t[4][4][4];
-  // Row (j, k) from its lanes' starts: t[i][j][k] is element i, or element[i] where clamped.
+  // Row (j, k) from its lanes' starts.
   auto rowFrom = [&](int j, int k, auto&& rowStart) HWY_ATTR {
     VF r[4];
     loadBlocksV(
         d, [&](int l) HWY_ATTR { return hn::LoadU(D4(), tex.texels + rowStart(l)); }, r);
-    for (int i = 0; i < 4; ++i) {
-      if (!gradientReadsTexel(i, j, k)) continue;
-      if (!clamped) {
-        t[i][j][k] = r[i];
-        continue;
-      }
-      const VI e = element[i];
-      t[i][j][k] = hn::IfThenElse(
-          hn::RebindMask(d, e == hn::Zero(di)), r[0],
-          hn::IfThenElse(hn::RebindMask(d, e == hn::Set(di, 1)), r[1],
-                         hn::IfThenElse(hn::RebindMask(d, e == hn::Set(di, 2)), r[2], r[3])));
-    }
+    pickFootprintRow(d, j, k, r, clamped, element, t);
   };
   // Where no lane clamps y or z, every row is the lanes' centre row (j, k = 1) plus strides.
   bool yzInside = true;
@@ -143,15 +194,14 @@ HWY_INLINE void gradientWorldV(DF d, const VolumeTexture& tex, const VF tc[3], v
   if (yzInside) {
     hn::Store(hn::Add(hn::Add(start, o[1][1]), o[2][1]), di, row);
     offsetsInMemory(row);
+    centredRowsV(d, tex, row, [&](int j, int k, const VF(&r)[4]) HWY_ATTR {
+      pickFootprintRow(d, j, k, r, clamped, element, t);
+    });
+    return gradientOfFootprintV(d, t, f, spacingWorld, g);
   }
   for (int j = 0; j < 4; ++j)
     for (int k = 0; k < 4; ++k) {
       if (!gradientReadsTexel(1, j, k)) continue;  // rows the cells never read
-      if (yzInside) {
-        const int64_t offset = int64_t(j - 1) * tex.strideY + int64_t(k - 1) * tex.strideZ;
-        rowFrom(j, k, [&](int l) HWY_ATTR { return row[l] + offset; });
-        continue;
-      }
       hn::Store(hn::Add(hn::Add(start, o[1][j]), o[2][k]), di, row);
       offsetsInMemory(row);
       rowFrom(j, k, [&](int l) HWY_ATTR { return int64_t(row[l]); });
@@ -352,13 +402,15 @@ class Batch {
     VF alpha = correctOpacityV(d_, rgba[3], s_.stepRatio);
     const MF shaded = hn::And(visible, alpha > hn::Zero(d_));
     if (hn::AllFalse(d_, shaded)) return true;
+    // What the lane-by-lane work reads: the position (shadows, first samples), and for the
+    // scalar shading also the texture position, colour and alpha.
     hn::Store(t, d_, S_.t);
-    for (int a = 0; a < 3; ++a) {
-      hn::Store(p[a], d_, S_.p[a]);
-      hn::Store(tc[a], d_, S_.tc[a]);
+    for (int a = 0; a < 3; ++a) hn::Store(p[a], d_, S_.p[a]);
+    if (laneShading_ == LaneShading::Scalar) {
+      for (int a = 0; a < 3; ++a) hn::Store(tc[a], d_, S_.tc[a]);
+      for (int c = 0; c < 4; ++c) hn::Store(rgba[c], d_, S_.rgba[c]);
+      hn::Store(alpha, d_, S_.alpha);
     }
-    for (int c = 0; c < 4; ++c) hn::Store(rgba[c], d_, S_.rgba[c]);
-    hn::Store(alpha, d_, S_.alpha);
     const uint32_t bits = laneBits(d_, shaded);
     // Step 5: the shadow factor of every shaded lane, then the shading.
     if (shadow_.lanes.unshadowed) {
@@ -716,9 +768,10 @@ class Batch {
     if (ph.specular > 0) {
       if (ph.shininess == 0) {
         highlight = set(Real(1));  // kernelPow(x, 0) = 1
-      } else {
+      } else if (const MF lit = rDotV > hn::Zero(d_); !hn::AllFalse(d_, lit)) {
+        // pow where a lane can be non-zero (shadePhong's test), as the scalar kernel skips it.
         const VF pow = exp2V(d_, hn::Mul(set(ph.shininess), log2V(d_, rDotV)));
-        highlight = hn::IfThenElse(rDotV > hn::Zero(d_), pow, hn::Zero(d_));
+        highlight = hn::IfThenElse(lit, pow, hn::Zero(d_));
       }
     }
     const VF specular = hn::Mul(set(ph.specular), highlight);
