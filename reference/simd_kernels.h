@@ -311,7 +311,9 @@ HWY_INLINE bool nextTexelUnclamped(DI di, const VolumeTexture& tex, int axis, VI
 // instruction more a block.
 HWY_INLINE hn::Vec<D4> loadTwoPairsV(const float* lo, const float* hi) {
 #if HWY_ARCH_X86
-  const __m128 low = _mm_castpd_ps(_mm_load_sd(reinterpret_cast<const double*>(lo)));
+  // _mm_loadl_epi64 reads through an unaligned, may-alias type (_mm_load_sd dereferences a
+  // double*: misaligned for half the pairs, which UBSan's alignment check rejects).
+  const __m128 low = _mm_castsi128_ps(_mm_loadl_epi64(reinterpret_cast<const __m128i_u*>(lo)));
   return hn::Vec<D4>{_mm_loadh_pi(low, reinterpret_cast<const __m64*>(hi))};
 #else
   const hn::Full64<float> d2;

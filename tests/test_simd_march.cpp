@@ -107,9 +107,11 @@ void expectSimdMatchesScalar(const PreparedScene& p, const std::string& name) {
 
 class SimdMarchOnBuiltin : public ::testing::TestWithParam<const char*> {};
 
-// Every built-in at full size: 112 s on the loaded 2-core machine, so disabled by default; run it
-// with --gtest_also_run_disabled_tests --gtest_filter='Builtins/SimdMarchOnBuiltin.*'.
-TEST_P(SimdMarchOnBuiltin, DISABLED_EveryTechniqueMatchesTheScalarMarchBitForBit) {
+// Every built-in with every technique (smallBuiltin: 16x16, pre-integration off so that the SIMD
+// path takes synthetic and balls), at every target: 8 s in the Release pass on the 2-core
+// machine (2026-12-23; it was disabled while it took 112 s). The sanitizer pass leaves it out:
+// SimdMarch.* run the same code there.
+TEST_P(SimdMarchOnBuiltin, EveryTechniqueMatchesTheScalarMarchBitForBit) {
   PreparedScene p = smallBuiltin(GetParam());
   for (const TechniqueInfo& row : kTechniques) {
     p.scene.technique.name = std::string(row.name);
