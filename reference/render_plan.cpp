@@ -352,7 +352,7 @@ void addPrimaryMarch(RenderPlan& plan, const PreparedScene& p) {
   else if (!p.scene.render.simd)
     scalarWhy = "render.simd is false";
   else
-    scalarWhy = simdMarchFallback(p.preint.valid(), int64_t(p.volume.storedVoxelCount()));
+    scalarWhy = simdMarchFallback(int64_t(p.volume.storedVoxelCount()));
   plan.simdMarch = scalarWhy.empty();
   if (plan.simdMarch)
     what += " in SIMD lanes (" + simdTargetName() + ", " + std::to_string(simdLanes()) + " rays)";

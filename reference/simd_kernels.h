@@ -430,6 +430,39 @@ HWY_INLINE void sampleTransferV(DF d, const TransferTexture& tf, VF intensity, V
 #endif
 }
 
+// samplePreintegrated on every lane: u = front (size - 1) and v = back (size - 1) split into
+// floor and fraction, the four entries (i0 | i1, k0 | k1) clamped into the table and loaded
+// whole (rgba, 16 bytes) and transposed into channels, each channel lerped along front, then
+// back, as the scalar vec4 lerps do.
+HWY_INLINE void samplePreintegratedV(DF d, const PreintTexture& tf, VF front, VF back, VF rgba[4]) {
+  const DI di;
+  const VF last = hn::Set(d, Real(tf.size - 1));
+  const VF u = hn::Mul(front, last), v = hn::Mul(back, last);
+  const VF bu = hn::Floor(u), bv = hn::Floor(v);
+  const VF fu = hn::Sub(u, bu), fv = hn::Sub(v, bv);
+  const VI lo = hn::Zero(di), hi = hn::Set(di, tf.size - 1), one = hn::Set(di, 1);
+  const VI iu = hn::ConvertTo(di, bu), kv = hn::ConvertTo(di, bv);
+  const VI i0 = clampV(iu, lo, hi), i1 = clampV(hn::Add(iu, one), lo, hi);
+  const VI row0 = hn::Mul(clampV(kv, lo, hi), hn::Set(di, tf.size));
+  const VI row1 = hn::Mul(clampV(hn::Add(kv, one), lo, hi), hn::Set(di, tf.size));
+  const VI entry[4] = {hn::Add(i0, row0), hn::Add(i1, row0), hn::Add(i0, row1), hn::Add(i1, row1)};
+  VF e[4][4];  // e[entry][channel]
+#if HWY_TARGET == HWY_SCALAR
+  for (int k = 0; k < 4; ++k)
+    for (int c = 0; c < 4; ++c)
+      e[k][c] = hn::GatherIndex(d, &tf.texels[0].x + c, hn::ShiftLeft<2>(entry[k]));
+#else
+  HWY_ALIGN int32_t index[4][kMaxLanes];
+  for (int k = 0; k < 4; ++k) hn::Store(entry[k], di, index[k]);
+  for (auto& x : index) offsetsInMemory(x);
+  for (int k = 0; k < 4; ++k)
+    loadBlocksV(
+        d, [&](int l) HWY_ATTR { return hn::LoadU(D4(), &tf.texels[index[k][l]].x); }, e[k]);
+#endif
+  for (int c = 0; c < 4; ++c)
+    rgba[c] = lerpV(lerpV(e[0][c], e[1][c], fu), lerpV(e[2][c], e[3][c], fu), fv);
+}
+
 }  // namespace HWY_NAMESPACE
 }  // namespace vs
 HWY_AFTER_NAMESPACE();

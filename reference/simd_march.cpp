@@ -278,6 +278,10 @@ struct Lanes {
   // Samples the lane's ray has jumped so far, added to the counters when the ray ends (at most
   // n, an int): one vector add a jump instead of a sum across the lanes.
   HWY_ALIGN int32_t skipped[kMaxLanes];
+  // Pre-integration: the field value at the next sample (RayMarch::front), and -1 where the
+  // lane holds it (RayMarch::haveFront).
+  HWY_ALIGN float front[kMaxLanes];
+  HWY_ALIGN int32_t haveFront[kMaxLanes];
 };
 
 // Shaded samples waiting for Phong's gradient and shading (Batch::enqueueShading): a step
@@ -339,6 +343,8 @@ class Batch {
       for (int a = 0; a < 3; ++a) L_.uO[a][l] = L_.uD[a][l] = 0;
       L_.needsFirst[l] = 0;
       L_.skipped[l] = 0;
+      L_.front[l] = 0;
+      L_.haveFront[l] = 0;
       for (auto& c : L_.dst) c[l] = 0;
       return;
     }
@@ -355,6 +361,8 @@ class Batch {
     L_.i[l] = r.i;
     L_.n[l] = r.n;
     L_.skipped[l] = 0;
+    L_.front[l] = r.front;
+    L_.haveFront[l] = r.haveFront ? -1 : 0;
     for (int c = 0; c < 4; ++c) L_.dst[c][l] = r.dst[c];
   }
 
@@ -364,6 +372,8 @@ class Batch {
     r.i = L_.i[l];
     r.n = L_.n[l];
     counters_.skipped += uint64_t(L_.skipped[l]);
+    r.front = L_.front[l];
+    r.haveFront = L_.haveFront[l] != 0;
     // With queued shading the colour is composited into r.dst itself (flushShading).
     if (laneShading_ != LaneShading::Phong)
       for (int c = 0; c < 3; ++c) r.dst[c] = L_.dst[c][l];
@@ -378,30 +388,35 @@ class Batch {
     if (hn::AllFalse(d_, active)) return false;
     // Step 2: t0 + i dt and the sample's world and texture position, as samplePosition and
     // texFromWorld.
-    VF t = hn::Add(hn::Load(d_, L_.t0), hn::Mul(hn::ConvertTo(d_, i), set(s_.stepWorld)));
-    VF p[3] = {hn::Add(hn::Load(d_, L_.ox), hn::Mul(t, hn::Load(d_, L_.dx))),
-               hn::Add(hn::Load(d_, L_.oy), hn::Mul(t, hn::Load(d_, L_.dy))),
-               hn::Add(hn::Load(d_, L_.oz), hn::Mul(t, hn::Load(d_, L_.dz)))};
-    VF tc[3];
-    for (int a = 0; a < 3; ++a)
-      tc[a] = hn::Mul(hn::Sub(p[a], set(s_.boxMinWorld[a])), set(s_.invExtentWorld[a]));
+    VF p[3], tc[3];
+    const VF t = samplePositionV(i, p, tc);
     MF evaluate = active;
     if (s_.skip) evaluate = hn::AndNot(jumpEmptyBlocks(active, tc), active);
     hn::Store(hn::IfThenElse(hn::RebindMask(di_, evaluate), hn::Add(i, hn::Set(di_, 1)),
                              hn::Load(di_, L_.i)),
               di_, L_.i);
     if (hn::AllFalse(d_, evaluate)) return true;
-    // Step 3: field value and transfer function.
+    // Step 3: field value and transfer function (or the segment's pre-integrated values).
     counters_.evaluated += hn::CountTrue(d_, evaluate);
-    VF intensity = sampleVolumeV(d_, s_.volume, tc[0], tc[1], tc[2]);
-    VF rgba[4];
-    sampleTransferV(d_, s_.transfer, intensity, rgba);
-    // Step 4: opacity correction; only lanes with alpha > 0 after it are shaded.
-    const MF visible = hn::And(evaluate, rgba[3] > hn::Zero(d_));
-    if (hn::AllFalse(d_, visible)) return true;
-    VF alpha = correctOpacityV(d_, rgba[3], s_.stepRatio);
-    const MF shaded = hn::And(visible, alpha > hn::Zero(d_));
-    if (hn::AllFalse(d_, shaded)) return true;
+    VF rgba[4], alpha;
+    MF shaded;
+    if (s_.preint.texels) {
+      classifySegmentsV(evaluate, i, tc, rgba);
+      alpha = rgba[3];
+      shaded = hn::And(evaluate, alpha > hn::Zero(d_));
+      if (hn::AllFalse(d_, shaded)) return true;
+      // The pre-integrated table holds premultiplied colour: its mean colour is what is lit.
+      for (int c = 0; c < 3; ++c) rgba[c] = hn::Div(rgba[c], alpha);
+    } else {
+      VF intensity = sampleVolumeV(d_, s_.volume, tc[0], tc[1], tc[2]);
+      sampleTransferV(d_, s_.transfer, intensity, rgba);
+      // Step 4: opacity correction; only lanes with alpha > 0 after it are shaded.
+      const MF visible = hn::And(evaluate, rgba[3] > hn::Zero(d_));
+      if (hn::AllFalse(d_, visible)) return true;
+      alpha = correctOpacityV(d_, rgba[3], s_.stepRatio);
+      shaded = hn::And(visible, alpha > hn::Zero(d_));
+      if (hn::AllFalse(d_, shaded)) return true;
+    }
     // What the lane-by-lane work reads: the position (shadows, first samples), and for the
     // scalar shading also the texture position, colour and alpha.
     hn::Store(t, d_, S_.t);
@@ -433,6 +448,37 @@ class Batch {
     }
     compositeV(shaded, rgba, alpha);  // the albedo itself
     return true;
+  }
+
+  // samplePosition(index) and texFromWorld on every lane: t0 + index dt (returned), the world
+  // position (p) and the texture position (tc).
+  VF samplePositionV(VI index, VF p[3], VF tc[3]) const {
+    const VF t = hn::Add(hn::Load(d_, L_.t0), hn::Mul(hn::ConvertTo(d_, index), set(s_.stepWorld)));
+    p[0] = hn::Add(hn::Load(d_, L_.ox), hn::Mul(t, hn::Load(d_, L_.dx)));
+    p[1] = hn::Add(hn::Load(d_, L_.oy), hn::Mul(t, hn::Load(d_, L_.dy)));
+    p[2] = hn::Add(hn::Load(d_, L_.oz), hn::Mul(t, hn::Load(d_, L_.dz)));
+    for (int a = 0; a < 3; ++a)
+      tc[a] = hn::Mul(hn::Sub(p[a], set(s_.boxMinWorld[a])), set(s_.invExtentWorld[a]));
+    return t;
+  }
+
+  // classifySegment on the evaluated lanes: the segment from sample i to i + 1, its front field
+  // value the lane's kept one (or fetched at sample i where it holds none), its back fetched at
+  // sample i + 1 and kept as the next front; rgba from the pre-integrated table.
+  void classifySegmentsV(MF evaluate, VI i, const VF tc[3], VF rgba[4]) {
+    const VF kept = hn::Load(d_, L_.front);
+    const MF have = hn::RebindMask(d_, hn::Load(di_, L_.haveFront) != hn::Zero(di_));
+    VF front = kept;
+    if (!hn::AllTrue(d_, hn::Or(have, hn::Not(evaluate))))
+      front = hn::IfThenElse(have, kept, sampleVolumeV(d_, s_.volume, tc[0], tc[1], tc[2]));
+    VF pBack[3], tcBack[3];
+    samplePositionV(hn::Add(i, hn::Set(di_, 1)), pBack, tcBack);
+    const VF back = sampleVolumeV(d_, s_.volume, tcBack[0], tcBack[1], tcBack[2]);
+    hn::Store(hn::IfThenElse(evaluate, back, kept), d_, L_.front);
+    hn::Store(hn::IfThenElse(hn::RebindMask(di_, evaluate), hn::Set(di_, -1),
+                             hn::Load(di_, L_.haveFront)),
+              di_, L_.haveFront);
+    samplePreintegratedV(d_, s_.preint, front, back, rgba);
   }
 
   // Phong's shading of the shaded lanes, queued: alpha and early termination are composited
@@ -826,26 +872,48 @@ class Batch {
     const VF after =
         samplesAfterV(d_, blockExitV(d_, g, b, uO, uD), hn::Load(d_, L_.t0), s_.stepWorld, fits);
     const VI i = hn::Load(di_, L_.i), n = hn::Load(di_, L_.n);
-    const VI next = hn::Min(hn::Max(hn::Add(i, hn::Set(di_, 1)), hn::ConvertTo(di_, after)), n);
-    const MF inLanes = hn::And(jumps, fits);
+    VI next = hn::Max(hn::Add(i, hn::Set(di_, 1)), hn::ConvertTo(di_, after));
+    MF moves = jumps;
+    if (s_.preint.texels) {
+      // A segment reaches one step on: the block's last one ends outside it and is evaluated,
+      // and a lane whose jump lands back on i is evaluated instead (marchStep's next > i).
+      next = hn::Sub(next, hn::Set(di_, 1));
+      moves = hn::AndNot(hn::AndNot(hn::RebindMask(d_, next > i), fits), jumps);
+    }
+    next = hn::Min(next, n);
+    const MF inLanes = hn::And(moves, fits);
     hn::Store(hn::IfThenElse(hn::RebindMask(di_, inLanes), next, i), di_, L_.i);
     hn::Store(hn::Add(hn::Load(di_, L_.skipped), hn::IfThenElse(hn::RebindMask(di_, inLanes),
                                                                 hn::Sub(next, i), hn::Zero(di_))),
               di_, L_.skipped);
-    if (hn::AllTrue(d_, hn::Or(fits, hn::Not(jumps)))) return jumps;
+    if (s_.preint.texels)  // a jump drops the kept front
+      hn::Store(
+          hn::IfThenElseZero(hn::RebindMask(di_, hn::Not(inLanes)), hn::Load(di_, L_.haveFront)),
+          di_, L_.haveFront);
+    if (hn::AllTrue(d_, hn::Or(fits, hn::Not(jumps)))) return moves;
     // The lanes whose quotient does not fit, through the scalar kernels.
     HWY_ALIGN int32_t blocks[3][kMaxLanes];
     for (int a = 0; a < 3; ++a) hn::Store(b[a], di_, blocks[a]);
+    uint32_t stay = 0;  // lanes whose jump lands back on i (pre-integration): evaluated
     forEachLane(laneBits(d_, hn::AndNot(fits, jumps)), [&](int l) {
       const RayMarch& r = rays_[L_.ray[l]];
       const int iLane = L_.i[l];
       const ivec3 block(blocks[0][l], blocks[1][l], blocks[2][l]);
-      const int jump = std::max(
+      int jump = std::max(
           iLane + 1, firstSampleAfter(blockExit(g, block, r.uO, r.uD), r.tEntry, s_.stepWorld));
+      if (s_.preint.texels) jump -= 1;
+      if (jump <= iLane) {
+        stay |= 1u << l;
+        return;
+      }
       L_.i[l] = std::min(jump, L_.n[l]);
       L_.skipped[l] += L_.i[l] - iLane;
+      L_.haveFront[l] = 0;
     });
-    return jumps;
+    if (stay == 0) return moves;
+    HWY_ALIGN int32_t stays[kMaxLanes] = {};
+    forEachLane(stay, [&](int l) { stays[l] = -1; });
+    return hn::AndNot(hn::RebindMask(d_, hn::Load(di_, stays) != hn::Zero(di_)), moves);
   }
 
   // isEmpty of each lane's block (S_.blockIndex): the flags gathered from the grid's words,
@@ -1016,8 +1084,7 @@ HWY_EXPORT(LanesOfTarget);
 // Gather indices are int32 lanes: the stored window must have fewer texels than 2^31.
 constexpr int64_t kMaxGatherTexels = int64_t(1) << 31;
 
-std::string simdMarchFallback(bool preintegrated, int64_t storedTexels) {
-  if (preintegrated) return "pre-integrated classification";
+std::string simdMarchFallback(int64_t storedTexels) {
   if (storedTexels >= kMaxGatherTexels) return "the stored volume has 2^31 texels or more";
   return {};
 }
@@ -1051,7 +1118,7 @@ LaneKernelResults laneKernelsForTest(const VolumeTexture& tex, const TransferTex
 std::string simdTargetName() { return hwy::TargetName(HWY_DYNAMIC_DISPATCH(DispatchedTarget)()); }
 int simdLanes() { return HWY_DYNAMIC_DISPATCH(LanesOfTarget)(); }
 #else
-std::string simdMarchFallback(bool, int64_t) { return "the double build"; }
+std::string simdMarchFallback(int64_t) { return "the double build"; }
 void marchRaysSimd(const RaycastSetup&, RayMarch*, int, RayCounters&, const ShadowCallback&) {
   throw std::logic_error("marchRaysSimd in the double build (see simdMarchFallback)");
 }

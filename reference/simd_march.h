@@ -42,7 +42,7 @@ ShadowCallback makeShadowCallback(ShadowFn& shadow, LaneShadow lanes = {}) {
 
 // Why the SIMD march cannot take a frame (pre-integration, a stored volume window too large for
 // 32-bit gather indices, the double build); empty when it can.
-std::string simdMarchFallback(bool preintegrated, int64_t storedTexels);
+std::string simdMarchFallback(int64_t storedTexels);
 
 // Marches every ray of `rays` (each begun by beginRay, its mesh stop and `behind` set) to its
 // end, as marchStep would one by one: the same r.i, r.n, r.dst and r.out bits, the same

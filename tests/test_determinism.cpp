@@ -74,6 +74,9 @@ TEST(Determinism, AWrongEmptyBlockIsCaught) {
   PreparedScene p = prepareScene(s);
   Image good = renderWith(p, 0);
   std::fill(p.skip.empty.begin(), p.skip.empty.end(), uint8_t(1));
+  // and the flags' 32-bit copy, which the SIMD march reads (synthetic's pre-integrated march
+  // runs in lanes)
+  std::fill(p.skip.emptyWords.begin(), p.skip.emptyWords.end(), 1);
   Image bad = renderWith(p, 0);
   EXPECT_NE(std::memcmp(good.pixels.data(), bad.pixels.data(), good.pixels.size() * 4), 0);
 }

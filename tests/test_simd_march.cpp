@@ -50,14 +50,13 @@ PreparedScene litBallBeforeAWall(bool wall = true) {
   return prepareScene(s, grid, CropTo::Content);
 }
 
-PreparedScene smallBuiltin(const std::string& name) {
+PreparedScene smallBuiltin(const std::string& name, bool preintegrated) {
   Scene s = loadScene("builtin:" + name, {{"render.width", std::to_string(kPixels)},
                                           {"render.height", std::to_string(kPixels)},
                                           {"render.tile_size", "8"}});
   s.technique.mapResolution = kMapTexels;
   s.technique.shadowVolumeResolution = ivec3(kShadowVolumeCells);
-  // Post-classified: pre-integration takes the scalar path (tested below).
-  s.transfer.preintegrated = false;
+  s.transfer.preintegrated = preintegrated;
   // Every technique renders this one prepared volume: cropped to its content only.
   return prepareScene(s, CropTo::Content);
 }
@@ -107,16 +106,24 @@ void expectSimdMatchesScalar(const PreparedScene& p, const std::string& name) {
 
 class SimdMarchOnBuiltin : public ::testing::TestWithParam<const char*> {};
 
-// Every built-in with every technique (smallBuiltin: 16x16, pre-integration off so that the SIMD
-// path takes synthetic and balls), at every target: 8 s in the Release pass on the 2-core
-// machine (2026-12-23; it was disabled while it took 112 s). The sanitizer pass leaves it out:
-// SimdMarch.* run the same code there.
-TEST_P(SimdMarchOnBuiltin, EveryTechniqueMatchesTheScalarMarchBitForBit) {
-  PreparedScene p = smallBuiltin(GetParam());
+// Every built-in with every technique (smallBuiltin: 16x16), post-classified and pre-integrated,
+// at every target: 8 s in the Release pass on the 2-core machine (2026-12-23; it was disabled
+// while it took 112 s) for each classification. The sanitizer pass leaves it out: SimdMarch.*
+// run the same code there.
+void expectEveryTechniqueMatches(const std::string& name, bool preintegrated) {
+  PreparedScene p = smallBuiltin(name, preintegrated);
   for (const TechniqueInfo& row : kTechniques) {
     p.scene.technique.name = std::string(row.name);
-    expectSimdMatchesScalar(p, std::string(GetParam()) + "_" + std::string(row.name));
+    expectSimdMatchesScalar(p, name + (preintegrated ? "_preint_" : "_") + std::string(row.name));
   }
+}
+
+TEST_P(SimdMarchOnBuiltin, EveryTechniqueMatchesTheScalarMarchBitForBit) {
+  expectEveryTechniqueMatches(GetParam(), false);
+}
+
+TEST_P(SimdMarchOnBuiltin, EveryTechniquePreIntegratedMatchesTheScalarMarchBitForBit) {
+  expectEveryTechniqueMatches(GetParam(), true);
 }
 
 INSTANTIATE_TEST_SUITE_P(Builtins, SimdMarchOnBuiltin, ::testing::ValuesIn(kBuiltins));
@@ -132,7 +139,7 @@ TEST(SimdMarch, EveryTechniqueMatchesTheScalarMarchBitForBit) {
 
 // The engine at 16x16 (the benchmark's scene, post-classified), unshadowed and with rays.
 TEST(SimdMarch, TheEngineMatchesTheScalarMarchBitForBit) {
-  PreparedScene p = smallBuiltin("engine");
+  PreparedScene p = smallBuiltin("engine", false);
   for (const char* technique : {"none", "rays"}) {
     p.scene.technique.name = technique;
     expectSimdMatchesScalar(p, std::string("engine_") + technique);
@@ -204,7 +211,7 @@ int differingPixels(const Image& a, const Image& b) {
 // last vertex, with 16 and no bias most lie on a segment, and other compressions build other
 // polylines. A point light's map takes the callable.
 TEST(SimdMarch, DeepShadowMapLookupsInLanesMatchTheScalarLookupsBitForBit) {
-  PreparedScene base = smallBuiltin("engine");
+  PreparedScene base = smallBuiltin("engine", false);
   base.scene.technique.name = "deep-shadow-map";
   ASSERT_TRUE(
       plainDeepMapOf(*buildShadowState(base, makeRaycastSetup(base), ShadowMode::Discrete)));
@@ -231,15 +238,58 @@ TEST(SimdMarch, DeepShadowMapLookupsInLanesMatchTheScalarLookupsBitForBit) {
   expectSimdMatchesScalar(point, "engine_deep_map_point_light");
 }
 
-TEST(SimdMarch, PreIntegrationTakesTheScalarPathAndThePlanSaysSo) {
+// Shaded balls over a background whose values vary below the transfer function's first alpha:
+// its empty blocks hold different values, so a front value kept across a jump (instead of
+// fetched again where the march resumes) changes bits. (The built-ins' and the plain ball's
+// empty blocks hold 0 everywhere, where a stale front reads the same 0.)
+PreparedScene preintegratedBallsOverANoisyBackground() {
+  // Two balls one behind the other along the view axis, two empty 8^3 block layers between
+  // them: a ray that leaves the first jumps and then marches the second.
+  constexpr int kSide = 48;
+  const ivec3 dims(kSide);
+  RawGrid grid = makeGrid(dims, [&](int x, int y, int z) {
+    const glm::dvec3 p = (glm::dvec3(x, y, z) + 0.5) / double(kSide);
+    const double near = glm::length(p - glm::dvec3(0.5, 0.5, 0.18));
+    const double far = glm::length(p - glm::dvec3(0.5, 0.5, 0.82));
+    const double background = 0.05 + 0.01 * double((7 * x + 13 * y + 5 * z) % 10);  // < 0.15
+    return float(std::max({background, 1.0 - near / 0.12, 1.0 - far / 0.12}));
+  });
+  Scene s = headOnScene(0.0, kPixels);
+  s.camera.orthoWidth = 48.0;
+  s.shading.enabled = true;
+  s.shading.specular = 0.4;
+  s.render.terminationOpacity = 1.0;  // the rays reach the far ball
+  s.transfer.keys = {{0.0, {1, 1, 1, 0.0}},
+                     {0.3, {1, 1, 1, 0.0}},
+                     {0.6, {1, 0.6, 0.3, 0.5}},
+                     {1.0, {1, 1, 1, 0.95}}};
+  s.transfer.preintegrated = true;
+  s.light.direction = glm::dvec3(0.3, 0.5, 0.8);
+  return prepareScene(s, grid, CropTo::Content);
+}
+
+TEST(SimdMarch, PreIntegrationOverEmptyBlocksOfVaryingValuesMatchesTheScalarMarch) {
+  PreparedScene p = preintegratedBallsOverANoisyBackground();
+  ASSERT_TRUE(p.preint.valid());
+  const Frame f = renderWith(p, false);
+  ASSERT_GT(f.stats.samplesSkipped, 0u) << "no empty block is jumped";
+  for (const char* technique : {"none", "rays"}) {
+    p.scene.technique.name = technique;
+    expectSimdMatchesScalar(p, std::string("preint_noisy_") + technique);
+  }
+}
+
+// Pre-integrated segments in lanes: the kept front value, the fetch one sample on, the table,
+// the jump that stops one sample short, every technique and the mesh stops.
+TEST(SimdMarch, PreIntegrationMatchesTheScalarMarchBitForBit) {
   PreparedScene p = litBallBeforeAWall();
   p.scene.transfer.preintegrated = true;
   p.preint = buildPreintegratedTable(
       p.table.entries, p.scene.render.stepVoxels / p.scene.render.referenceStepVoxels);
-  const Frame f = renderWith(p, true);
-  EXPECT_FALSE(f.stats.plan.simdMarch);
-  const std::string why = f.stats.plan.stage("primary_march")->reason;
-  EXPECT_NE(why.find("scalar path (pre-integrated classification)"), std::string::npos) << why;
+  for (const TechniqueInfo& row : kTechniques) {
+    p.scene.technique.name = std::string(row.name);
+    expectSimdMatchesScalar(p, "preint_ball_" + std::string(row.name));
+  }
 }
 
 // The comparison can fail: every texel one ulp up changes some bit of the frame (a fused
