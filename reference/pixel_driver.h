@@ -100,20 +100,6 @@ void drivePixels(const RaycastSetup& s, const MeshScene* meshes, const vec3* ori
   counters.meshHits += local.meshHits;
 }
 
-// drivePixelsSimd without meshes: no mesh to shade, and finishing a pixel only records that
-// its ray ended at no triangle. Without the per-pixel MeshShade a pixel stores 60 bytes less.
-template <class ShadowFn>
-void drivePixelsSimdNoMeshes(const RaycastSetup& s, const vec3* originsWorld, const vec3* dirsWorld,
-                             int count, PixelResult* results, RayMarch* march,
-                             RayCounters& counters, ShadowFn& shadow, LaneShadow lanes) {
-  for (int k = 0; k < count; ++k) beginRay(s, originsWorld[k], dirsWorld[k], march[k]);
-  marchRaysSimd(s, march, count, counters, makeShadowCallback(shadow, lanes));
-  for (int k = 0; k < count; ++k) {
-    endRayInto(march[k], results[k]);
-    results[k].meshTriangle = Real(kNoTriangle);
-  }
-}
-
 // `count` pixels through the SIMD march (simd_march.h): the
 // same results as drivePixel on each (for a frame whose plan has simdMarch). `lanes`: where
 // `shadow` is exactly shadowRayTransmittance (plainFeelerOf) or 1 (unshadowedOf), the lanes
@@ -125,18 +111,24 @@ void drivePixelsSimd(const RaycastSetup& s, const MeshScene* meshes, const vec3*
                      const vec3* dirsWorld, int count, PixelResult* results, RayMarch* march,
                      MeshShade* mesh, RayCounters& counters, ShadowFn& shadow,
                      LaneShadow lanes = {}) {
-  if (!meshes)
-    return drivePixelsSimdNoMeshes(s, originsWorld, dirsWorld, count, results, march, counters,
-                                   shadow, lanes);
+  // Without meshes no MeshShade is written (60 bytes a pixel), and finishing a pixel only
+  // records that its ray ended at no triangle.
   for (int k = 0; k < count; ++k) {
-    mesh[k] = shadeMesh(meshes, s, originsWorld[k], dirsWorld[k], shadow);
+    if (!meshes) {
+      beginRay(s, originsWorld[k], dirsWorld[k], march[k]);
+      continue;
+    }
+    mesh[k] = shadeMeshHit(*meshes, s, originsWorld[k], dirsWorld[k], shadow);
     beginRay(s, originsWorld[k], dirsWorld[k], march[k], mesh[k].stop.tStopWorld);
     if (mesh[k].stop.behind) march[k].behind = *mesh[k].stop.behind;
   }
   marchRaysSimd(s, march, count, counters, makeShadowCallback(shadow, lanes));
   for (int k = 0; k < count; ++k) {
-    results[k] = endRay(s, march[k]);
-    finishPixel(mesh[k], results[k], counters);
+    endRayInto(march[k], results[k]);
+    if (meshes)
+      finishPixel(mesh[k], results[k], counters);
+    else
+      results[k].meshTriangle = Real(kNoTriangle);
   }
 }
 

@@ -406,28 +406,35 @@ HWY_INLINE VF sampleTransferChannelV(DF d, const TransferTexture& tf, VF intensi
                hn::GatherIndex(d, t, hn::ShiftLeft<2>(j1)), f);
 }
 
+// N rgba entries of a table on every lane (entry[k]: each lane's index), each loaded whole
+// (16 bytes) and transposed into channels: e[k][c] is channel c of entry k. The one-lane target
+// gathers each channel.
+template <int N>
+HWY_INLINE void tableEntriesV(DF d, const glm::vec4* texels, const VI (&entry)[N], VF (&e)[N][4]) {
+#if HWY_TARGET == HWY_SCALAR
+  for (int k = 0; k < N; ++k)
+    for (int c = 0; c < 4; ++c)
+      e[k][c] = hn::GatherIndex(d, &texels[0].x + c, hn::ShiftLeft<2>(entry[k]));
+#else
+  const DI di;
+  HWY_ALIGN int32_t index[N][kMaxLanes];
+  for (int k = 0; k < N; ++k) hn::Store(entry[k], di, index[k]);
+  for (auto& x : index) offsetsInMemory(x);
+  for (int k = 0; k < N; ++k)
+    loadBlocksV(
+        d, [&](int l) HWY_ATTR { return hn::LoadU(D4(), &texels[index[k][l]].x); }, e[k]);
+#endif
+}
+
 // sampleTransfer: each lane's two entries loaded whole (rgba, 16 bytes) and transposed into
 // channels, each channel lerped as the scalar vec4 lerp does.
 HWY_INLINE void sampleTransferV(DF d, const TransferTexture& tf, VF intensity, VF rgba[4]) {
-#if HWY_TARGET == HWY_SCALAR
-  for (int c = 0; c < 4; ++c) rgba[c] = sampleTransferChannelV(d, tf, intensity, c);
-#else
-  const DI di;
-  VI j0, j1;
+  VI j[2];
   VF f;
-  transferEntriesV(d, tf, intensity, j0, j1, f);
-  HWY_ALIGN int32_t entry[2][kMaxLanes];
-  hn::Store(j0, di, entry[0]);
-  hn::Store(j1, di, entry[1]);
-  for (auto& e : entry) offsetsInMemory(e);
-  auto entries = [&](int which) HWY_ATTR {
-    return [&, which](int l) HWY_ATTR { return hn::LoadU(D4(), &tf.texels[entry[which][l]].x); };
-  };
-  VF e0[4], e1[4];
-  loadBlocksV(d, entries(0), e0);
-  loadBlocksV(d, entries(1), e1);
-  for (int c = 0; c < 4; ++c) rgba[c] = lerpV(e0[c], e1[c], f);
-#endif
+  transferEntriesV(d, tf, intensity, j[0], j[1], f);
+  VF e[2][4];
+  tableEntriesV(d, tf.texels, j, e);
+  for (int c = 0; c < 4; ++c) rgba[c] = lerpV(e[0][c], e[1][c], f);
 }
 
 // samplePreintegrated on every lane: u = front (size - 1) and v = back (size - 1) split into
@@ -447,18 +454,7 @@ HWY_INLINE void samplePreintegratedV(DF d, const PreintTexture& tf, VF front, VF
   const VI row1 = hn::Mul(clampV(hn::Add(kv, one), lo, hi), hn::Set(di, tf.size));
   const VI entry[4] = {hn::Add(i0, row0), hn::Add(i1, row0), hn::Add(i0, row1), hn::Add(i1, row1)};
   VF e[4][4];  // e[entry][channel]
-#if HWY_TARGET == HWY_SCALAR
-  for (int k = 0; k < 4; ++k)
-    for (int c = 0; c < 4; ++c)
-      e[k][c] = hn::GatherIndex(d, &tf.texels[0].x + c, hn::ShiftLeft<2>(entry[k]));
-#else
-  HWY_ALIGN int32_t index[4][kMaxLanes];
-  for (int k = 0; k < 4; ++k) hn::Store(entry[k], di, index[k]);
-  for (auto& x : index) offsetsInMemory(x);
-  for (int k = 0; k < 4; ++k)
-    loadBlocksV(
-        d, [&](int l) HWY_ATTR { return hn::LoadU(D4(), &tf.texels[index[k][l]].x); }, e[k]);
-#endif
+  tableEntriesV(d, tf.texels, entry, e);
   for (int c = 0; c < 4; ++c)
     rgba[c] = lerpV(lerpV(e[0][c], e[1][c], fu), lerpV(e[2][c], e[3][c], fu), fv);
 }
