@@ -4,7 +4,7 @@
 #include <mutex>
 #include <string>
 
-#include "error.h"
+#include "base/error.h"
 #include "gpu_error.h"
 
 namespace vs::gpu {

@@ -5,18 +5,14 @@
 #include <glm/gtc/matrix_transform.hpp>
 #include <optional>
 
-#include "camera.h"
-#include "error.h"
+#include "base/clock.h"
+#include "base/error.h"
+#include "frame/memory_budget.h"
 #include "gpu_error.h"
-#include "memory_budget.h"
+#include "scene/camera.h"
 
 namespace vs::gpu {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 // Texture units of the samplers (the `binding =` of shaders/*.glsl).
 enum Unit : GLuint {

@@ -10,12 +10,12 @@
 #include <string>
 #include <vector>
 
+#include "frame/renderer.h"
 #include "gl_context.h"
 #include "gl_program.h"
-#include "renderer.h"
 #include "shader_interface.h"
 #include "shader_sources.h"
-#include "shadow_volume_sweep.h"
+#include "techniques/shadow_volume_sweep.h"
 
 namespace vs::gpu {
 
@@ -108,7 +108,7 @@ class GpuRenderer {
   // `file` names the scene in an error.
   void meshLightPass(const ShadowState& shadow, const RenderPlan& plan, int res,
                      const std::string& file);
-  // The light sweep into shadowVolumeTex_ (reference/shadow_volume_sweep.h's twin).
+  // The light sweep into shadowVolumeTex_ (reference/techniques/shadow_volume_sweep.h's twin).
   void sweepShadowVolume(const ShadowState& shadow, const SweepSetup& sweep, ShaderFault fault);
   void raycastPass(const FrameBlock& block, Technique technique, bool trace, ShaderFault fault);
   GLuint makeTexture(GLenum target);
@@ -131,7 +131,7 @@ class GpuRenderer {
   // Meshes: triangles, the camera pass's triangle per pixel and depth, the light pass's map.
   GLuint meshFbo_ = 0, meshTrianglesTex_ = 0, meshHitTex_ = 0, meshDepthTex_ = 0,
          cameraDepthTex_ = 0;
-  GLuint meshTilesBuffer_ = 0;  // the light pass's tile lists (reference/mesh_tiles.h)
+  GLuint meshTilesBuffer_ = 0;  // the light pass's tile lists (reference/mesh/mesh_tiles.h)
   int meshTriangles_ = 0;
   bool lastMeshMap_ = false;  // the last frame built a mesh depth map
   const void* uploadedMeshes_ = nullptr;

@@ -12,18 +12,14 @@
 #include <limits>
 #include <map>
 
-#include "camera.h"
-#include "error.h"
+#include "base/clock.h"
+#include "base/error.h"
+#include "frame/pixel_driver.h"
 #include "gpu_error.h"
-#include "pixel_driver.h"
+#include "scene/camera.h"
 
 namespace vs::gpu {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 // The channels held to the colour tolerances (all in [0,1]).
 bool isUnitChannel(const std::string& c) {

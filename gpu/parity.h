@@ -195,8 +195,8 @@ Image differenceHeatMap(const Image& cpu, const Image& gpu, const ParityReport& 
                         double scale);
 
 // The CPU's march of pixel (px, py), recorded sample by sample through the renderer's own
-// per-pixel driver (reference/pixel_driver.h): each record is what marchStep computed, handed to
-// an observer, nothing re-derived.
+// per-pixel driver (reference/frame/pixel_driver.h): each record is what marchStep computed, handed
+// to an observer, nothing re-derived.
 PixelTrace traceCpuPixel(const PreparedScene& prepared, const ShadowState& shadow,
                          double azimuthOffsetDeg, int px, int py);
 PixelTrace toPixelTrace(const GpuTrace& gpu);

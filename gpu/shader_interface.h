@@ -12,10 +12,10 @@
 #include <glm/glm.hpp>
 #include <limits>
 
-#include "deep_shadow_map.h"
-#include "mesh_tiles.h"
-#include "raycaster.h"
-#include "shadow_map.h"
+#include "march/raycaster.h"
+#include "mesh/mesh_tiles.h"
+#include "techniques/deep_shadow_map.h"
+#include "techniques/shadow_map.h"
 
 namespace vs::gpu {
 

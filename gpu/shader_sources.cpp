@@ -8,8 +8,8 @@
 #include <sstream>
 #include <string_view>
 
-#include "error.h"
-#include "scene.h"
+#include "base/error.h"
+#include "scene/scene.h"
 #include "shader_interface.h"
 
 namespace vs::gpu {

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "shadow_technique.h"
+#include "frame/shadow_technique.h"
 
 namespace vs::gpu {
 

@@ -1,4 +1,4 @@
-// @brief The per-sample math of the raycaster, the twin of reference/common.h: texture
+// @brief The per-sample math of the raycaster, the twin of reference/kernels/common.h: texture
 // sampling, transfer function, opacity correction, gradient, Phong shading, compositing, and
 // the box test. Same names, same operation order, lerp spelled out as a + t * (b - a).
 //
@@ -39,7 +39,7 @@ vec3 normalize3(vec3 v) { return v * (1.0 / sqrt(dot3(v, v))); }
 // RaycastSetup::texFromWorld.
 vec3 texFromWorld(vec3 pWorld) { return (pWorld - boxMinWorld.xyz) * invExtentWorld.xyz; }
 
-// Samples t0 + i * dt in [tEntry, tExit) (reference/raycaster.h).
+// Samples t0 + i * dt in [tEntry, tExit) (reference/march/raycaster.h).
 int sampleCount(float tEntry, float tExit, float dt) {
   return int(ceil((tExit - tEntry) / dt - kSampleCountEpsilon));
 }
@@ -94,7 +94,7 @@ vec4 samplePreintegrated(float front, float back) {
   return lerp(r0, r1, fv);
 }
 
-// The project's own exp2, log2 and pow (reference/transcendental.h): the same polynomials and
+// The project's own exp2, log2 and pow (reference/kernels/transcendental.h): the same polynomials and
 // range reductions, operation for operation, so the values are the CPU's bits, not the driver's
 // approximations. Bound 2 ulp each (exp2 on [-126, 128), 0 below; log2 on positive normals).
 const uint kInfinityBits = 0x7f800000u, kNegativeInfinityBits = 0xff800000u, kNanBits = 0x7fc00000u;
@@ -143,7 +143,7 @@ float powPoly(float x, float s) {
   return exp2Poly(y);
 }
 
-// log2(1 - a) for a in [0, 1) (reference/common.h log2OneMinus): the series below kSeriesBelow,
+// log2(1 - a) for a in [0, 1) (reference/kernels/common.h log2OneMinus): the series below kSeriesBelow,
 // where 1 - a would round a tiny a away.
 float log2OneMinus(float a) {
   if (a < kSeriesBelow) {

@@ -1,5 +1,5 @@
 // @brief Deep shadow maps for semi-transparent occluders (the paper's section 3.3), the twin of
-// reference/deep_shadow_map.{h,cpp}: one light-space pass builds every texel's polyline with the
+// reference/techniques/deep_shadow_map.{h,cpp}: one light-space pass builds every texel's polyline with the
 // slope-window chord test and writes it into the 4 layers of an RGBA32F array target, two
 // (distance, alpha) vertices a layer, and the vertex count into an R32F target; the lookup
 // interpolates the polyline of the texel containing the point.

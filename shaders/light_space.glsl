@@ -1,4 +1,4 @@
-// @brief Light space, the twin of reference/light_space.h: light distances, map coordinates,
+// @brief Light space, the twin of reference/march/light_space.h: light distances, map coordinates,
 // the map's texel rays and the light path from a point. The frame comes from the Frame block
 // (ls* members), filled from the reference's LightSpace.
 
@@ -7,7 +7,7 @@ bool lsDirectional() { return lsFlags.x != 0; }
 // lsParams: x radius, y tanHalfAngle, z the point light's distance D from the centre, w near.
 float lsNearMinusDistance() { return lsParams.w > 0.0 ? -lsParams.x : -lsParams.z; }
 
-// World distance of `pWorld` beyond the near surface (reference/light_space.h lightDistance):
+// World distance of `pWorld` beyond the near surface (reference/march/light_space.h lightDistance):
 // for a point light |p - L| - D = dot(q, q/D + 2 f) / (|q/D + f| + 1), q = p - centre.
 float lightDistance(vec3 pWorld) {
   vec3 q = pWorld - lsCentreWorld.xyz;

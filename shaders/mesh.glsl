@@ -1,9 +1,9 @@
-// @brief Meshes on the GPU, the twin of reference/mesh_scene.{h,cpp} (a hit's t and normal from
-// the triangle's plane, the ray-triangle test), reference/mesh_shadow.{h,cpp} (the meshes'
-// light-space depth map and its test) and shadeMesh in reference/pixel_driver.h. In the camera
+// @brief Meshes on the GPU, the twin of reference/mesh/mesh_scene.{h,cpp} (a hit's t and normal from
+// the triangle's plane, the ray-triangle test), reference/mesh/mesh_shadow.{h,cpp} (the meshes'
+// light-space depth map and its test) and shadeMesh in reference/frame/pixel_driver.h. In the camera
 // pass the rasterizer finds the triangle (the CPU asks Embree); t and the normal then come from
 // the same formulas on both sides. The light pass runs the reference's own test on the
-// reference's tile lists (reference/mesh_tiles.h), one fragment per texel centre.
+// reference's tile lists (reference/mesh/mesh_tiles.h), one fragment per texel centre.
 // Triangles live in an RGBA32F texture, four texels each: v0, v1, v2 (world xyz), albedo.
 // Frame.meshParams = (meshes present, triangles, texture width, tiles a row of the light
 // pass's lists).
@@ -34,7 +34,7 @@ vec3 cross3(vec3 x, vec3 y) {
   precise vec3 r = vec3(x.y * y.z - y.y * x.z, x.z * y.x - y.z * x.x, x.x * y.y - y.x * x.y);
   return r;
 }
-// triangleNormal / planeHit (reference/mesh_scene.h).
+// triangleNormal / planeHit (reference/mesh/mesh_scene.h).
 vec3 triangleNormal(vec3 v0, vec3 v1, vec3 v2) { return normalize3(cross3(v1 - v0, v2 - v0)); }
 float planeHit(vec3 o, vec3 d, vec3 v0, vec3 n) { return dot3(v0 - o, n) / dot3(d, n); }
 

@@ -1,4 +1,4 @@
-// @brief The GPU raycaster, the twin of reference/raycaster.h (beginRay / marchStep / endRay)
+// @brief The GPU raycaster, the twin of reference/march/raycaster.h (beginRay / marchStep / endRay)
 // and of Camera::generateRay. The rasterized back faces of the volume's box decide which pixels
 // run (coverage); each fragment then recomputes its pixel-centre camera ray exactly as the CPU
 // does and intersects it with the box (intersectBox), so entry point, step and every sample
@@ -140,7 +140,7 @@ void beginRay(vec3 originWorld, vec3 dirWorld, out RayMarch r, float tStopWorld)
   r.uD = dirWorld * invExtentWorld.xyz * dimsReal.xyz;
 }
 
-// samplePosition (reference/raycaster.h): t0 + i * dt.
+// samplePosition (reference/march/raycaster.h): t0 + i * dt.
 vec3 samplePosition(RayMarch r, int i) {
   precise float t = r.tEntry + float(i) * march.x;
   precise vec3 p = r.originWorld + t * r.dirWorld;

@@ -1,5 +1,5 @@
 // @brief Shadow mapping for opaque occluders (the paper's section 3.2), the twin of
-// reference/shadow_map.{h,cpp}: the light-space pass (one ray per map texel centre, drawn as a
+// reference/techniques/shadow_map.{h,cpp}: the light-space pass (one ray per map texel centre, drawn as a
 // full-viewport triangle into an R32F target) and the lookup with percentage-closer filtering
 // by explicit texelFetch. Frame.mapRes = (texels x, texels y, pcf, layers).
 

@@ -1,4 +1,4 @@
-// @brief Shadow rays (the paper's section 3.1), the twin of reference/shadow_rays.h: a feeler
+// @brief Shadow rays (the paper's section 3.1), the twin of reference/techniques/shadow_rays.h: a feeler
 // from the sample towards the light, in the raycaster's fragment shader (and in the shadow-
 // volume pass for the cached variants). Frame.feeler = (offset, step, stepRatio, tau);
 // Frame.technique.z = the transmittance feeler's stop depth (the cutoff's, else the floor).

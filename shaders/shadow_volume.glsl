@@ -1,12 +1,12 @@
-// @brief The paper's "PP" caching, the twin of reference/shadow_volume.{h,cpp} and of
-// uncachedShadow() in reference/shadow_technique.cpp: a compute pass stores the technique's
+// @brief The paper's "PP" caching, the twin of reference/techniques/shadow_volume.{h,cpp} and of
+// uncachedShadow() in reference/frame/shadow_technique.cpp: a compute pass stores the technique's
 // shadow factor at every cell centre of a 3D R32F texture; the raycaster fetches it with the
 // same explicit trilinear interpolation as the volume.
 
 layout(binding = 6) uniform sampler3D uShadowVolume;
 
 // The shadow factor of the technique at a point, uncached form (what a cell stores), by the
-// technique's lookup (VS_LOOKUP, from its row of reference/technique_table.h).
+// technique's lookup (VS_LOOKUP, from its row of reference/techniques/technique_table.h).
 float uncachedShadow(vec3 pWorld, inout int layers) {
 #if VS_LOOKUP == VS_L_ONE
   return 1.0;
@@ -19,11 +19,11 @@ float uncachedShadow(vec3 pWorld, inout int layers) {
 #elif VS_LOOKUP == VS_L_DEEP_SHADOW_MAP
   return deepShadowLookup(pWorld, layers) * meshShadow(pWorld, technique.x);
 #else
-#error "uncachedShadow: a lookup of reference/technique_table.h without a GLSL branch"
+#error "uncachedShadow: a lookup of reference/techniques/technique_table.h without a GLSL branch"
 #endif
 }
 
-// insideBox (reference/shadow_technique.h): shadow volumes cover the volume box.
+// insideBox (reference/frame/shadow_technique.h): shadow volumes cover the volume box.
 bool insideBox(vec3 pWorld) {
   return all(greaterThanEqual(pWorld, boxMinWorld.xyz)) && all(lessThanEqual(pWorld, boxMaxWorld.xyz));
 }

@@ -1,5 +1,5 @@
 // @brief The light-sweep build of the ray techniques' shadow volume, the twin of
-// reference/shadow_volume_sweep.{h,cpp} (its comment states the scheme and its error): one
+// reference/techniques/shadow_volume_sweep.{h,cpp} (its comment states the scheme and its error): one
 // compute dispatch per slice propagates the full-path transmittance from the slice towards the
 // light (read back from the same image after a barrier), then a gather applies the feeler's
 // offset and the meshes' factor into the shadow volume the raycaster samples.

@@ -23,3 +23,11 @@ endif()
 add_test(NAME ShadersPassGlslangValidator
   COMMAND ${CMAKE_COMMAND} -DVOLSHADOW=$<TARGET_FILE:volshadow> -DGLSLANG=${GLSLANG_VALIDATOR}
           -DDIR=${CMAKE_BINARY_DIR}/test-output/glslang -P ${CMAKE_CURRENT_SOURCE_DIR}/glslang_check.cmake)
+
+# The source tree's layout: reference/'s includes run down its floors (and the check catches a
+# planted one that runs back up).
+find_package(Python3 COMPONENTS Interpreter REQUIRED)
+add_test(NAME IncludesRunDownTheFloors
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_include_floors.py ${PROJECT_SOURCE_DIR})
+add_test(NAME IncludeFloorCheckCatchesAPlantedFault
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_include_floors.py --self-test)

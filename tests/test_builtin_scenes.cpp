@@ -1,8 +1,8 @@
 // Each built-in scene renders an image that is neither empty nor saturated.
 #include <map>
 
-#include "builtin_scenes.h"
-#include "error.h"
+#include "base/error.h"
+#include "scene/builtin_scenes.h"
 #include "test_util.h"
 
 namespace vs::test {

@@ -3,7 +3,7 @@
 // input exits non-zero naming the file and field with no sheet written.
 #include <nlohmann/json.hpp>
 
-#include "image_io.h"
+#include "base/image_io.h"
 #include "sheet_layout.h"
 #include "sheet_render.h"
 #include "sweep_heat_map.h"

@@ -7,11 +7,11 @@
 #include <fstream>
 #include <random>
 
-#include "deep_shadow_compression.h"
-#include "dsm_error.h"
-#include "memory_budget.h"
-#include "polyline_error.h"
-#include "shadow_technique.h"
+#include "analysis/dsm_error.h"
+#include "analysis/polyline_error.h"
+#include "frame/memory_budget.h"
+#include "frame/shadow_technique.h"
+#include "techniques/deep_shadow_compression.h"
 #include "test_util.h"
 
 namespace vs::test {

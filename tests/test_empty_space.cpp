@@ -3,9 +3,9 @@
 // that is 0 at intensity 0 makes blocks of empty voxels empty.
 #include <random>
 
-#include "empty_space.h"
 #include "test_util.h"
-#include "volume_crop.h"
+#include "volume/empty_space.h"
+#include "volume/volume_crop.h"
 
 namespace vs::test {
 namespace {

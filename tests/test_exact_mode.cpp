@@ -5,12 +5,12 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 
-#include "camera.h"
-#include "decompose.h"
-#include "exact_raycast.h"
-#include "exact_walk.h"
-#include "light_space.h"
-#include "shadow_technique.h"
+#include "analysis/decompose.h"
+#include "exact/exact_raycast.h"
+#include "exact/exact_walk.h"
+#include "frame/shadow_technique.h"
+#include "march/light_space.h"
+#include "scene/camera.h"
 #include "test_util.h"
 
 namespace vs::test {

@@ -7,10 +7,10 @@
 #include <fstream>
 #include <sstream>
 
+#include "frame/shadow_technique.h"
+#include "mesh/ray_triangle.h"
 #include "parity.h"
-#include "ray_triangle.h"
 #include "shader_sources.h"
-#include "shadow_technique.h"
 #include "test_util.h"
 
 namespace vs::test {

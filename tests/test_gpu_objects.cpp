@@ -3,8 +3,8 @@
 // scene, a scene with meshes and a deep shadow map, and a localising (traced) run.
 #include <string>
 
+#include "frame/render_plan.h"
 #include "gpu_renderer.h"
-#include "render_plan.h"
 #include "test_util.h"
 
 namespace vs::test {

@@ -9,8 +9,8 @@
 #include <atomic>
 #include <set>
 
+#include "frame/prepared_scene.h"
 #include "parity.h"
-#include "preintegrated_refresh.h"
 #include "test_util.h"
 
 namespace vs::test {

@@ -5,7 +5,7 @@
 #include <cstring>
 #include <fstream>
 
-#include "error.h"
+#include "base/error.h"
 #include "gpu_error.h"
 #include "gpu_renderer.h"
 #include "planted_shaders.h"

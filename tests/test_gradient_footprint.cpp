@@ -5,7 +5,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "common.h"
+#include "kernels/common.h"
 #include "test_util.h"
 
 namespace vs::test {

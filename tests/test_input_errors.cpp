@@ -5,9 +5,9 @@
 #include <fstream>
 #include <sstream>
 
-#include "atomic_file.h"
-#include "error.h"
-#include "memory_budget.h"
+#include "base/atomic_file.h"
+#include "base/error.h"
+#include "frame/memory_budget.h"
 #include "planted_shaders.h"
 #include "test_util.h"
 

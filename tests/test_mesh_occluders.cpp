@@ -3,10 +3,10 @@
 // from OBJ and PLY; a scene without meshes makes no Embree device.
 #include <fstream>
 
-#include "camera.h"
-#include "error.h"
-#include "mesh_scene.h"
-#include "shadow_technique.h"
+#include "base/error.h"
+#include "frame/shadow_technique.h"
+#include "mesh/mesh_scene.h"
+#include "scene/camera.h"
 #include "test_util.h"
 
 namespace vs::test {

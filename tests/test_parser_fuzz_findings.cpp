@@ -11,10 +11,10 @@
 #include <fstream>
 #include <string>
 
-#include "error.h"
-#include "mesh.h"
-#include "scene.h"
-#include "volume.h"
+#include "base/error.h"
+#include "mesh/mesh.h"
+#include "scene/scene.h"
+#include "volume/volume.h"
 
 namespace vs {
 namespace {
@@ -79,9 +79,8 @@ void expectInputError(F&& fn, const std::string& field, const std::string& detai
 TEST(VolumeErrors, NrrdGzipSizesBeyondWhatTheBodyCanHoldAllocateNothing) {
   const fs::path dir = findingDir("nrrd_gzip_bomb");
   const fs::path path = dir / "bomb.nrrd";
-  writeBytes(path,
-             "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 512 512 512\nencoding: gzip\n\n" +
-                 gzipBytes("tiny"));
+  writeBytes(path, "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 512 512 512\nencoding: gzip\n\n" +
+                       gzipBytes("tiny"));
   // What the claim would cost if allocated; a quarter of it is far above this test's own needs.
   constexpr uint64_t kClaimedBytes = uint64_t(1) << 27;
   const uint64_t before = peakResidentBytes();

@@ -1,10 +1,10 @@
-// The one per-pixel driver (reference/pixel_driver.h): rendering, the parity re-march and the
+// The one per-pixel driver (reference/frame/pixel_driver.h): rendering, the parity re-march and the
 // trace run it, so an observer must see exactly the march the renderer composited, and a group
 // of pixels marched side by side must equal each pixel driven alone.
 #include <cstring>
 
-#include "camera.h"
-#include "pixel_driver.h"
+#include "frame/pixel_driver.h"
+#include "scene/camera.h"
 #include "test_util.h"
 
 namespace vs::test {

@@ -5,9 +5,9 @@
 #include <fstream>
 #include <string>
 
-#include "error.h"
-#include "memory_budget.h"
-#include "render_plan.h"
+#include "base/error.h"
+#include "frame/memory_budget.h"
+#include "frame/render_plan.h"
 #include "test_util.h"
 
 namespace vs::test {

@@ -6,7 +6,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
-#include "render_plan.h"
+#include "frame/render_plan.h"
 #include "test_util.h"
 
 namespace vs::test {

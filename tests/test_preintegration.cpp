@@ -5,9 +5,9 @@
 #include <cmath>
 #include <cstdio>
 
-#include "preintegrated_table.h"
-#include "render_plan.h"
+#include "frame/render_plan.h"
 #include "test_util.h"
+#include "volume/preintegrated_table.h"
 
 namespace vs::test {
 namespace {

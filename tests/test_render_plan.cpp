@@ -3,8 +3,8 @@
 // `render --json` carries the plan as executed.
 #include <nlohmann/json.hpp>
 
-#include "error.h"
-#include "render_plan.h"
+#include "base/error.h"
+#include "frame/render_plan.h"
 #include "test_util.h"
 
 namespace vs::test {

@@ -2,7 +2,7 @@
 // transfer-function table, and the central-difference gradient.
 #include <random>
 
-#include "common.h"
+#include "kernels/common.h"
 #include "test_util.h"
 
 namespace vs::test {

@@ -1,7 +1,7 @@
 // The scene model: defaults, overrides, and a clear error naming file and field for bad input.
 #include <fstream>
 
-#include "error.h"
+#include "base/error.h"
 #include "test_util.h"
 
 namespace vs::test {

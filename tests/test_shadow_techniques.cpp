@@ -2,8 +2,8 @@
 // their caches.
 #include <random>
 
-#include "error.h"
-#include "shadow_technique.h"
+#include "base/error.h"
+#include "frame/shadow_technique.h"
 #include "test_util.h"
 
 namespace vs::test {

@@ -1,19 +1,19 @@
-// The light-sweep build of the shadow volume (reference/shadow_volume_sweep.h) against closed
-// forms, against the feeler build, and with a deliberately wrong propagation.
+// The light-sweep build of the shadow volume (reference/techniques/shadow_volume_sweep.h) against
+// closed forms, against the feeler build, and with a deliberately wrong propagation.
 #include <tbb/global_control.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
 
-#include "empty_space.h"
-#include "error.h"
-#include "render_plan.h"
-#include "shadow_technique.h"
-#include "shadow_volume_sweep.h"
-#include "simd_march.h"
-#include "simd_sweep.h"
+#include "base/error.h"
+#include "frame/render_plan.h"
+#include "frame/shadow_technique.h"
+#include "simd/simd_march.h"
+#include "simd/simd_sweep.h"
+#include "techniques/shadow_volume_sweep.h"
 #include "test_util.h"
+#include "volume/empty_space.h"
 
 namespace vs::test {
 namespace {
@@ -335,7 +335,7 @@ TEST(ShadowVolumeSweep, ThePlanReportsWhichBuildRunsAndItsCost) {
             4 * sweepCost);
 }
 
-// --- The sweep's rows in SIMD lanes (reference/simd_sweep.h) against the scalar rows ---
+// --- The sweep's rows in SIMD lanes (reference/simd/simd_sweep.h) against the scalar rows ---
 
 // A smooth field in a sub-box of an odd-sized grid (the stored window is cropped to it), with a
 // table whose alpha runs from 0 (empty blocks to jump) to 1 (segments that end opaque).

@@ -12,8 +12,8 @@
 #include <random>
 #include <vector>
 
-#include "common.h"
-#include "simd_march.h"
+#include "kernels/common.h"
+#include "simd/simd_march.h"
 #include "test_util.h"
 
 namespace vs::test {

@@ -1,4 +1,4 @@
-// The SIMD march (reference/simd_march.h) gives every bit of the scalar march: every channel
+// The SIMD march (reference/simd/simd_march.h) gives every bit of the scalar march: every channel
 // of every pixel and the march's counters, on every built-in scene and technique, under each
 // shading model and light type, at every instruction set Highway compiled and this processor
 // runs (SSE4, AVX2, AVX-512); pre-integration takes the scalar path and the plan says so.
@@ -6,10 +6,10 @@
 #include <random>
 #include <string>
 
-#include "render_plan.h"
-#include "shadow_technique.h"
-#include "simd_march.h"
-#include "technique_table.h"
+#include "frame/render_plan.h"
+#include "frame/shadow_technique.h"
+#include "simd/simd_march.h"
+#include "techniques/technique_table.h"
 #include "test_util.h"
 
 namespace vs::test {

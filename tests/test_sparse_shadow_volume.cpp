@@ -7,8 +7,8 @@
 #include <cstring>
 #include <functional>
 
-#include "render_plan.h"
-#include "shadow_volume_sparse.h"
+#include "frame/render_plan.h"
+#include "techniques/shadow_volume_sparse.h"
 #include "test_util.h"
 
 namespace vs::test {

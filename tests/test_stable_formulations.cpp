@@ -6,9 +6,9 @@
 #include <cmath>
 #include <limits>
 
-#include "error.h"
-#include "light_space.h"
-#include "shadow_rays.h"
+#include "base/error.h"
+#include "march/light_space.h"
+#include "techniques/shadow_rays.h"
 #include "test_util.h"
 
 namespace vs::test {

@@ -1,6 +1,6 @@
-// The project's own exp2/log2/pow (reference/transcendental.h) against libm in double, over the
-// domains the kernels use and beyond: the stated bound of 2 ulp holds, and a polynomial with its
-// last coefficient dropped fails the same check. The special values (exact powers of two, 0,
+// The project's own exp2/log2/pow (reference/kernels/transcendental.h) against libm in double, over
+// the domains the kernels use and beyond: the stated bound of 2 ulp holds, and a polynomial with
+// its last coefficient dropped fails the same check. The special values (exact powers of two, 0,
 // inf, NaN) are pinned one by one. The GLSL twins are held to these bits by parity.
 #include <gtest/gtest.h>
 
@@ -9,7 +9,7 @@
 #include <cstdint>
 #include <limits>
 
-#include "transcendental.h"
+#include "kernels/transcendental.h"
 
 namespace vs::test {
 namespace {

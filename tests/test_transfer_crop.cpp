@@ -1,13 +1,13 @@
 // Cropping the volume to the cells its transfer function (and a technique's tau) can see
-// (reference/volume_crop.h, cropToSeen): a box full of faint data the transfer function maps to
-// alpha 0, around a visible blob, renders every output byte the same with render.leave_out on
+// (reference/volume/volume_crop.h, cropToSeen): a box full of faint data the transfer function maps
+// to alpha 0, around a visible blob, renders every output byte the same with render.leave_out on
 // and off although the content crop alone keeps the whole box; a crop without its margin, or
 // one that forgets tau, changes pixels, so the identity can fail.
 #include <cstdint>
 #include <stdexcept>
 #include <string>
 
-#include "render_plan.h"
+#include "frame/render_plan.h"
 #include "test_util.h"
 
 namespace vs::test {

@@ -11,9 +11,9 @@
 #include <random>
 #include <string>
 
-#include "image_io.h"
-#include "renderer.h"
-#include "scene.h"
+#include "base/image_io.h"
+#include "frame/renderer.h"
+#include "scene/scene.h"
 
 namespace vs::test {
 

@@ -3,7 +3,7 @@
 #include <openvdb/openvdb.h>
 #include <openvdb/tools/LevelSetSphere.h>
 
-#include "error.h"
+#include "base/error.h"
 #include "test_util.h"
 
 namespace vs::test {

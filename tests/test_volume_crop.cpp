@@ -1,14 +1,14 @@
-// Cropping the volume to its content (reference/volume_crop.h, the plan's volume_crop stage): a
-// small blob in a large box, from a raw file and from a VDB, renders every output byte the same
-// with render.leave_out on (cropped) and off (the whole grid), while the dense volume shrinks;
-// a crop one voxel too small changes pixels, so the identity can fail.
+// Cropping the volume to its content (reference/volume/volume_crop.h, the plan's volume_crop
+// stage): a small blob in a large box, from a raw file and from a VDB, renders every output byte
+// the same with render.leave_out on (cropped) and off (the whole grid), while the dense volume
+// shrinks; a crop one voxel too small changes pixels, so the identity can fail.
 #include <algorithm>
 #include <filesystem>
 #include <string>
 
-#include "fog_cloud.h"
-#include "render_plan.h"
+#include "frame/render_plan.h"
 #include "test_util.h"
+#include "volume/fog_cloud.h"
 
 namespace vs::test {
 namespace {

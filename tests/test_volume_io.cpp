@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "error.h"
-#include "volume.h"
+#include "base/error.h"
+#include "volume/volume.h"
 
 namespace {
 namespace fs = std::filesystem;

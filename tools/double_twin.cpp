@@ -8,8 +8,8 @@
 #include <filesystem>
 #include <stdexcept>
 
-#include "error.h"
-#include "image_io.h"
+#include "base/error.h"
+#include "base/image_io.h"
 
 extern char** environ;
 

@@ -6,7 +6,7 @@
 #include <string>
 #include <vector>
 
-#include "renderer.h"
+#include "frame/renderer.h"
 
 namespace vs {
 

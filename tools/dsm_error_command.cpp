@@ -13,13 +13,13 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 
-#include "atomic_file.h"
-#include "dsm_error.h"
-#include "error.h"
+#include "analysis/dsm_error.h"
+#include "base/atomic_file.h"
+#include "base/error.h"
+#include "base/image_io.h"
 #include "exit_codes.h"
-#include "image_io.h"
-#include "scene.h"
-#include "technique_table.h"
+#include "scene/scene.h"
+#include "techniques/technique_table.h"
 
 namespace {
 

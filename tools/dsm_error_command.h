@@ -1,5 +1,5 @@
 // `volshadow dsm-error`: the deep shadow map's own error over a grid of settings (see
-// reference/dsm_error.h for what is measured, README "The deep shadow map's own error").
+// reference/analysis/dsm_error.h for what is measured, README "The deep shadow map's own error").
 #pragma once
 
 #include <string>

@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <nlohmann/json.hpp>
 
-#include "fog_cloud.h"
-#include "volume.h"
+#include "volume/fog_cloud.h"
+#include "volume/volume.h"
 
 namespace {
 constexpr int kMinSide = 8, kMaxSide = 1024;  // a 1024^3 fog densifies to 4 GiB

@@ -8,22 +8,21 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
-#include "atomic_file.h"
-#include "error.h"
+#include "base/atomic_file.h"
+#include "base/clock.h"
+#include "base/error.h"
+#include "base/image_io.h"
 #include "exit_codes.h"
 #include "gpu_error.h"
-#include "image_io.h"
 #include "parity.h"
-#include "scene.h"
+#include "scene/scene.h"
 #include "shader_sources.h"
 
 namespace {
 
 using nlohmann::json;
-using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+using vs::Clock;
+using vs::msSince;
 
 std::vector<vs::Override> overridesFor(const std::vector<std::string>& sets,
                                        const std::string& technique) {

@@ -3,10 +3,10 @@
 #include <cstdio>
 #include <iostream>
 
-#include "memory_budget.h"
-#include "render_plan.h"
-#include "renderer.h"
-#include "scene.h"
+#include "frame/memory_budget.h"
+#include "frame/render_plan.h"
+#include "frame/renderer.h"
+#include "scene/scene.h"
 
 void addPlanCommand(CLI::App& parent, PlanCommand& cmd) {
   cmd.app = parent.add_subcommand(

@@ -7,9 +7,9 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
-#include "atomic_file.h"
-#include "error.h"
-#include "image_io.h"
+#include "base/atomic_file.h"
+#include "base/error.h"
+#include "base/image_io.h"
 #include "sheet_layout.h"
 #include "sheet_render.h"
 

@@ -11,22 +11,23 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 
-#include "atomic_file.h"
-#include "builtin_scenes.h"
-#include "decompose.h"
+#include "analysis/decompose.h"
+#include "base/atomic_file.h"
+#include "base/clock.h"
+#include "base/error.h"
+#include "base/image_io.h"
 #include "double_twin.h"
 #include "dsm_error_command.h"
-#include "error.h"
 #include "exit_codes.h"
 #include "fog_command.h"
+#include "frame/memory_budget.h"
+#include "frame/renderer.h"
 #include "gpu_commands.h"
 #include "gpu_error.h"
 #include "gpu_renderer.h"
-#include "image_io.h"
-#include "memory_budget.h"
 #include "plan_command.h"
-#include "renderer.h"
-#include "scene.h"
+#include "scene/builtin_scenes.h"
+#include "scene/scene.h"
 #include "sheet_command.h"
 #include "stress.h"
 #include "sweep_cli.h"
@@ -34,11 +35,8 @@
 namespace {
 
 using nlohmann::json;
-using Clock = std::chrono::steady_clock;
-
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
+using vs::Clock;
+using vs::msSince;
 
 // A progress line on stderr when it is a terminal and the render has run over a second.
 class Progress {
@@ -263,8 +261,8 @@ int cmdInfo(const std::string& scene, const std::vector<std::string>& sets) {
   return 0;
 }
 
-// The error decomposition of one technique on one scene (see reference/decompose.h); the float
-// error from the double twin (tools/double_twin.h) on the discrete mode.
+// The error decomposition of one technique on one scene (see reference/analysis/decompose.h); the
+// float error from the double twin (tools/double_twin.h) on the discrete mode.
 int cmdDecompose(const std::string& scene, const std::string& technique,
                  const std::vector<std::string>& sets, const std::string& exactError,
                  const std::string& outDir, const std::string& doubleBinaryFlag, int threads,

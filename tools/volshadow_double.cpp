@@ -6,11 +6,11 @@
 #include <string>
 #include <vector>
 
-#include "error.h"
+#include "base/error.h"
+#include "base/image_io.h"
 #include "exit_codes.h"
-#include "image_io.h"
-#include "renderer.h"
-#include "scene.h"
+#include "frame/renderer.h"
+#include "scene/scene.h"
 
 int main(int argc, char** argv) {
   static_assert(sizeof(vs::Real) == sizeof(double), "volshadow_double needs VOLSHADOW_DOUBLE");

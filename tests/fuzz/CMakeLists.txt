@@ -5,9 +5,10 @@
 # renderer (a smaller build on shared cores).
 set(reference ${CMAKE_SOURCE_DIR}/reference)
 add_library(volshadow_parsers STATIC
-  ${reference}/scene.cpp ${reference}/builtin_scenes.cpp ${reference}/transfer_function.cpp
-  ${reference}/volume.cpp ${reference}/volume_raw.cpp ${reference}/volume_vdb.cpp
-  ${reference}/atomic_file.cpp ${reference}/mesh.cpp ${reference}/memory_budget.cpp)
+  ${reference}/scene/scene.cpp ${reference}/scene/builtin_scenes.cpp
+  ${reference}/volume/transfer_function.cpp ${reference}/volume/volume.cpp
+  ${reference}/volume/volume_raw.cpp ${reference}/volume/volume_vdb.cpp
+  ${reference}/base/atomic_file.cpp ${reference}/base/memory_limit.cpp ${reference}/mesh/mesh.cpp)
 target_include_directories(volshadow_parsers PUBLIC ${reference})
 target_link_libraries(volshadow_parsers
   PUBLIC volshadow_options glm::glm nlohmann_json::nlohmann_json TBB::tbb fmt::fmt ZLIB::ZLIB

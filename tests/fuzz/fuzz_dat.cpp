@@ -2,10 +2,10 @@
 // Input: the header text (v.dat), then the bytes of v.raw, separated by a kPartSeparator line.
 #include <cstdint>
 
-#include "error.h"
+#include "base/error.h"
 #include "fuzz_util.h"
 #include "fuzz_volume_check.h"
-#include "volume.h"
+#include "volume/volume.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const auto parts = vs::fuzz::splitParts(data, size, 2);

@@ -8,9 +8,9 @@
 #include <cstdlib>
 #include <string_view>
 
-#include "error.h"
+#include "base/error.h"
 #include "fuzz_util.h"
-#include "mesh.h"
+#include "mesh/mesh.h"
 
 namespace vs::fuzz {
 

@@ -6,10 +6,10 @@
 
 #include <cstdint>
 
-#include "error.h"
+#include "base/error.h"
 #include "fuzz_util.h"
 #include "fuzz_volume_check.h"
-#include "volume.h"
+#include "volume/volume.h"
 
 namespace {
 

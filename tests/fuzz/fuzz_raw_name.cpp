@@ -4,10 +4,10 @@
 #include <algorithm>
 #include <cstdint>
 
-#include "error.h"
+#include "base/error.h"
 #include "fuzz_util.h"
 #include "fuzz_volume_check.h"
-#include "volume.h"
+#include "volume/volume.h"
 
 namespace {
 // Leaves room for ".raw" within a file name's 255 bytes.

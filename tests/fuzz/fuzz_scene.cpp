@@ -4,9 +4,9 @@
 // (`volshadow info` dumps sceneToJson).
 #include <cstdint>
 
-#include "error.h"
+#include "base/error.h"
 #include "fuzz_util.h"
-#include "scene.h"
+#include "scene/scene.h"
 
 namespace {
 constexpr size_t kMaxOverrides = 4;

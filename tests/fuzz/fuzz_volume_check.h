@@ -5,7 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 
-#include "volume.h"
+#include "volume/volume.h"
 
 namespace vs::fuzz {
 

@@ -7,7 +7,7 @@
 #include <filesystem>
 #include <stdexcept>
 
-#include "error.h"
+#include "base/error.h"
 
 namespace vs::sheet {
 namespace {

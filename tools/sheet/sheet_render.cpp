@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <stdexcept>
 
-#include "shadow_technique.h"
+#include "frame/shadow_technique.h"
 #include "sheet_layout.h"
 #include "sweep_heat_map.h"
 

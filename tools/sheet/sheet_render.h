@@ -8,8 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "renderer.h"
-#include "scene.h"
+#include "frame/renderer.h"
+#include "scene/scene.h"
 #include "sweep_metrics.h"
 
 namespace vs::sheet {

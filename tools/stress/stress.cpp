@@ -10,15 +10,15 @@
 #include <map>
 #include <sstream>
 
-#include "error.h"
+#include "base/clock.h"
+#include "base/error.h"
 #include "stress_cases.h"
-#include "technique_table.h"
+#include "techniques/technique_table.h"
 
 namespace vs::stress {
 namespace {
 
 using nlohmann::json;
-using Clock = std::chrono::steady_clock;
 
 // A case may cost this many times its mild neighbour (times its expected scale) before it
 // fails; the time floor keeps millisecond noise of tiny renders out of the ratio.
@@ -35,10 +35,6 @@ constexpr double kFarSlope = 1;
 // disagree with monotonicity by twice that.
 constexpr double kMonotoneSlack = 1e-6;
 constexpr double kFloatMin = 1.2e-38;  // FLT_MIN: the discrete S underflows to 0 below it
-
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 struct BudgetExceeded : std::runtime_error {
   BudgetExceeded() : std::runtime_error("over the run budget") {}

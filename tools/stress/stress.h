@@ -11,9 +11,9 @@
 #include <string>
 #include <vector>
 
-#include "renderer.h"
-#include "scene.h"
-#include "shadow_technique.h"
+#include "frame/renderer.h"
+#include "frame/shadow_technique.h"
+#include "scene/scene.h"
 
 namespace vs::stress {
 

@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "camera.h"
-#include "common.h"
+#include "kernels/common.h"
+#include "scene/camera.h"
 
 namespace vs::stress {
 namespace {

@@ -7,7 +7,8 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 
-#include "error.h"
+#include "base/clock.h"
+#include "base/error.h"
 #include "exit_codes.h"
 #include "sweep_jobs.h"
 #include "sweep_mpi.h"
@@ -17,7 +18,6 @@ namespace vs::sweep {
 namespace {
 
 using nlohmann::json;
-using Clock = std::chrono::steady_clock;
 
 // A progress line on stderr when it is a terminal: the job about to run and the time so far.
 class JobProgress {

@@ -5,7 +5,7 @@
 
 #include <glm/glm.hpp>
 
-#include "renderer.h"
+#include "frame/renderer.h"
 
 namespace vs::sweep {
 

@@ -7,10 +7,10 @@
 #include <optional>
 #include <sstream>
 
-#include "atomic_file.h"
-#include "error.h"
-#include "image_io.h"
-#include "preintegrated_refresh.h"
+#include "base/atomic_file.h"
+#include "base/error.h"
+#include "base/image_io.h"
+#include "frame/prepared_scene.h"
 #include "sweep_heat_map.h"
 #include "sweep_metrics.h"
 

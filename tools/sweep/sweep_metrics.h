@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "renderer.h"
+#include "frame/renderer.h"
 
 namespace vs::sweep {
 

@@ -4,7 +4,7 @@
 #include <cstdlib>
 #include <stdexcept>
 
-#include "error.h"
+#include "base/error.h"
 #include "exit_codes.h"
 
 #ifdef VOLSHADOW_MPI

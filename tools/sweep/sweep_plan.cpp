@@ -5,7 +5,7 @@
 #include <cstdio>
 #include <set>
 
-#include "error.h"
+#include "base/error.h"
 
 namespace vs::sweep {
 namespace {
@@ -154,7 +154,7 @@ std::string formatValue(const json& v) {
 }  // namespace
 
 ExactForm exactForm(const std::string& technique) {
-  // The technique table's own answer (reference/shadow_technique.h), never a copy of it.
+  // The technique table's own answer (reference/frame/shadow_technique.h), never a copy of it.
   return exactFormOf(parseTechniqueName(technique));
 }
 

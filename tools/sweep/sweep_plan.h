@@ -7,9 +7,9 @@
 #include <string>
 #include <vector>
 
-#include "renderer.h"
-#include "scene.h"
-#include "shadow_technique.h"
+#include "frame/renderer.h"
+#include "frame/shadow_technique.h"
+#include "scene/scene.h"
 
 namespace vs::sweep {
 
@@ -33,7 +33,7 @@ struct Options {
   bool plot = true;  // pareto.png through matplotlib
 };
 
-// Which exact quantity a technique approximates (reference/shadow_technique.h, exactFormOf).
+// Which exact quantity a technique approximates (reference/frame/shadow_technique.h, exactFormOf).
 using vs::ExactForm;
 ExactForm exactForm(const std::string& technique);
 const char* exactFormName(ExactForm form);

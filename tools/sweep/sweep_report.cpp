@@ -6,8 +6,8 @@
 #include <fstream>
 #include <sstream>
 
-#include "atomic_file.h"
-#include "error.h"
+#include "base/atomic_file.h"
+#include "base/error.h"
 #include "sweep_jobs.h"
 #include "sweep_pareto.h"
 

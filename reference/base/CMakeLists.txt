@@ -1,0 +1,8 @@
+# What every other folder may use: errors, outputs committed atomically, images and their files, the
+# memory limit, timing.
+list(APPEND VOLSHADOW_REFERENCE_SOURCES
+  ${CMAKE_CURRENT_SOURCE_DIR}/atomic_file.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/image.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/image_io.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/memory_limit.cpp)
+set(VOLSHADOW_REFERENCE_SOURCES ${VOLSHADOW_REFERENCE_SOURCES} PARENT_SCOPE)
