@@ -31,3 +31,9 @@ add_test(NAME IncludesRunDownTheFloors
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_include_floors.py ${PROJECT_SOURCE_DIR})
 add_test(NAME IncludeFloorCheckCatchesAPlantedFault
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_include_floors.py --self-test)
+# No function of the C++ sources over 120 lines (the SIMD lane programs left out), and the check
+# catches a planted one.
+add_test(NAME FunctionsStayShort
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_function_length.py ${PROJECT_SOURCE_DIR})
+add_test(NAME FunctionLengthCheckCatchesAPlantedFault
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_function_length.py --self-test)
