@@ -38,11 +38,8 @@ def long_functions(root):
     return sorted(found)
 
 
-def self_test(root):
-    """Passes on the tree; fails unless a planted long function in a copy is caught."""
-    clean = long_functions(root)
-    if clean:
-        return f"the tree itself has long functions: {clean[0]}"
+def self_test():
+    """Fails unless a planted long function is caught and a short one beside it is not."""
     with tempfile.TemporaryDirectory() as tmp:
         copy = pathlib.Path(tmp)
         (copy / "reference").mkdir()
@@ -58,7 +55,7 @@ def self_test(root):
 
 def main():
     if sys.argv[1:] == ["--self-test"]:
-        failure = self_test(pathlib.Path(__file__).resolve().parent.parent)
+        failure = self_test()
         print(f"function length self-test: {failure or 'planted long function caught'}")
         return 1 if failure else 0
     root = pathlib.Path(sys.argv[1] if len(sys.argv) > 1 else pathlib.Path(__file__).parent.parent)

@@ -58,10 +58,7 @@ def check(root):
 
 
 def self_test(root):
-    """The check passes on the tree and fails on a copy with one planted back-up include."""
-    clean = check(root)
-    if clean:
-        return f"the tree itself has problems: {clean[0]}"
+    """The check catches a planted back-up include and a bare one in a copy of the tree."""
     with tempfile.TemporaryDirectory() as tmp:
         copy = pathlib.Path(tmp)
         shutil.copytree(root / "reference", copy / "reference")
