@@ -31,3 +31,10 @@ add_test(NAME IncludesRunDownTheFloors
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_include_floors.py ${PROJECT_SOURCE_DIR})
 add_test(NAME IncludeFloorCheckCatchesAPlantedFault
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_include_floors.py --self-test)
+
+# The documents: every relative link and #anchor in every tracked .md file resolves (and the
+# check catches a planted broken link and a planted broken anchor).
+add_test(NAME DocumentLinksResolve
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_links.py ${PROJECT_SOURCE_DIR})
+add_test(NAME LinkCheckCatchesPlantedFaults
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_links.py --self-test)
