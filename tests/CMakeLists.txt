@@ -37,3 +37,10 @@ add_test(NAME FunctionsStayShort
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_function_length.py ${PROJECT_SOURCE_DIR})
 add_test(NAME FunctionLengthCheckCatchesAPlantedFault
   COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_function_length.py --self-test)
+
+# The documents: every relative link and #anchor in every tracked .md file resolves (and the
+# check catches a planted broken link and a planted broken anchor).
+add_test(NAME DocumentLinksResolve
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_links.py ${PROJECT_SOURCE_DIR})
+add_test(NAME LinkCheckCatchesPlantedFaults
+  COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/check_links.py --self-test)
