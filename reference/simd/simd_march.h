@@ -2,8 +2,9 @@
 // picked at run time by Highway's dynamic dispatch), each lane computing the bits marchStep
 // computes for its ray.
 //
-// The lanes run marchStep's post-classified steps (sample position, empty-space test and jump,
-// trilinear fetch, transfer table, opacity correction with the project's own exp2/log2, the
+// The lanes run marchStep's steps (sample position, empty-space test and jump, trilinear fetch,
+// transfer table or pre-integrated table (each lane keeps its segment's front value), opacity
+// correction with the project's own exp2/log2, the
 // gradient and Phong shading of a directional light with its pow, compositing, early
 // termination) with the same operations in the same order and no fused multiply-add
 // (-ffp-contract=off; Highway's MulAdd, an FMA, is never used). So do the plain transmittance
@@ -11,8 +12,8 @@
 // lane through the scalar kernels themselves: the other techniques' shadow factor (the
 // technique's callable), single scattering or a point light's shading, and a jump whose sample
 // index lies outside the int range. A lane whose ray ends takes the next ray of the batch, so
-// the lanes stay busy. Pre-integrated classification, the double build and the march's
-// observers (the parity trace) stay on the scalar path.
+// the lanes stay busy. The double build and the march's observers (the parity trace) stay on
+// the scalar path.
 #pragma once
 
 #include <cstdint>
@@ -40,8 +41,8 @@ ShadowCallback makeShadowCallback(ShadowFn& shadow, LaneShadow lanes = {}) {
           &shadow, lanes};
 }
 
-// Why the SIMD march cannot take a frame (pre-integration, a stored volume window too large for
-// 32-bit gather indices, the double build); empty when it can.
+// Why the SIMD march cannot take a frame (a stored volume window too large for 32-bit gather
+// indices, the double build); empty when it can.
 std::string simdMarchFallback(int64_t storedTexels);
 
 // Marches every ray of `rays` (each begun by beginRay, its mesh stop and `behind` set) to its
