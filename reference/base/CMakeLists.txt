@@ -1,5 +1,5 @@
 # What every other folder may use: errors, outputs committed atomically, images and their files, the
-# memory limit, timing.
+# memory limit, timing, a non-owning callable reference (function_ref.h).
 list(APPEND VOLSHADOW_REFERENCE_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/atomic_file.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/image.cpp
