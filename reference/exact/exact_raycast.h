@@ -10,8 +10,8 @@
 // integral of the degree-6 interpolant of sigma (spectral integration), so
 //   C_step = T_a * sum_i w_i exp(-tau_i) sigma_i c_i,   T_b = T_a exp(-sum_i w_i sigma_i),
 // with no stiff ODE step: a dense step costs no more than its optical depth (at most
-// kMaxStepDepth per step) and the ray stops once T cannot change the pixel at the requested
-// error, so the cost is bounded by ln(1 / error) whatever the extinction. A run with alpha = 1
+// kMaxStepDepth, in exact_raycast.cpp, per step) and the ray stops once T cannot change the
+// pixel at the requested error, so the cost is bounded by ln(1 / error) whatever the extinction. A run with alpha = 1
 // is a surface: it composites T c at its entry and ends the ray.
 //
 // Error bound (a posteriori, per colour channel, for the model in double): the sum over steps
