@@ -11,8 +11,8 @@
 //   C_step = T_a * sum_i w_i exp(-tau_i) sigma_i c_i,   T_b = T_a exp(-sum_i w_i sigma_i),
 // with no stiff ODE step: a dense step costs no more than its optical depth (at most
 // kMaxStepDepth, in exact_raycast.cpp, per step) and the ray stops once T cannot change the
-// pixel at the requested error, so the cost is bounded by ln(1 / error) whatever the extinction. A run with alpha = 1
-// is a surface: it composites T c at its entry and ends the ray.
+// pixel at the requested error, so the cost is bounded by ln(1 / error) whatever the
+// extinction. A run with alpha = 1 is a surface: it composites T c at its entry and ends the ray.
 //
 // Error bound (a posteriori, per colour channel, for the model in double): the sum over steps
 // of T_a (|C_K7 - C_G3| + |tau_K7 - tau_G3| c_max), plus the shadow factors' own estimates
