@@ -37,6 +37,12 @@ void addQuad(TriangleMesh& m, uint32_t a, uint32_t b, uint32_t c, uint32_t d) {
 // Rows one element may declare, and the digits of that count.
 constexpr uint64_t kMaxPlyRows = 100000000;
 constexpr size_t kMaxPlyCountDigits = 9;
+// Bytes of header read before a file without end_header is refused.
+constexpr size_t kMaxPlyHeaderBytes = 65536;
+// Entries one list property may hold in a row.
+constexpr double kMaxPlyListLength = 1024;
+// Bytes of the widest property type (double).
+constexpr int kMaxPlyTypeBytes = 8;
 
 bool isAsciiDigit(char c) { return c >= '0' && c <= '9'; }
 
@@ -49,101 +55,186 @@ bool isHeaderControl(char c) {
   return (u < 0x20 && c != '\t') || u == 0x7f;
 }
 
-void checkPlyStructure(const std::string& file, const std::string& field) {
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw InputError(file, field, "cannot open the file");
-  auto fail = [&](const std::string& msg) { failPly(file, field, msg); };
-  auto typeSize = [&](const std::string& t) -> int {
-    static const std::pair<const char*, int> sizes[] = {
-        {"char", 1},  {"uchar", 1},   {"int8", 1},   {"uint8", 1},  {"short", 2}, {"ushort", 2},
-        {"int16", 2}, {"uint16", 2},  {"int", 4},    {"uint", 4},   {"int32", 4}, {"uint32", 4},
-        {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
-    for (const auto& [n, b] : sizes)
-      if (t == n) return b;
-    failPly(file, field, "unknown property type '" + t + "'");
-  };
-  struct Property {
-    int size = 0, countSize = 0;  // countSize > 0: a list with counts of that size
-    bool isFloat = false;
-    std::string name;
-  };
-  struct Element {
-    std::string name;
-    uint64_t count = 0;
-    std::vector<Property> props;
-  };
-  // Step 1: the header.
-  std::string line, format;
-  std::vector<Element> elements;
+// The PLY file being checked, and where its messages point.
+struct PlyFile {
+  std::ifstream in;
+  const std::string& file;
+  const std::string& field;
+  [[noreturn]] void fail(const std::string& msg) const { failPly(file, field, msg); }
+};
+
+struct PlyProperty {
+  int size = 0, countSize = 0;  // bytes; countSize > 0: a list with counts of that size
+  bool isFloat = false;
+  std::string name;
+};
+
+struct PlyElement {
+  std::string name;
+  uint64_t count = 0;
+  std::vector<PlyProperty> props;
+};
+
+struct PlyHeader {
+  std::string format;
+  std::vector<PlyElement> elements;
+};
+
+// ---- The header -------------------------------------------------------------------------------
+
+int plyTypeBytes(const PlyFile& ply, const std::string& type) {
+  static const std::pair<const char*, int> sizes[] = {
+      {"char", 1},  {"uchar", 1},   {"int8", 1},   {"uint8", 1},  {"short", 2}, {"ushort", 2},
+      {"int16", 2}, {"uint16", 2},  {"int", 4},    {"uint", 4},   {"int32", 4}, {"uint32", 4},
+      {"float", 4}, {"float32", 4}, {"double", 8}, {"float64", 8}};
+  for (const auto& [name, bytes] : sizes)
+    if (type == name) return bytes;
+  ply.fail("unknown property type '" + type + "'");
+}
+
+// The next header line (line number n, from 0) without its '\r', refused if the header runs
+// past its bound or holds a control character.
+std::string readPlyHeaderLine(PlyFile& ply, int n, size_t& headerBytes) {
+  std::string line;
+  if (!std::getline(ply.in, line) || headerBytes > kMaxPlyHeaderBytes)
+    ply.fail("no end_header in the first 64 KB");
+  headerBytes += line.size() + 1;
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  // Header lines are text: the stream below splits words at '\v' and '\f' as well, assimp
+  // does not, and it hunts past an "end_header\v" line for ever.
+  if (std::any_of(line.begin(), line.end(), isHeaderControl))
+    ply.fail("a control character in header line " + std::to_string(n + 1));
+  return line;
+}
+
+// The rest of a "format" line, into header.format.
+void parsePlyFormat(const PlyFile& ply, std::istringstream& words, PlyHeader& header) {
+  // Assimp reads the data by another format line than the last and leaks the mesh.
+  if (!header.format.empty()) ply.fail("a second format line");
+  words >> header.format;
+  const std::string& f = header.format;
+  if (f != "ascii" && f != "binary_little_endian" && f != "binary_big_endian")
+    ply.fail("unknown format '" + f + "'");
+}
+
+// The rest of an "element" line.
+PlyElement parsePlyElement(const PlyFile& ply, std::istringstream& words, const std::string& line) {
+  // "element <name> <count>" and nothing else, the count in plain digits: assimp reads a
+  // digit-led name as the count (1.4e9 rows from "element 555...5vertex 3" made it allocate
+  // 92 GB) and stops a count at any non-digit ("1e3" is 1 row there).
+  PlyElement e;
+  std::string countText, extra;
+  words >> e.name >> countText;
+  const bool digits = !countText.empty() && countText.size() <= kMaxPlyCountDigits &&
+                      std::all_of(countText.begin(), countText.end(), isAsciiDigit);
+  if (!isPlyName(e.name) || !digits || (words >> extra) || std::stoull(countText) > kMaxPlyRows)
+    ply.fail("bad element line '" + line + "'");
+  e.count = std::stoull(countText);
+  return e;
+}
+
+// The rest of a "property" line: "<type> <name>" or "list <count type> <type> <name>".
+PlyProperty parsePlyProperty(const PlyFile& ply, std::istringstream& words,
+                             const std::string& line) {
+  PlyProperty p;
+  std::string type;
+  words >> type;
+  if (type == "list") {
+    std::string countType, itemType;
+    words >> countType >> itemType;
+    p.countSize = plyTypeBytes(ply, countType);
+    type = itemType;
+  }
+  p.size = plyTypeBytes(ply, type);
+  p.isFloat = type.find("float") == 0 || type == "double";
+  std::string extra;
+  words >> p.name;
+  if (!words || !isPlyName(p.name) || (words >> extra))
+    ply.fail("bad property line '" + line + "'");
+  return p;
+}
+
+// One header line after the first; false at end_header.
+bool parsePlyHeaderLine(const PlyFile& ply, const std::string& line, PlyHeader& header) {
+  std::istringstream words(line);
+  std::string key;
+  words >> key;
+  if (key == "end_header") return false;
+  if (key == "comment" || key == "obj_info" || key.empty()) return true;
+  if (key == "format") {
+    parsePlyFormat(ply, words, header);
+  } else if (key == "element") {
+    header.elements.push_back(parsePlyElement(ply, words, line));
+  } else if (key == "property") {
+    if (header.elements.empty()) ply.fail("a property before any element");
+    header.elements.back().props.push_back(parsePlyProperty(ply, words, line));
+  } else {
+    ply.fail("unknown header line '" + line + "'");
+  }
+  return true;
+}
+
+// The first line, whose first word must be "ply".
+void checkPlyMagic(const PlyFile& ply, const std::string& line) {
+  std::istringstream words(line);
+  std::string key;
+  words >> key;
+  if (key != "ply") ply.fail("the first line is not 'ply'");
+}
+
+// Every line from "ply" to end_header.
+PlyHeader readPlyHeader(PlyFile& ply) {
+  PlyHeader header;
   size_t headerBytes = 0;
-  for (int n = 0;; ++n) {
-    if (!std::getline(in, line) || headerBytes > 65536) fail("no end_header in the first 64 KB");
-    headerBytes += line.size() + 1;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    // Header lines are text: the stream below splits words at '\v' and '\f' as well, assimp
-    // does not, and it hunts past an "end_header\v" line for ever.
-    if (std::any_of(line.begin(), line.end(), isHeaderControl))
-      fail("a control character in header line " + std::to_string(n + 1));
-    std::istringstream ls(line);
-    std::string key;
-    ls >> key;
-    if (n == 0) {
-      if (key != "ply") fail("the first line is not 'ply'");
-      continue;
-    }
-    if (key == "end_header") break;
-    if (key == "comment" || key == "obj_info" || key.empty()) continue;
-    if (key == "format") {
-      // Assimp reads the data by another format line than the last and leaks the mesh.
-      if (!format.empty()) fail("a second format line");
-      ls >> format;
-      if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian")
-        fail("unknown format '" + format + "'");
-    } else if (key == "element") {
-      // "element <name> <count>" and nothing else, the count in plain digits: assimp reads a
-      // digit-led name as the count (1.4e9 rows from "element 555...5vertex 3" made it allocate
-      // 92 GB) and stops a count at any non-digit ("1e3" is 1 row there).
-      Element e;
-      std::string countText, extra;
-      ls >> e.name >> countText;
-      const bool digits = !countText.empty() && countText.size() <= kMaxPlyCountDigits &&
-                          std::all_of(countText.begin(), countText.end(), isAsciiDigit);
-      if (!isPlyName(e.name) || !digits || (ls >> extra) || std::stoull(countText) > kMaxPlyRows)
-        fail("bad element line '" + line + "'");
-      e.count = std::stoull(countText);
-      elements.push_back(e);
-    } else if (key == "property") {
-      if (elements.empty()) fail("a property before any element");
-      Property p;
-      std::string t;
-      ls >> t;
-      if (t == "list") {
-        std::string ct, it;
-        ls >> ct >> it;
-        p.countSize = typeSize(ct);
-        t = it;
-      }
-      p.size = typeSize(t);
-      p.isFloat = t.find("float") == 0 || t == "double";
-      std::string extra;
-      ls >> p.name;
-      if (!ls || !isPlyName(p.name) || (ls >> extra)) fail("bad property line '" + line + "'");
-      elements.back().props.push_back(p);
-    } else {
-      fail("unknown header line '" + line + "'");
+  checkPlyMagic(ply, readPlyHeaderLine(ply, 0, headerBytes));
+  for (int n = 1;; ++n)
+    if (!parsePlyHeaderLine(ply, readPlyHeaderLine(ply, n, headerBytes), header)) break;
+  if (header.format.empty()) ply.fail("no format line");
+  return header;
+}
+
+// ---- The rows ---------------------------------------------------------------------------------
+
+// Reads property values from the body, in the header's format.
+class PlyRowReader {
+ public:
+  PlyRowReader(PlyFile& ply, const std::string& format)
+      : ply_(ply), ascii_(format == "ascii"), swap_(format == "binary_big_endian") {}
+
+  bool ascii() const { return ascii_; }
+
+  // One value of `size` bytes (binary) or the row's next word (ASCII).
+  double value(int size, bool isFloat) {
+    return ascii_ ? asciiValue() : binaryValue(size, isFloat);
+  }
+
+  // ASCII rows as assimp reads them: one row a line (blank lines between rows skipped), words
+  // split at spaces and tabs. Assimp aborts on a row spread over lines or split at another
+  // control character, so each row must be one line holding exactly its properties' values.
+  void nextAsciiRow() {
+    words_.clear();
+    wordsUsed_ = 0;
+    std::string text;
+    while (words_.empty()) {
+      if (!std::getline(ply_.in, text)) ply_.fail("the file ends inside its data");
+      if (!text.empty() && text.back() == '\r') text.pop_back();
+      if (std::any_of(text.begin(), text.end(), isHeaderControl))
+        ply_.fail("a control character in the data");
+      std::istringstream ws(text);  // the line has no '\v' or '\f' left to split at
+      for (std::string w; ws >> w;) words_.push_back(w);
     }
   }
-  if (format.empty()) fail("no format line");
-  uint64_t vertices = 0;
-  for (const auto& e : elements)
-    if (e.name == "vertex") vertices = e.count;
-  // Step 2: every row of every element.
-  const bool ascii = format == "ascii";
-  const bool swap = format == "binary_big_endian";
-  auto readBinary = [&](int size, bool isFloat) -> double {
-    unsigned char b[8] = {};
-    if (!in.read(reinterpret_cast<char*>(b), size)) fail("the file ends inside its data");
-    if (swap)
+
+  size_t rowWords() const { return words_.size(); }
+  size_t rowWordsUsed() const { return wordsUsed_; }
+
+  [[noreturn]] void fail(const std::string& msg) const { ply_.fail(msg); }
+
+ private:
+  double binaryValue(int size, bool isFloat) {
+    unsigned char b[kMaxPlyTypeBytes] = {};
+    if (!ply_.in.read(reinterpret_cast<char*>(b), size)) ply_.fail("the file ends inside its data");
+    if (swap_)
       for (int k = 0; k < size / 2; ++k) std::swap(b[k], b[size - 1 - k]);
     if (isFloat) {
       if (size == 4) {
@@ -158,61 +249,72 @@ void checkPlyStructure(const std::string& file, const std::string& field) {
     uint64_t u = 0;
     std::memcpy(&u, b, size_t(size));  // little-endian host
     return double(u);
-  };
-  // ASCII rows as assimp reads them: one row a line (blank lines between rows skipped), words
-  // split at spaces and tabs. Assimp aborts on a row spread over lines or split at another
-  // control character, so each row must be one line holding exactly its properties' values.
-  std::vector<std::string> words;
-  size_t wordsUsed = 0;
-  auto nextAsciiRow = [&]() {
-    words.clear();
-    wordsUsed = 0;
-    std::string text;
-    while (words.empty()) {
-      if (!std::getline(in, text)) fail("the file ends inside its data");
-      if (!text.empty() && text.back() == '\r') text.pop_back();
-      if (std::any_of(text.begin(), text.end(), isHeaderControl))
-        fail("a control character in the data");
-      std::istringstream ws(text);  // the line has no '\v' or '\f' left to split at
-      for (std::string w; ws >> w;) words.push_back(w);
-    }
-  };
-  auto readAscii = [&]() -> double {
-    if (wordsUsed == words.size()) fail("a row ends before its last property");
-    const std::string& tok = words[wordsUsed++];
+  }
+
+  double asciiValue() {
+    if (wordsUsed_ == words_.size()) ply_.fail("a row ends before its last property");
+    const std::string& tok = words_[wordsUsed_++];
     double v;
     auto [ptr, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), v);
-    if (ec != std::errc() || ptr != tok.data() + tok.size()) fail("'" + tok + "' is not a number");
+    if (ec != std::errc() || ptr != tok.data() + tok.size())
+      ply_.fail("'" + tok + "' is not a number");
     return v;
-  };
-  for (const auto& e : elements)
-    for (uint64_t r = 0; r < e.count; ++r) {
-      if (ascii && !e.props.empty()) nextAsciiRow();
-      for (const auto& p : e.props) {
-        if (p.countSize == 0) {
-          ascii ? readAscii() : readBinary(p.size, p.isFloat);
-          continue;
-        }
-        double count = ascii ? readAscii() : readBinary(p.countSize, false);
-        if (count < 0 || count > 1024 || count != std::floor(count))
-          fail("list length " + std::to_string(count) + " in element '" + e.name + "'");
-        // Assimp's triangulation asserts (and aborts) on a face whose index list is empty.
-        const bool indices =
-            e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
-        if (indices && count == 0) fail("face " + std::to_string(r) + " has no vertex indices");
-        for (int k = 0; k < int(count); ++k) {
-          double v = ascii ? readAscii() : readBinary(p.size, p.isFloat);
-          // Written so that a NaN index (a float list, or "nan" in ASCII) fails too.
-          if (e.name == "face" && !(v >= 0 && v < double(vertices)))
-            fail("face " + std::to_string(r) + " indexes past the " + std::to_string(vertices) +
-                 " vertices");
-        }
-      }
-      if (ascii && wordsUsed != words.size())
-        fail("row " + std::to_string(r) + " of element '" + e.name + "' has " +
-             std::to_string(words.size()) + " values, its properties take " +
-             std::to_string(wordsUsed));
-    }
+  }
+
+  PlyFile& ply_;
+  const bool ascii_, swap_;
+  std::vector<std::string> words_;  // the current ASCII row
+  size_t wordsUsed_ = 0;
+};
+
+// One list property of row `row` of element `e`: its length, then its entries.
+void checkPlyList(PlyRowReader& rows, const PlyElement& e, const PlyProperty& p, uint64_t row,
+                  uint64_t vertices) {
+  const double count = rows.value(p.countSize, false);
+  if (count < 0 || count > kMaxPlyListLength || count != std::floor(count))
+    rows.fail("list length " + std::to_string(count) + " in element '" + e.name + "'");
+  // Assimp's triangulation asserts (and aborts) on a face whose index list is empty.
+  const bool indices = e.name == "face" && (p.name == "vertex_indices" || p.name == "vertex_index");
+  if (indices && count == 0) rows.fail("face " + std::to_string(row) + " has no vertex indices");
+  for (int k = 0; k < int(count); ++k) {
+    const double v = rows.value(p.size, p.isFloat);
+    // Written so that a NaN index (a float list, or "nan" in ASCII) fails too.
+    if (e.name == "face" && !(v >= 0 && v < double(vertices)))
+      rows.fail("face " + std::to_string(row) + " indexes past the " + std::to_string(vertices) +
+                " vertices");
+  }
+}
+
+// Row `row` of element `e`: every property, and in ASCII no word left over.
+void checkPlyRow(PlyRowReader& rows, const PlyElement& e, uint64_t row, uint64_t vertices) {
+  if (rows.ascii() && !e.props.empty()) rows.nextAsciiRow();
+  for (const auto& p : e.props) {
+    if (p.countSize == 0)
+      rows.value(p.size, p.isFloat);
+    else
+      checkPlyList(rows, e, p, row, vertices);
+  }
+  if (rows.ascii() && rows.rowWordsUsed() != rows.rowWords())
+    rows.fail("row " + std::to_string(row) + " of element '" + e.name + "' has " +
+              std::to_string(rows.rowWords()) + " values, its properties take " +
+              std::to_string(rows.rowWordsUsed()));
+}
+
+// Every row of every element, in the order the header declares them.
+void checkPlyRows(PlyFile& ply, const PlyHeader& header) {
+  uint64_t vertices = 0;
+  for (const auto& e : header.elements)
+    if (e.name == "vertex") vertices = e.count;
+  PlyRowReader rows(ply, header.format);
+  for (const auto& e : header.elements)
+    for (uint64_t r = 0; r < e.count; ++r) checkPlyRow(rows, e, r, vertices);
+}
+
+void checkPlyStructure(const std::string& file, const std::string& field) {
+  PlyFile ply{std::ifstream(file, std::ios::binary), file, field};
+  if (!ply.in) throw InputError(file, field, "cannot open the file");
+  const PlyHeader header = readPlyHeader(ply);
+  checkPlyRows(ply, header);
 }
 
 TriangleMesh readMeshFile(const std::string& file, const std::string& field) {
