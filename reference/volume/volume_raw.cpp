@@ -576,150 +576,227 @@ std::vector<uint8_t> deflateGzip(std::string_view in, const std::string& path) {
   return out;
 }
 
-}  // namespace
-
-RawGrid readNrrd(const std::string& path) {
-  const std::string text = readHeaderFile(path, kMaxHeaderBytes);
-  const uint64_t fileBytes = fileSize(path, path, "volume.file");
+// The first line names the format and its version, NRRD0001 to NRRD0005.
+void checkNrrdMagic(const std::string& path, const std::string& text) {
   const std::string_view magic =
       trim(std::string_view(text).substr(0, std::min<size_t>(text.find('\n'), 64)));
   if (magic.size() != 8 || magic.substr(0, 7) != "NRRD000" || magic[7] < '1' || magic[7] > '5')
     throw InputError(path, "magic",
                      "not a NRRD file: expected NRRD0001..NRRD0005, got " + quote(magic));
+}
 
-  // The header ends at the first blank line; attached data follows it.
-  std::optional<uint64_t> dataOffset;
-  std::string_view header = text;
+// The header's lines, and where attached data would begin.
+struct NrrdHeaderText {
+  std::string_view header;
+  std::optional<uint64_t> dataOffset;  // bytes into the file; none without a blank line
+};
+
+// The header ends at the first blank line; attached data follows it.
+NrrdHeaderText splitNrrdHeader(const std::string& path, const std::string& text,
+                               uint64_t fileBytes) {
+  NrrdHeaderText out{text, std::nullopt};
   for (size_t pos = 0; pos < text.size();) {
     size_t nl = text.find('\n', pos);
     if (nl == std::string::npos) break;
     std::string_view line(text.data() + pos, nl - pos);
     if (line.empty() || line == "\r") {
-      header = std::string_view(text.data(), pos);
-      dataOffset = nl + 1;
+      out.header = std::string_view(text.data(), pos);
+      out.dataOffset = nl + 1;
       break;
     }
     pos = nl + 1;
   }
-  if (!dataOffset && fileBytes > kMaxHeaderBytes)
+  if (!out.dataOffset && fileBytes > kMaxHeaderBytes)
     throw InputError(path, "header", "no blank line ends the header within its first 1 MiB");
+  return out;
+}
 
-  const auto lines = splitLines(header);
+// The header's "field: value" lines by lower-case name, after the magic line; comments and
+// "key:=value" lines are skipped.
+class NrrdFields {
+ public:
+  NrrdFields(const std::string& path, std::string_view header) : path_(path) {
+    const auto lines = splitLines(header);
+    for (size_t i = 1; i < lines.size(); ++i) add(lines[i], i + 1);
+  }
 
-  std::map<std::string, std::string> fields;
-  for (size_t i = 1; i < lines.size(); ++i) {
-    const std::string_view line = lines[i];
-    if (line.empty() || line.front() == '#') continue;
+  const std::string& path() const { return path_; }
+
+  const std::string* find(const std::string& name) const {
+    const auto it = values_.find(name);
+    return it == values_.end() ? nullptr : &it->second;
+  }
+
+  const std::string& require(const std::string& name) const {
+    if (const std::string* v = find(name)) return *v;
+    throw InputError(path_, name, "missing required field");
+  }
+
+ private:
+  void add(std::string_view line, size_t lineNo) {
+    if (line.empty() || line.front() == '#') return;
     const size_t sep = line.find(": ");
     const size_t kv = line.find(":=");
-    if (kv != std::string_view::npos && (sep == std::string_view::npos || kv < sep)) continue;
+    if (kv != std::string_view::npos && (sep == std::string_view::npos || kv < sep)) return;
     if (sep == std::string_view::npos)
-      throw InputError(path, fmt::format("line {}", i + 1),
+      throw InputError(path_, fmt::format("line {}", lineNo),
                        "expected 'field: value', got " + quote(line));
     const std::string name = lower(trim(line.substr(0, sep)));
-    if (!fields.emplace(name, std::string(trim(line.substr(sep + 2)))).second)
-      throw InputError(path, name, fmt::format("duplicate field (line {})", i + 1));
+    if (!values_.emplace(name, std::string(trim(line.substr(sep + 2)))).second)
+      throw InputError(path_, name, fmt::format("duplicate field (line {})", lineNo));
   }
-  const auto field = [&](const std::string& name) -> const std::string* {
-    const auto it = fields.find(name);
-    return it == fields.end() ? nullptr : &it->second;
-  };
-  const auto require = [&](const std::string& name) -> const std::string& {
-    if (const std::string* v = field(name)) return *v;
-    throw InputError(path, name, "missing required field");
-  };
 
-  const std::string typeName = lower(require("type"));
+  const std::string& path_;
+  std::map<std::string, std::string> values_;
+};
+
+// What the header says about the voxels' bytes.
+struct NrrdLayout {
+  VoxelType type = VoxelType::UInt8;
+  ivec3 dims{0};
+  std::string encoding;  // raw, gzip or gz
+  bool bigEndian = false;
+};
+
+VoxelType nrrdType(const NrrdFields& fields) {
+  const std::string typeName = lower(fields.require("type"));
   const auto type = parseNrrdType(typeName);
   if (!type)
-    throw InputError(path, "type",
+    throw InputError(fields.path(), "type",
                      "unsupported type " + quote(typeName) + " (uchar, ushort, float)");
+  return *type;
+}
 
-  const std::string& dimText = require("dimension");
+// The dimension (3 only) and the sizes, checked against the volume limits.
+ivec3 nrrdSizes(const NrrdFields& fields) {
+  const std::string& path = fields.path();
+  const std::string& dimText = fields.require("dimension");
   const auto dimension = parseNumber<int>(dimText);
   if (!dimension) throw InputError(path, "dimension", "not an integer: " + quote(dimText));
   if (*dimension != 3)
     throw InputError(path, "dimension",
                      fmt::format("dimension {} is not supported; volumes must be 3D", *dimension));
 
-  const std::string& sizesText = require("sizes");
+  const std::string& sizesText = fields.require("sizes");
   const auto sizes = parseNumbers<int>(sizesText, 3);
   if (!sizes) throw InputError(path, "sizes", "expected 3 integers, got " + quote(sizesText));
   const ivec3 dims((*sizes)[0], (*sizes)[1], (*sizes)[2]);
   checkDims(dims, path, "sizes");
   checkVolumeMemory(dims, path, "sizes");
+  return dims;
+}
 
-  const std::string encoding = lower(require("encoding"));
+std::string nrrdEncoding(const NrrdFields& fields) {
+  const std::string encoding = lower(fields.require("encoding"));
   if (encoding != "raw" && encoding != "gzip" && encoding != "gz")
-    throw InputError(path, "encoding", "unsupported encoding " + quote(encoding) + " (raw, gzip)");
+    throw InputError(fields.path(), "encoding",
+                     "unsupported encoding " + quote(encoding) + " (raw, gzip)");
+  return encoding;
+}
 
+bool nrrdBigEndian(const NrrdFields& fields, VoxelType type) {
   // Binary multi-byte data is ambiguous without a byte order, whatever the compression.
-  bool bigEndian = false;
-  if (const std::string* e = field("endian")) {
+  if (const std::string* e = fields.find("endian")) {
     const std::string v = lower(*e);
     if (v != "little" && v != "big")
-      throw InputError(path, "endian", "expected little or big, got " + quote(*e));
-    bigEndian = v == "big";
-  } else if (voxelTypeBytes(*type) > 1) {
-    throw InputError(path, "endian", "missing required field for a multi-byte type");
+      throw InputError(fields.path(), "endian", "expected little or big, got " + quote(*e));
+    return v == "big";
   }
+  if (voxelTypeBytes(type) > 1)
+    throw InputError(fields.path(), "endian", "missing required field for a multi-byte type");
+  return false;
+}
 
+// The header fields that say how the voxels are stored, checked in the order they are read.
+NrrdLayout nrrdLayout(const NrrdFields& fields) {
+  NrrdLayout layout;
+  layout.type = nrrdType(fields);
+  layout.dims = nrrdSizes(fields);
+  layout.encoding = nrrdEncoding(fields);
+  layout.bigEndian = nrrdBigEndian(fields, layout.type);
+  return layout;
+}
+
+// Skipped bytes or lines before the data are not read; only a skip of 0 is accepted.
+void checkNrrdSkips(const NrrdFields& fields) {
   for (const char* skip : {"byte skip", "byteskip", "line skip", "lineskip"})
-    if (const std::string* v = field(skip); v && parseNumber<long long>(*v) != 0)
-      throw InputError(path, skip, "only 0 is supported, got " + quote(*v));
+    if (const std::string* v = fields.find(skip); v && parseNumber<long long>(*v) != 0)
+      throw InputError(fields.path(), skip, "only 0 is supported, got " + quote(*v));
+}
 
-  glm::dvec3 spacing(1.0);
-  bool spacingFromFile = false;
-  if (const std::string* s = field("spacings")) {
+// World units per voxel from "spacings" or else "space directions"; none when neither is given.
+std::optional<glm::dvec3> nrrdSpacing(const NrrdFields& fields) {
+  if (const std::string* s = fields.find("spacings")) {
     const auto v = parseNumbers<double>(*s, 3);
     if (!v ||
         !std::all_of(v->begin(), v->end(), [](double x) { return std::isfinite(x) && x > 0.0; }))
-      throw InputError(path, "spacings", "expected 3 positive numbers, got " + quote(*s));
-    spacing = glm::dvec3((*v)[0], (*v)[1], (*v)[2]);
-    spacingFromFile = true;
-  } else if (const std::string* d = field("space directions")) {
+      throw InputError(fields.path(), "spacings", "expected 3 positive numbers, got " + quote(*s));
+    return glm::dvec3((*v)[0], (*v)[1], (*v)[2]);
+  }
+  if (const std::string* d = fields.find("space directions")) {
     const auto v = parseSpaceDirections(*d);
     if (!v)
-      throw InputError(path, "space directions",
+      throw InputError(fields.path(), "space directions",
                        "expected three non-zero vectors like (1,0,0), got " + quote(*d));
-    spacing = *v;
-    spacingFromFile = true;
+    return *v;
   }
+  return std::nullopt;
+}
 
-  std::string dataPath = path;
-  uint64_t offset = 0;
-  const std::string* dataFile = field("data file");
-  if (dataFile && field("datafile"))
+// Where the voxels are: a detached data file beside the header, or the header's own file.
+struct NrrdDataSource {
+  std::string path;
+  uint64_t offset = 0;  // bytes into `path`
+};
+
+NrrdDataSource nrrdDataSource(const NrrdFields& fields, std::optional<uint64_t> attachedOffset) {
+  const std::string& path = fields.path();
+  const std::string* dataFile = fields.find("data file");
+  if (dataFile && fields.find("datafile"))
     throw InputError(path, "data file", "duplicate field (also given as 'datafile')");
-  if (!dataFile) dataFile = field("datafile");
+  if (!dataFile) dataFile = fields.find("datafile");
   if (dataFile) {
     if (dataFile->starts_with("LIST") || splitWords(*dataFile).size() != 1)
       throw InputError(path, "data file",
                        "only a single detached data file is supported, got " + quote(*dataFile));
-    dataPath = (fs::path(path).parent_path() / *dataFile).string();
-  } else if (dataOffset) {
-    offset = *dataOffset;
-  } else {
-    throw InputError(path, "data file",
-                     "no data file field and no blank line before attached data");
+    return {(fs::path(path).parent_path() / *dataFile).string(), 0};
   }
+  if (attachedOffset) return {path, *attachedOffset};
+  throw InputError(path, "data file", "no data file field and no blank line before attached data");
+}
 
-  RawGrid grid;
-  if (encoding == "raw") {
-    const uint64_t size = fileSize(dataPath, path, "data file");
-    const uint64_t have = size >= offset ? size - offset : 0;
-    if (have != byteCount(dims, *type))
-      throw InputError(path, "sizes", "data " + sizeMismatch(have, dims, *type, "sizes"));
-    grid = decodeGrid(readBlock(dataPath, offset, have, path, "data file"), dims, *type, bigEndian);
-  } else {
-    const uint64_t size = fileSize(dataPath, path, "data file");
-    const uint64_t have = size >= offset ? size - offset : 0;
-    const auto packed = readBlock(dataPath, offset, have, path, "data file");
-    grid = decodeGrid(inflateExact(packed, byteCount(dims, *type), path, dims, *type), dims, *type,
-                      bigEndian);
+// The voxels, read from `data` and decoded (raw) or inflated first (gzip); the decoded bytes
+// must match the sizes exactly.
+RawGrid readNrrdVoxels(const std::string& path, const NrrdDataSource& data,
+                       const NrrdLayout& layout) {
+  const uint64_t size = fileSize(data.path, path, "data file");
+  const uint64_t have = size >= data.offset ? size - data.offset : 0;
+  const ivec3& dims = layout.dims;
+  if (layout.encoding == "raw") {
+    if (have != byteCount(dims, layout.type))
+      throw InputError(path, "sizes", "data " + sizeMismatch(have, dims, layout.type, "sizes"));
+    return decodeGrid(readBlock(data.path, data.offset, have, path, "data file"), dims, layout.type,
+                      layout.bigEndian);
   }
-  grid.spacing = spacing;
-  grid.spacingFromFile = spacingFromFile;
+  const auto packed = readBlock(data.path, data.offset, have, path, "data file");
+  return decodeGrid(inflateExact(packed, byteCount(dims, layout.type), path, dims, layout.type),
+                    dims, layout.type, layout.bigEndian);
+}
+
+}  // namespace
+
+RawGrid readNrrd(const std::string& path) {
+  const std::string text = readHeaderFile(path, kMaxHeaderBytes);
+  const uint64_t fileBytes = fileSize(path, path, "volume.file");
+  checkNrrdMagic(path, text);
+  const NrrdHeaderText split = splitNrrdHeader(path, text, fileBytes);
+  const NrrdFields fields(path, split.header);
+  const NrrdLayout layout = nrrdLayout(fields);
+  checkNrrdSkips(fields);
+  const std::optional<glm::dvec3> spacing = nrrdSpacing(fields);
+  RawGrid grid = readNrrdVoxels(path, nrrdDataSource(fields, split.dataOffset), layout);
+  grid.spacing = spacing.value_or(glm::dvec3(1.0));
+  grid.spacingFromFile = spacing.has_value();
   return grid;
 }
 
