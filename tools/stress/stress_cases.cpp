@@ -1,5 +1,5 @@
-// The cases of `volshadow stress`, grouped as issue 9 lists them: opacity, geometry and
-// parameters at the edges, and the closed forms they are held to.
+// The cases of `volshadow stress`, in families: opacity, geometry and parameters at the edges,
+// and the closed forms they are held to.
 #include "stress_cases.h"
 
 #include <algorithm>
@@ -21,6 +21,9 @@ constexpr int kMapResolution = 64;     // maps of every case: cheap, still many 
 constexpr int kTileSide = 2;           // small tiles: the run budget is checked after each
 constexpr double kCameraMargin = 10;   // world units between the head-on camera and the box
 constexpr int kStepTableSize = 65536;  // the step TF's table: a ramp 1/65536 wide in intensity
+constexpr double kSlabHalfSide = 0.5 * kSlabSide;  // world units (spacing 1): the box's faces
+// The cheap case every opacity and geometry case's cost is compared with.
+constexpr const char* kMildCase = "slab-alpha-0.5";
 
 RawGrid makeGrid(ivec3 dims, glm::dvec3 spacing, const std::function<float(int, int, int)>& f) {
   RawGrid g;
@@ -265,7 +268,7 @@ Case geometryCase(const std::string& name, ivec3 dims, glm::dvec3 spacing, bool 
   c.scene = headOnScene(extent, 0.5);
   c.scene["volume"]["spacing"] = vec(spacing);
   c.quick = quick;
-  c.mild = "slab-alpha-0.5";
+  c.mild = kMildCase;
   c.closedForm = slabOpacity();
   return c;
 }
@@ -310,9 +313,15 @@ Case shadowCase(const std::string& name, const json& params, bool quick, double 
   return c;
 }
 
-Case pointLightCase(const std::string& name, glm::dvec3 position, bool quick) {
-  Case c = slabCase(name, 0.5, quick, "slab-alpha-0.5");
+// The mild slab among the geometry cases, for a light or camera at an edge.
+Case geometrySlabCase(const std::string& name, bool quick) {
+  Case c = slabCase(name, 0.5, quick, kMildCase);
   c.group = "geometry";
+  return c;
+}
+
+Case pointLightCase(const std::string& name, glm::dvec3 position, bool quick) {
+  Case c = geometrySlabCase(name, quick);
   // A ramp along x under a constant-alpha transfer function: the slab's closed form still
   // holds, and the gradient is non-zero, so shading really uses the direction to the light.
   c.grid = makeGrid(ivec3(kSlabSide), glm::dvec3(1),
@@ -336,6 +345,141 @@ glm::dvec3 samplePosition(const Case& c) {
   const Real dt =
       Real(sc.render.stepVoxels * std::min({c.grid.spacing.x, c.grid.spacing.y, c.grid.spacing.z}));
   return glm::dvec3(o + (std::max(tNear, Real(0)) + Real(2) * dt) * d);
+}
+
+// Opacity at the edges: alpha per reference step, from the mild 0.5 to 1 and to nearly 0.
+void addSlabAlphaCases(std::vector<Case>& cases) {
+  cases.push_back(slabCase(kMildCase, 0.5, true));
+  cases.push_back(slabCase("slab-alpha-1", 1.0, true, kMildCase));
+  cases.push_back(slabCase("slab-alpha-1-1e-6", 1.0 - 1e-6, false, kMildCase));
+  Case tiny = slabCase("slab-alpha-1e-7-step-0.01", 1e-7, true, kMildCase);
+  tiny.scene["render"]["step"] = 0.01;
+  tiny.costScale = 0.5 / 0.01;  // 50x the samples of the mild step
+  cases.push_back(tiny);
+  cases.push_back(slabCase("slab-alpha-1e-12", 1e-12, false, kMildCase));
+}
+
+// Opacity at the edges: optical depth per step, far below and far above 1.
+void addSlabDepthCases(std::vector<Case>& cases) {
+  // Optical depth 1e-9 per step: alpha 1e-6 per reference step of 100 voxels, step 0.1.
+  Case thin = slabCase("slab-depth-1e-9-per-step", 1e-6, false, kMildCase);
+  thin.scene["render"]["step"] = 0.1;
+  thin.scene["render"]["reference_step"] = 100.0;
+  thin.costScale = 5;
+  cases.push_back(thin);
+  // Optical depth 1e3 per step: alpha 1 - 1/e per reference step of 1e-3 voxel, step 1.
+  Case thick = slabCase("slab-depth-1e3-per-step", -std::expm1(-1.0), true, kMildCase);
+  thick.scene["render"]["step"] = 1.0;
+  thick.scene["render"]["reference_step"] = 1e-3;
+  cases.push_back(thick);
+}
+
+// Opacity at the edges: steps much finer and much coarser than a voxel.
+void addSlabStepCases(std::vector<Case>& cases) {
+  Case fine = slabCase("slab-step-1e-3", 0.5, false, kMildCase);
+  fine.scene["render"]["step"] = 1e-3;
+  fine.costScale = 0.5 / 1e-3;
+  cases.push_back(fine);
+  Case coarse = slabCase("slab-step-8", 0.5, true, kMildCase);
+  coarse.scene["render"]["step"] = 8.0;
+  cases.push_back(coarse);
+}
+
+// A transfer function that jumps from 0 to 0.5 on the face between two voxel layers.
+Case stepTfCase() {
+  Case c = slabCase("step-tf-at-voxel-face", 0.5, true, kMildCase);
+  const int k0 = kSlabSide / 2;
+  c.grid = makeGrid(ivec3(kSlabSide), glm::dvec3(1),
+                    [](int, int, int z) { return float((z + 0.5) / kSlabSide); });
+  const double t0 = double(k0) / kSlabSide;
+  c.scene["transfer_function"] = {
+      {"keys",
+       json::array(
+           {{0.0, 1, 1, 1, 0.0}, {t0, 1, 1, 1, 0.0}, {t0, 1, 1, 1, 0.5}, {1.0, 1, 1, 1, 0.5}})},
+      {"table_size", kStepTableSize}};
+  c.closedForm = stepTfOpacity(k0);
+  return c;
+}
+
+// A Gaussian blob, head-on; alpha linear in intensity up to 0.5 per reference step.
+Case ballCase() {
+  Case c = slabCase("ball", 0.5, true, kMildCase);
+  c.group = "closed forms";
+  c.grid = smoothBallGrid(kSlabSide);
+  c.scene["transfer_function"] = {
+      {"keys", json::array({{0.0, 1, 1, 1, 0.0}, {1.0, 1, 1, 1, 0.5}})}};
+  c.closedForm = ballOpacity();
+  return c;
+}
+
+// Geometry at the edges: volumes one or two voxels wide, and extreme spacings.
+void addVolumeShapeCases(std::vector<Case>& cases) {
+  cases.push_back(geometryCase("volume-1^3", ivec3(1), glm::dvec3(1), true));
+  cases.push_back(geometryCase("volume-1x1x16", ivec3(1, 1, 16), glm::dvec3(1), false));
+  cases.push_back(geometryCase("volume-2^3", ivec3(2), glm::dvec3(1), true));
+  cases.push_back(
+      geometryCase("spacing-1:1e3:1e-3", ivec3(kSlabSide), glm::dvec3(1, 1e3, 1e-3), false));
+}
+
+// Geometry at the edges: a directional light along an axis and along a face of the material.
+void addLightDirectionCases(std::vector<Case>& cases) {
+  Case axis = geometrySlabCase("light-along-axis", true);
+  axis.scene["light"] = {{"direction", {0.0, 1.0, 0.0}}};
+  cases.push_back(axis);
+  // Material in the top half; the light runs exactly along the face y = 0 between them.
+  Case grazing = geometrySlabCase("light-grazing-slab-face", false);
+  grazing.grid = makeGrid(ivec3(kSlabSide), glm::dvec3(1),
+                          [](int, int y, int) { return y >= kSlabSide / 2 ? 1.0f : 0.0f; });
+  grazing.scene["transfer_function"] = {
+      {"keys", json::array({{0.0, 1, 1, 1, 0.0}, {0.5, 1, 1, 1, 0.5}, {1.0, 1, 1, 1, 0.5}})}};
+  grazing.scene["light"] = {{"direction", {1.0, 0.0, 0.0}}};
+  grazing.closedForm = nullptr;
+  cases.push_back(grazing);
+}
+
+// Geometry at the edges: a point light on a sample, a voxel corner, the box, inside it, and
+// far away.
+void addPointLightCases(std::vector<Case>& cases) {
+  Case onSample = pointLightCase("point-light-on-sample", glm::dvec3(0), true);
+  onSample.scene["light"]["position"] = vec(samplePosition(onSample));
+  cases.push_back(onSample);
+  cases.push_back(pointLightCase("point-light-on-voxel-corner", glm::dvec3(1, 1, 1), false));
+  cases.push_back(
+      pointLightCase("point-light-on-box-face", glm::dvec3(0.3, kSlabHalfSide, 0.2), false));
+  cases.push_back(pointLightCase("point-light-inside", glm::dvec3(0.3, 0.2, 0.1), true));
+  const glm::dvec3 farDir = glm::normalize(glm::dvec3(0.5, 0.8, 0.6));
+  for (double d : {1e6, 1e9, 1e20, 1e30}) {
+    char name[48];
+    std::snprintf(name, sizeof name, "point-light-at-%.0e", d);
+    cases.push_back(pointLightCase(name, d * farDir, d == 1e20));
+  }
+}
+
+// Geometry at the edges: a perspective camera inside the box and on its face.
+void addCameraCases(std::vector<Case>& cases) {
+  Case inside = geometrySlabCase("camera-inside", true);
+  inside.scene["camera"] = {
+      {"position", {0.3, 0.2, 0.1}}, {"look_at", {0.3, 0.2, -1.0}}, {"fov", 60}};
+  cases.push_back(inside);
+  Case onFace = geometrySlabCase("camera-on-face", false);
+  onFace.scene["camera"] = {
+      {"position", {0.0, 0.0, kSlabHalfSide}}, {"look_at", {0.0, 0.0, 0.0}}, {"fov", 60}};
+  cases.push_back(onFace);
+}
+
+// Parameters at the edges (a technique that does not take a key ignores it).
+void addParameterCases(std::vector<Case>& cases) {
+  cases.push_back(shadowCase("shadow-defaults", json::object(), true));
+  cases.push_back(shadowCase("dsm-epsilon-0", {{"epsilon", 0.0}}, true));
+  cases.push_back(shadowCase("dsm-epsilon-1", {{"epsilon", 1.0}}, false));
+  cases.push_back(shadowCase("dsm-layers-1", {{"layers", 1}}, true));
+  cases.push_back(shadowCase("dsm-max-segment-1", {{"max_segment_samples", 1}}, false));
+  cases.push_back(shadowCase("pcf-1", {{"pcf", 1}}, false));
+  cases.push_back(shadowCase("pcf-15", {{"pcf", 15}}, true));
+  cases.push_back(shadowCase("shadow-volume-1^3", {{"shadow_volume_resolution", {1, 1, 1}}}, true));
+  cases.push_back(
+      shadowCase("shadow-volume-2^3", {{"shadow_volume_resolution", {2, 2, 2}}}, false));
+  cases.push_back(shadowCase("map-resolution-1", {{"resolution", 1}}, true));
 }
 
 }  // namespace
@@ -364,131 +508,16 @@ Scene caseScene(const Case& c, const std::string& technique) {
 
 std::vector<Case> buildCases() {
   std::vector<Case> cases;
-  const std::string mild = "slab-alpha-0.5";
-  // Opacity at the edges: alpha per reference step, optical depth per step, steps.
-  cases.push_back(slabCase(mild, 0.5, true));
-  cases.push_back(slabCase("slab-alpha-1", 1.0, true, mild));
-  cases.push_back(slabCase("slab-alpha-1-1e-6", 1.0 - 1e-6, false, mild));
-  {
-    Case c = slabCase("slab-alpha-1e-7-step-0.01", 1e-7, true, mild);
-    c.scene["render"]["step"] = 0.01;
-    c.costScale = 0.5 / 0.01;  // 50x the samples of the mild step
-    cases.push_back(c);
-  }
-  cases.push_back(slabCase("slab-alpha-1e-12", 1e-12, false, mild));
-  {
-    // Optical depth 1e-9 per step: alpha 1e-6 per reference step of 100 voxels, step 0.1.
-    Case c = slabCase("slab-depth-1e-9-per-step", 1e-6, false, mild);
-    c.scene["render"]["step"] = 0.1;
-    c.scene["render"]["reference_step"] = 100.0;
-    c.costScale = 5;
-    cases.push_back(c);
-  }
-  {
-    // Optical depth 1e3 per step: alpha 1 - 1/e per reference step of 1e-3 voxel, step 1.
-    Case c = slabCase("slab-depth-1e3-per-step", -std::expm1(-1.0), true, mild);
-    c.scene["render"]["step"] = 1.0;
-    c.scene["render"]["reference_step"] = 1e-3;
-    cases.push_back(c);
-  }
-  {
-    Case c = slabCase("slab-step-1e-3", 0.5, false, mild);
-    c.scene["render"]["step"] = 1e-3;
-    c.costScale = 0.5 / 1e-3;
-    cases.push_back(c);
-  }
-  {
-    Case c = slabCase("slab-step-8", 0.5, true, mild);
-    c.scene["render"]["step"] = 8.0;
-    cases.push_back(c);
-  }
-  {
-    Case c = slabCase("step-tf-at-voxel-face", 0.5, true, mild);
-    const int k0 = kSlabSide / 2;
-    c.grid = makeGrid(ivec3(kSlabSide), glm::dvec3(1),
-                      [](int, int, int z) { return float((z + 0.5) / kSlabSide); });
-    const double t0 = double(k0) / kSlabSide;
-    c.scene["transfer_function"] = {
-        {"keys",
-         json::array(
-             {{0.0, 1, 1, 1, 0.0}, {t0, 1, 1, 1, 0.0}, {t0, 1, 1, 1, 0.5}, {1.0, 1, 1, 1, 0.5}})},
-        {"table_size", kStepTableSize}};
-    c.closedForm = stepTfOpacity(k0);
-    cases.push_back(c);
-  }
-  {
-    // A Gaussian blob, head-on; alpha linear in intensity up to 0.5 per reference step.
-    Case c = slabCase("ball", 0.5, true, mild);
-    c.group = "closed forms";
-    c.grid = smoothBallGrid(kSlabSide);
-    c.scene["transfer_function"] = {
-        {"keys", json::array({{0.0, 1, 1, 1, 0.0}, {1.0, 1, 1, 1, 0.5}})}};
-    c.closedForm = ballOpacity();
-    cases.push_back(c);
-  }
-  // Geometry at the edges.
-  cases.push_back(geometryCase("volume-1^3", ivec3(1), glm::dvec3(1), true));
-  cases.push_back(geometryCase("volume-1x1x16", ivec3(1, 1, 16), glm::dvec3(1), false));
-  cases.push_back(geometryCase("volume-2^3", ivec3(2), glm::dvec3(1), true));
-  cases.push_back(
-      geometryCase("spacing-1:1e3:1e-3", ivec3(kSlabSide), glm::dvec3(1, 1e3, 1e-3), false));
-  {
-    Case c = slabCase("light-along-axis", 0.5, true, mild);
-    c.group = "geometry";
-    c.scene["light"] = {{"direction", {0.0, 1.0, 0.0}}};
-    cases.push_back(c);
-  }
-  {
-    // Material in the top half; the light runs exactly along the face y = 0 between them.
-    Case c = slabCase("light-grazing-slab-face", 0.5, false, mild);
-    c.group = "geometry";
-    c.grid = makeGrid(ivec3(kSlabSide), glm::dvec3(1),
-                      [](int, int y, int) { return y >= kSlabSide / 2 ? 1.0f : 0.0f; });
-    c.scene["transfer_function"] = {
-        {"keys", json::array({{0.0, 1, 1, 1, 0.0}, {0.5, 1, 1, 1, 0.5}, {1.0, 1, 1, 1, 0.5}})}};
-    c.scene["light"] = {{"direction", {1.0, 0.0, 0.0}}};
-    c.closedForm = nullptr;
-    cases.push_back(c);
-  }
-  {
-    Case c = pointLightCase("point-light-on-sample", glm::dvec3(0), true);
-    c.scene["light"]["position"] = vec(samplePosition(c));
-    cases.push_back(c);
-  }
-  const double h = 0.5 * kSlabSide;
-  cases.push_back(pointLightCase("point-light-on-voxel-corner", glm::dvec3(1, 1, 1), false));
-  cases.push_back(pointLightCase("point-light-on-box-face", glm::dvec3(0.3, h, 0.2), false));
-  cases.push_back(pointLightCase("point-light-inside", glm::dvec3(0.3, 0.2, 0.1), true));
-  const glm::dvec3 farDir = glm::normalize(glm::dvec3(0.5, 0.8, 0.6));
-  for (double d : {1e6, 1e9, 1e20, 1e30}) {
-    char name[48];
-    std::snprintf(name, sizeof name, "point-light-at-%.0e", d);
-    cases.push_back(pointLightCase(name, d * farDir, d == 1e20));
-  }
-  {
-    Case c = slabCase("camera-inside", 0.5, true, mild);
-    c.group = "geometry";
-    c.scene["camera"] = {{"position", {0.3, 0.2, 0.1}}, {"look_at", {0.3, 0.2, -1.0}}, {"fov", 60}};
-    cases.push_back(c);
-  }
-  {
-    Case c = slabCase("camera-on-face", 0.5, false, mild);
-    c.group = "geometry";
-    c.scene["camera"] = {{"position", {0.0, 0.0, h}}, {"look_at", {0.0, 0.0, 0.0}}, {"fov", 60}};
-    cases.push_back(c);
-  }
-  // Parameters at the edges (a technique that does not take a key ignores it).
-  cases.push_back(shadowCase("shadow-defaults", json::object(), true));
-  cases.push_back(shadowCase("dsm-epsilon-0", {{"epsilon", 0.0}}, true));
-  cases.push_back(shadowCase("dsm-epsilon-1", {{"epsilon", 1.0}}, false));
-  cases.push_back(shadowCase("dsm-layers-1", {{"layers", 1}}, true));
-  cases.push_back(shadowCase("dsm-max-segment-1", {{"max_segment_samples", 1}}, false));
-  cases.push_back(shadowCase("pcf-1", {{"pcf", 1}}, false));
-  cases.push_back(shadowCase("pcf-15", {{"pcf", 15}}, true));
-  cases.push_back(shadowCase("shadow-volume-1^3", {{"shadow_volume_resolution", {1, 1, 1}}}, true));
-  cases.push_back(
-      shadowCase("shadow-volume-2^3", {{"shadow_volume_resolution", {2, 2, 2}}}, false));
-  cases.push_back(shadowCase("map-resolution-1", {{"resolution", 1}}, true));
+  addSlabAlphaCases(cases);
+  addSlabDepthCases(cases);
+  addSlabStepCases(cases);
+  cases.push_back(stepTfCase());
+  cases.push_back(ballCase());
+  addVolumeShapeCases(cases);
+  addLightDirectionCases(cases);
+  addPointLightCases(cases);
+  addCameraCases(cases);
+  addParameterCases(cases);
   return cases;
 }
 
