@@ -91,7 +91,7 @@ TEST(PlanMemoryBudget, TechniqueDataThePlanLeavesOutIsNotCounted) {
   }
 }
 
-// The CLI refuses it with exit code 1 (tools/exit_codes.h) and the message, before rendering:
+// The CLI refuses it with exit code 1 (tools/cli/exit_codes.h) and the message, before rendering:
 // a 16^3 raw volume whose 2048^2 deep shadow map (264 MiB) is left out with shading off.
 TEST(PlanMemoryBudget, CliRefusesOverBudgetWithExitCodeOne) {
   const std::string dir = outputDir("plan_memory");

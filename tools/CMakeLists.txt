@@ -29,8 +29,10 @@ target_include_directories(volshadow_sheet PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/sh
 target_link_libraries(volshadow_sheet PUBLIC volshadow_reference volshadow_sweep
   PRIVATE OpenImageIO::OpenImageIO)
 
-add_executable(volshadow volshadow.cpp gpu_commands.cpp dsm_error_command.cpp double_twin.cpp
-  plan_command.cpp sheet_command.cpp fog_command.cpp)
+add_executable(volshadow cli/volshadow.cpp cli/double_twin.cpp commands/gpu_commands.cpp
+  commands/dsm_error_command.cpp commands/plan_command.cpp commands/sheet_command.cpp
+  commands/fog_command.cpp)
+target_include_directories(volshadow PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # dsm-error runs its plot script from the source tree.
 target_compile_definitions(volshadow PRIVATE VOLSHADOW_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(volshadow PRIVATE volshadow_reference volshadow_stress volshadow_gpu
@@ -39,7 +41,8 @@ target_link_libraries(volshadow PRIVATE volshadow_reference volshadow_stress vol
 # The reference in double, one frame to EXR: what `volshadow decompose` compares the float build
 # with (its float error). Beside volshadow, where decompose looks for it by default.
 if(TARGET volshadow_reference_double)
-  add_executable(volshadow_double volshadow_double.cpp)
+  add_executable(volshadow_double cli/volshadow_double.cpp)
+  target_include_directories(volshadow_double PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(volshadow_double PRIVATE volshadow_reference_double CLI11::CLI11)
   add_dependencies(volshadow volshadow_double)
 endif()

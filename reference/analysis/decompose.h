@@ -3,7 +3,7 @@
 //   primary-march discretisation = exact-shadows vs exact (the shadow factors are the same),
 // each with its error bar, the exact images' own a-posteriori estimates; and the float error,
 // this build's image against the same mode rendered by the reference built in double (the
-// command runs that build, volshadow_double, as a subprocess: tools/double_twin.h).
+// command runs that build, volshadow_double, as a subprocess: tools/cli/double_twin.h).
 #pragma once
 
 #include "frame/renderer.h"

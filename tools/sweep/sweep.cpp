@@ -9,7 +9,7 @@
 
 #include "base/clock.h"
 #include "base/error.h"
-#include "exit_codes.h"
+#include "cli/exit_codes.h"
 #include "sweep_jobs.h"
 #include "sweep_mpi.h"
 #include "sweep_report.h"

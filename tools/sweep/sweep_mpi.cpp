@@ -5,7 +5,7 @@
 #include <stdexcept>
 
 #include "base/error.h"
-#include "exit_codes.h"
+#include "cli/exit_codes.h"
 
 #ifdef VOLSHADOW_MPI
 #include <mpi.h>

@@ -1,5 +1,5 @@
 // The `volshadow plan` subcommand: prints the render plan of a scene (every stage, runs or
-// left out and why, estimated memory) without rendering. Registered by tools/volshadow.cpp.
+// left out and why, estimated memory) without rendering. Registered by tools/cli/volshadow.cpp.
 #pragma once
 
 #include <CLI/CLI.hpp>

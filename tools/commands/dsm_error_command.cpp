@@ -1,4 +1,4 @@
-#include "dsm_error_command.h"
+#include "commands/dsm_error_command.h"
 
 #include <sys/wait.h>
 #include <tbb/global_control.h>
@@ -17,7 +17,7 @@
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "base/image_io.h"
-#include "exit_codes.h"
+#include "cli/exit_codes.h"
 #include "scene/scene.h"
 #include "techniques/technique_table.h"
 

@@ -12,5 +12,5 @@ struct DsmErrorFlags {
   bool asJson = false, plots = true;
 };
 
-// Exit code per tools/exit_codes.h; throws vs::InputError on bad input before writing anything.
+// Exit code per tools/cli/exit_codes.h; throws vs::InputError on bad input before writing anything.
 int cmdDsmError(const std::string& scene, const DsmErrorFlags& flags);

@@ -1,4 +1,4 @@
-#include "fog_command.h"
+#include "commands/fog_command.h"
 
 #include <fmt/format.h>
 

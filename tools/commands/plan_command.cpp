@@ -1,4 +1,4 @@
-#include "plan_command.h"
+#include "commands/plan_command.h"
 
 #include <cstdio>
 #include <iostream>

@@ -1,4 +1,4 @@
-#include "sheet_command.h"
+#include "commands/sheet_command.h"
 
 #include <unistd.h>
 

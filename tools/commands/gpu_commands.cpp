@@ -1,4 +1,4 @@
-#include "gpu_commands.h"
+#include "commands/gpu_commands.h"
 
 #include <algorithm>
 #include <chrono>
@@ -12,7 +12,7 @@
 #include "base/clock.h"
 #include "base/error.h"
 #include "base/image_io.h"
-#include "exit_codes.h"
+#include "cli/exit_codes.h"
 #include "gpu_error.h"
 #include "parity.h"
 #include "scene/scene.h"

@@ -1,5 +1,5 @@
 // The `volshadow sheet` subcommand: a contact sheet of every technique on one scene beside the
-// exact reference, with error heat maps (tools/sheet/). Registered by tools/volshadow.cpp.
+// exact reference, with error heat maps (tools/sheet/). Registered by tools/cli/volshadow.cpp.
 #pragma once
 
 #include <CLI/CLI.hpp>

@@ -1,4 +1,4 @@
-#include "double_twin.h"
+#include "cli/double_twin.h"
 
 #include <spawn.h>
 #include <sys/wait.h>

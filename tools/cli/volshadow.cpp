@@ -16,19 +16,19 @@
 #include "base/clock.h"
 #include "base/error.h"
 #include "base/image_io.h"
-#include "double_twin.h"
-#include "dsm_error_command.h"
-#include "exit_codes.h"
-#include "fog_command.h"
+#include "cli/double_twin.h"
+#include "cli/exit_codes.h"
+#include "commands/dsm_error_command.h"
+#include "commands/fog_command.h"
+#include "commands/gpu_commands.h"
+#include "commands/plan_command.h"
+#include "commands/sheet_command.h"
 #include "frame/memory_budget.h"
 #include "frame/renderer.h"
-#include "gpu_commands.h"
 #include "gpu_error.h"
 #include "gpu_renderer.h"
-#include "plan_command.h"
 #include "scene/builtin_scenes.h"
 #include "scene/scene.h"
-#include "sheet_command.h"
 #include "stress.h"
 #include "sweep_cli.h"
 
@@ -262,7 +262,7 @@ int cmdInfo(const std::string& scene, const std::vector<std::string>& sets) {
 }
 
 // The error decomposition of one technique on one scene (see reference/analysis/decompose.h); the
-// float error from the double twin (tools/double_twin.h) on the discrete mode.
+// float error from the double twin (tools/cli/double_twin.h) on the discrete mode.
 int cmdDecompose(const std::string& scene, const std::string& technique,
                  const std::vector<std::string>& sets, const std::string& exactError,
                  const std::string& outDir, const std::string& doubleBinaryFlag, int threads,

@@ -8,7 +8,7 @@
 
 #include "base/error.h"
 #include "base/image_io.h"
-#include "exit_codes.h"
+#include "cli/exit_codes.h"
 #include "frame/renderer.h"
 #include "scene/scene.h"
 

@@ -1,6 +1,6 @@
 // The `volshadow fog-vdb` subcommand: writes the procedural fog (reference/volume/fog_cloud.h, a
 // sparse cloud in a large box) as an OpenVDB file, the measured leave-out table's VDB scene
-// (tools/leave-out-table). Registered by tools/volshadow.cpp.
+// (tools/leave-out-table). Registered by tools/cli/volshadow.cpp.
 #pragma once
 
 #include <CLI/CLI.hpp>
