@@ -29,9 +29,13 @@ target_include_directories(volshadow_sheet PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/sh
 target_link_libraries(volshadow_sheet PUBLIC volshadow_reference volshadow_sweep
   PRIVATE OpenImageIO::OpenImageIO)
 
-add_executable(volshadow cli/volshadow.cpp cli/double_twin.cpp commands/gpu_commands.cpp
-  commands/dsm_error_command.cpp commands/plan_command.cpp commands/sheet_command.cpp
-  commands/fog_command.cpp)
+add_executable(volshadow cli/volshadow.cpp cli/bench_scene.cpp cli/command.cpp cli/double_twin.cpp
+  cli/output_dir.cpp cli/progress.cpp cli/render_stats_json.cpp cli/scene_options.cpp
+  cli/technique_selection.cpp
+  commands/bench.cpp commands/bench_gpu.cpp commands/bench_techniques.cpp commands/decompose.cpp
+  commands/demo.cpp commands/dsm_error.cpp commands/fog_vdb.cpp commands/info.cpp
+  commands/parity.cpp commands/plan.cpp commands/render.cpp commands/scenes.cpp commands/shaders.cpp
+  commands/sheet.cpp commands/stress.cpp commands/sweep.cpp)
 target_include_directories(volshadow PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # dsm-error runs its plot script from the source tree.
 target_compile_definitions(volshadow PRIVATE VOLSHADOW_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
@@ -41,7 +45,7 @@ target_link_libraries(volshadow PRIVATE volshadow_reference volshadow_stress vol
 # The reference in double, one frame to EXR: what `volshadow decompose` compares the float build
 # with (its float error). Beside volshadow, where decompose looks for it by default.
 if(TARGET volshadow_reference_double)
-  add_executable(volshadow_double cli/volshadow_double.cpp)
+  add_executable(volshadow_double cli/volshadow_double.cpp cli/scene_options.cpp)
   target_include_directories(volshadow_double PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   target_link_libraries(volshadow_double PRIVATE volshadow_reference_double CLI11::CLI11)
   add_dependencies(volshadow volshadow_double)

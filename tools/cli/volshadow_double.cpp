@@ -4,42 +4,39 @@
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <string>
-#include <vector>
 
 #include "base/error.h"
 #include "base/image_io.h"
 #include "cli/exit_codes.h"
+#include "cli/scene_options.h"
 #include "frame/renderer.h"
 #include "scene/scene.h"
 
 int main(int argc, char** argv) {
   static_assert(sizeof(vs::Real) == sizeof(double), "volshadow_double needs VOLSHADOW_DOUBLE");
   CLI::App app{"volshadow_double: one frame of the double-precision reference to EXR"};
-  std::string scene, out, mode = "discrete";
-  std::vector<std::string> sets;
-  int threads = 0;
-  app.add_option("scene", scene, "scene JSON file or builtin:<name>")->required();
+  vs::cli::SceneOptions options;
+  std::string out, mode = "discrete";
+  options.addScene(app);
   app.add_option("-o,--output", out, "output .exr")->required();
-  app.add_option("--set", sets, "override a scene value: key=value (repeatable)");
+  options.addSets(app);
   app.add_option("--mode", mode, "discrete, exact-shadows or exact")
       ->check(CLI::IsMember({"discrete", "exact-shadows", "exact"}));
-  app.add_option("--threads", threads, "worker threads (0: all)")->check(CLI::Range(0, 4096));
+  options.addThreads(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e) == 0 ? vs::exit_code::kOk : vs::exit_code::kUsage;
   }
   try {
-    std::vector<vs::Override> overrides;
-    for (const std::string& s : sets) overrides.push_back(vs::parseOverride(s));
-    vs::PreparedScene p = vs::prepareScene(vs::loadScene(scene, overrides));
+    vs::PreparedScene p = vs::prepareScene(vs::loadScene(options.scene, options.overrides()));
     vs::RenderOptions opt;
     opt.mode = vs::parseShadowMode(mode);
-    opt.threads = threads;
+    opt.threads = options.threads;
     vs::RenderStats st;
     vs::writeImage(out, vs::renderFrame(p, opt, st));
   } catch (const vs::InputError& e) {
-    std::fprintf(stderr, "volshadow_double: error: %s\n", vs::withFile(e, scene).what());
+    std::fprintf(stderr, "volshadow_double: error: %s\n", vs::withFile(e, options.scene).what());
     return vs::exit_code::kBadInput;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "volshadow_double: internal error: %s\n", e.what());

@@ -1,4 +1,7 @@
-#include "commands/dsm_error_command.h"
+// `volshadow dsm-error`: the deep shadow map's own error over a grid of settings (see
+// reference/analysis/dsm_error.h for what is measured, README "The deep shadow map's own error"):
+// a table per setting, and with --out the maps, CSV, JSON and plots, all written or none.
+#include "analysis/dsm_error.h"
 
 #include <sys/wait.h>
 #include <tbb/global_control.h>
@@ -13,14 +16,17 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 
-#include "analysis/dsm_error.h"
 #include "base/atomic_file.h"
 #include "base/error.h"
 #include "base/image_io.h"
 #include "cli/exit_codes.h"
+#include "cli/output_dir.h"
+#include "cli/scene_options.h"
+#include "commands/commands.h"
 #include "scene/scene.h"
 #include "techniques/technique_table.h"
 
+namespace vs::cli {
 namespace {
 
 using nlohmann::json;
@@ -32,6 +38,17 @@ constexpr const char* kPython = "/usr/bin/python3";
 // for the values under 10^kFirstDecade (0 included).
 constexpr int kBinsPerDecade = 4;
 constexpr int kFirstDecade = -8;
+
+constexpr int kMaxVertices = 64;       // --k-max
+constexpr int kMaxFloorStride = 8192;  // --floor-stride
+
+struct DsmErrorArgs {
+  SceneOptions options;
+  std::vector<std::string> vary;
+  std::string outDir;  // empty: print only
+  int kMax = 8, floorStride = 0;
+  bool plots = true;
+};
 
 struct VaryAxis {
   std::string key;
@@ -72,12 +89,12 @@ struct Setting {
 
 // Every grid point, its scene loaded (so an unknown key fails here, before any work); the
 // first axis varies slowest.
-std::vector<Setting> gridSettings(const std::string& sceneName, const DsmErrorFlags& flags) {
+std::vector<Setting> gridSettings(const std::string& sceneName, const DsmErrorArgs& args) {
   // The scene's deep shadow map (a built-in scene names no technique); --set may pick the
   // cached one.
   std::vector<vs::Override> base = {{"technique.name", "deep-shadow-map"}};
-  for (const auto& s : flags.sets) base.push_back(vs::parseOverride(s));
-  const std::vector<VaryAxis> axes = parseVary(flags.vary);
+  for (const auto& o : args.options.overrides()) base.push_back(o);
+  const std::vector<VaryAxis> axes = parseVary(args.vary);
   std::vector<std::vector<vs::Override>> points = {{}};
   for (const VaryAxis& a : axes) {
     std::vector<std::vector<vs::Override>> next;
@@ -308,8 +325,7 @@ class OutputDir {
     if (dir.empty()) return;
     std::error_code ec;
     created_ = !fs::exists(dir, ec);
-    fs::create_directories(dir, ec);
-    if (ec) throw vs::InputError(dir, "--out", "cannot create directory: " + ec.message());
+    createOutputDir(dir);
   }
   ~OutputDir() {
     std::error_code ec;
@@ -323,72 +339,123 @@ class OutputDir {
   bool created_ = false, kept_ = false;
 };
 
-}  // namespace
-
-int cmdDsmError(const std::string& sceneName, const DsmErrorFlags& flags) {
-  const std::vector<Setting> settings = gridSettings(sceneName, flags);
-  OutputDir dir(flags.outDir);
-  vs::OutputBatch batch;
-  const bool writing = !flags.outDir.empty();
-  // Every target is checked writable before the work starts.
-  std::map<std::string, vs::AtomicFile*> files;
-  auto add = [&](const std::string& name) { files[name] = &batch.add(dir.path(name), "--out"); };
-  if (writing) {
+// The files under --out, every target checked writable before the work starts (none when no
+// --out). Destroyed uncommitted, the temporaries go first, then the folder if it was made empty.
+struct DsmOutputs {
+  DsmOutputs(const DsmErrorArgs& args, const std::vector<Setting>& settings) : dir(args.outDir) {
+    if (args.outDir.empty()) return;
     for (const char* f : {"summary.json", "summary.csv", "histogram.csv"}) add(f);
-    if (flags.plots)
+    if (args.plots)
       for (const char* f : {"error_vs_k.png", "histogram.png", "error_vs_setting.png"}) add(f);
     for (const Setting& s : settings)
       for (const char* f : {"_maps.exr", "_linf_sampled.png", "_linf_exact.png", "_vertices.png"})
         add(s.name + f);
   }
-  std::unique_ptr<tbb::global_control> threads;
-  if (flags.threads > 0)
-    threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
-                                                    size_t(flags.threads));
-  json all = json::array();
+  void add(const std::string& name) { files[name] = &batch.add(dir.path(name), "--out"); }
+
+  OutputDir dir;
+  vs::OutputBatch batch;
+  std::map<std::string, vs::AtomicFile*> files;
+};
+
+// What the settings add up to: the JSON rows, the CSV table and the histograms.
+struct DsmTables {
+  json settings = json::array();
   std::string csv = kCsvHeader, histogram = "setting,quantity,bin_lo,bin_hi,texels\n";
+};
+
+// One setting measured: its rows added to `tables`, its maps written, its table printed.
+void measureSetting(const DsmErrorArgs& args, const Setting& s, RowProgress& progress,
+                    DsmOutputs& outputs, DsmTables& tables) {
+  vs::PreparedScene p = vs::prepareScene(s.scene);
+  vs::DsmErrorOptions o;
+  o.kMax = args.kMax;
+  o.floorStride = args.floorStride;
+  o.progress = [&](size_t d, size_t t) { progress(d, t); };
+  vs::DsmErrorReport r = vs::analyseDeepShadowError(p, o);
+  requireFiniteMaps(r.maps, s.name);
+  json j = settingJson(s, r);
+  for (const auto& row : r.rows) appendCsvRow(tables.csv, s, row);
+  appendHistogram(tables.histogram, s, r.maps, "linf_sampled");
+  appendHistogram(tables.histogram, s, r.maps, "linf_exact");
+  if (!args.outDir.empty()) {
+    vs::writeImage(*outputs.files[s.name + "_maps.exr"], r.maps);
+    json scales = json::object();
+    for (const char* c : {"linf_sampled", "linf_exact", "vertices"}) {
+      double scale = 0;
+      vs::writeImage(*outputs.files[s.name + "_" + c + ".png"], greyMap(r.maps, c, scale));
+      scales[c] = scale;
+    }
+    j["png_white_is"] = scales;
+  }
+  if (!args.options.asJson) printTable(s, r);
+  std::fflush(stdout);
+  tables.settings.push_back(j);
+}
+
+// The summary, the tables and the plots written, then everything renamed into place.
+void writeSummary(const DsmErrorArgs& args, const json& summary, const DsmTables& tables,
+                  DsmOutputs& outputs) {
+  auto& files = outputs.files;
+  writeText(*files["summary.json"], summary.dump(2) + "\n");
+  writeText(*files["summary.csv"], tables.csv);
+  writeText(*files["histogram.csv"], tables.histogram);
+  if (args.plots)
+    runProgram({kPython, std::string(VOLSHADOW_TOOLS_DIR) + "/dsm_error_plot.py",
+                files["summary.json"]->tempPath(), files["histogram.csv"]->tempPath(),
+                files["error_vs_k.png"]->tempPath(), files["histogram.png"]->tempPath(),
+                files["error_vs_setting.png"]->tempPath()});
+  outputs.batch.commit();
+  outputs.dir.keep();
+}
+
+int runDsmError(const DsmErrorArgs& args) {
+  args.options.applyMemoryLimit();
+  const std::vector<Setting> settings = gridSettings(args.options.scene, args);
+  DsmOutputs outputs(args, settings);
+  std::unique_ptr<tbb::global_control> threads;
+  if (args.options.threads > 0)
+    threads = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                    size_t(args.options.threads));
+  DsmTables tables;
   RowProgress progress(settings.size());
   for (size_t k = 0; k < settings.size(); ++k) {
-    const Setting& s = settings[k];
     progress.setting(k);
-    vs::PreparedScene p = vs::prepareScene(s.scene);
-    vs::DsmErrorOptions o;
-    o.kMax = flags.kMax;
-    o.floorStride = flags.floorStride;
-    o.progress = [&](size_t d, size_t t) { progress(d, t); };
-    vs::DsmErrorReport r = vs::analyseDeepShadowError(p, o);
-    requireFiniteMaps(r.maps, s.name);
-    json j = settingJson(s, r);
-    for (const auto& row : r.rows) appendCsvRow(csv, s, row);
-    appendHistogram(histogram, s, r.maps, "linf_sampled");
-    appendHistogram(histogram, s, r.maps, "linf_exact");
-    if (writing) {
-      vs::writeImage(*files[s.name + "_maps.exr"], r.maps);
-      json scales = json::object();
-      for (const char* c : {"linf_sampled", "linf_exact", "vertices"}) {
-        double scale = 0;
-        vs::writeImage(*files[s.name + "_" + c + ".png"], greyMap(r.maps, c, scale));
-        scales[c] = scale;
-      }
-      j["png_white_is"] = scales;
-    }
-    if (!flags.asJson) printTable(s, r);
-    std::fflush(stdout);
-    all.push_back(j);
+    measureSetting(args, settings[k], progress, outputs, tables);
   }
-  json summary = {{"command", "dsm-error"}, {"scene", sceneName}, {"settings", all}};
-  if (writing) {
-    writeText(*files["summary.json"], summary.dump(2) + "\n");
-    writeText(*files["summary.csv"], csv);
-    writeText(*files["histogram.csv"], histogram);
-    if (flags.plots)
-      runProgram({kPython, std::string(VOLSHADOW_TOOLS_DIR) + "/dsm_error_plot.py",
-                  files["summary.json"]->tempPath(), files["histogram.csv"]->tempPath(),
-                  files["error_vs_k.png"]->tempPath(), files["histogram.png"]->tempPath(),
-                  files["error_vs_setting.png"]->tempPath()});
-    batch.commit();
-    dir.keep();
-  }
-  if (flags.asJson) std::printf("%s\n", summary.dump(2).c_str());
+  const json summary = {
+      {"command", "dsm-error"}, {"scene", args.options.scene}, {"settings", tables.settings}};
+  if (!args.outDir.empty()) writeSummary(args, summary, tables, outputs);
+  if (args.options.asJson) std::printf("%s\n", summary.dump(2).c_str());
   return vs::exit_code::kOk;
 }
+
+void addDsmErrorFlags(CLI::App& app, DsmErrorArgs& args) {
+  app.add_option("--vary", args.vary, "a grid axis: key=v1,v2,... (repeatable)");
+  app.add_option("--out", args.outDir, "folder for maps, CSV, JSON and plots");
+  app.add_option("--k-max", args.kMax, "the K table's largest vertex count")
+      ->check(CLI::Range(1, kMaxVertices))
+      ->capture_default_str();
+  app.add_option("--floor-stride", args.floorStride,
+                 "the optimal floor on every n-th texel per axis (0: at most 1024 texels)")
+      ->check(CLI::Range(0, kMaxFloorStride));
+}
+
+}  // namespace
+
+Command addDsmErrorCommand(CLI::App& parent) {
+  auto args = std::make_shared<DsmErrorArgs>();
+  CLI::App* app = parent.add_subcommand(
+      "dsm-error", "the deep shadow map's own error texel by texel: greedy, optimal, AVSM, slices");
+  args->options.addScene(*app);
+  args->options.addSets(*app);
+  addDsmErrorFlags(*app, *args);
+  args->options.addThreads(*app);
+  args->options.addJson(*app, "print the summary as JSON");
+  app->add_flag(
+      "--no-plots", [args](int64_t) { args->plots = false; }, "skip the matplotlib plots");
+  args->options.addMemoryLimit(*app);
+  return {app, [args] { return runDsmError(*args); }, [args] { return args->options.scene; }};
+}
+
+}  // namespace vs::cli
