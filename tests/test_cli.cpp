@@ -4,6 +4,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "sweep_plan.h"
+#include "techniques/technique_table.h"
 #include "test_util.h"
 
 namespace vs::test {
@@ -81,6 +83,34 @@ TEST_F(Cli, ScenesListsTheBuiltins) {
   EXPECT_EQ(r.exitCode, 0);
   for (const char* n : {"synthetic", "balls", "engine", "cloud"})
     EXPECT_NE(r.output.find(std::string("builtin:") + n), std::string::npos);
+}
+
+// The scripts read their technique lists from `techniques --json`: exactly the table's rows, in
+// its order, with the table's own columns.
+TEST_F(Cli, TechniquesListsTheTableRows) {
+  CliRun r = run("techniques --json");
+  ASSERT_EQ(r.exitCode, 0) << r.output;
+  const nlohmann::json rows = nlohmann::json::parse(r.output)["techniques"];
+  ASSERT_EQ(rows.size(), kTechniques.size()) << r.output;
+  for (size_t i = 0; i < kTechniques.size(); ++i) {
+    const TechniqueInfo& row = kTechniques[i];
+    EXPECT_EQ(rows[i]["name"], knownTechniques()[i]);
+    EXPECT_EQ(rows[i]["name"], std::string(row.name));
+    EXPECT_EQ(rows[i]["cached"], row.cached) << row.name;
+    EXPECT_EQ(rows[i]["map"] == "shadow-map", row.map == MapData::ShadowMap) << row.name;
+    EXPECT_EQ(rows[i]["map"] == "deep-shadow-map", row.map == MapData::DeepShadowMap) << row.name;
+    EXPECT_EQ(rows[i]["exact"], sweep::exactFormName(row.exact)) << row.name;
+    std::string keys;
+    for (const auto& key : rows[i]["keys"]) {
+      if (!keys.empty()) keys += ' ';
+      keys += key.get<std::string>();
+    }
+    EXPECT_EQ(keys, std::string(row.keys)) << row.name;
+  }
+  CliRun text = run("techniques");
+  ASSERT_EQ(text.exitCode, 0) << text.output;
+  for (const std::string& name : knownTechniques())
+    EXPECT_NE(text.output.find("\n" + name + " "), std::string::npos) << name;
 }
 
 TEST_F(Cli, MalformedJsonIsRejected) {

@@ -35,7 +35,7 @@ add_executable(volshadow cli/volshadow.cpp cli/bench_scene.cpp cli/command.cpp c
   commands/bench.cpp commands/bench_gpu.cpp commands/bench_techniques.cpp commands/decompose.cpp
   commands/demo.cpp commands/dsm_error.cpp commands/fog_vdb.cpp commands/info.cpp
   commands/parity.cpp commands/plan.cpp commands/render.cpp commands/scenes.cpp commands/shaders.cpp
-  commands/sheet.cpp commands/stress.cpp commands/sweep.cpp)
+  commands/sheet.cpp commands/stress.cpp commands/sweep.cpp commands/techniques.cpp)
 target_include_directories(volshadow PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # dsm-error runs its plot script from the source tree.
 target_compile_definitions(volshadow PRIVATE VOLSHADOW_TOOLS_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

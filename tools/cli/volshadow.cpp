@@ -13,14 +13,12 @@ namespace {
 using AddCommand = vs::cli::Command (*)(CLI::App&);
 
 constexpr AddCommand kCommands[] = {
-    vs::cli::addRenderCommand,   vs::cli::addPlanCommand,
-    vs::cli::addFogVdbCommand,   vs::cli::addSheetCommand,
-    vs::cli::addParityCommand,   vs::cli::addBenchGpuCommand,
-    vs::cli::addShadersCommand,  vs::cli::addInfoCommand,
-    vs::cli::addScenesCommand,   vs::cli::addDecomposeCommand,
-    vs::cli::addDsmErrorCommand, vs::cli::addDemoCommand,
-    vs::cli::addBenchCommand,    vs::cli::addBenchTechniquesCommand,
-    vs::cli::addStressCommand,   vs::cli::addSweepCommand,
+    vs::cli::addRenderCommand,     vs::cli::addPlanCommand,      vs::cli::addFogVdbCommand,
+    vs::cli::addSheetCommand,      vs::cli::addParityCommand,    vs::cli::addBenchGpuCommand,
+    vs::cli::addShadersCommand,    vs::cli::addInfoCommand,      vs::cli::addScenesCommand,
+    vs::cli::addTechniquesCommand, vs::cli::addDecomposeCommand, vs::cli::addDsmErrorCommand,
+    vs::cli::addDemoCommand,       vs::cli::addBenchCommand,     vs::cli::addBenchTechniquesCommand,
+    vs::cli::addStressCommand,     vs::cli::addSweepCommand,
 };
 
 }  // namespace

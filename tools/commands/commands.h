@@ -18,6 +18,7 @@ Command addBenchGpuCommand(CLI::App& parent);         // bench-gpu: GPU and CPU 
 Command addShadersCommand(CLI::App& parent);          // shaders: every variant's expanded stages
 Command addInfoCommand(CLI::App& parent);             // info: the resolved scene
 Command addScenesCommand(CLI::App& parent);           // scenes: the built-in scenes
+Command addTechniquesCommand(CLI::App& parent);       // techniques: the technique table
 Command addDecomposeCommand(CLI::App& parent);        // decompose: a technique's error parts
 Command addDsmErrorCommand(CLI::App& parent);         // dsm-error: the deep shadow map's error
 Command addDemoCommand(CLI::App& parent);             // demo: every built-in, with timings
