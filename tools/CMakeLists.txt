@@ -5,7 +5,7 @@ target_include_directories(volshadow_stress PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/s
 target_link_libraries(volshadow_stress PUBLIC volshadow_reference)
 
 # The sweep (error against run time): a library, so the tests reach its metrics and front.
-add_library(volshadow_sweep STATIC sweep/sweep.cpp sweep/sweep_cli.cpp sweep/sweep_heat_map.cpp sweep/sweep_jobs.cpp
+add_library(volshadow_sweep STATIC sweep/sweep.cpp sweep/sweep_heat_map.cpp sweep/sweep_jobs.cpp
   sweep/sweep_metrics.cpp sweep/sweep_mpi.cpp sweep/sweep_pareto.cpp sweep/sweep_plan.cpp
   sweep/sweep_report.cpp)
 target_include_directories(volshadow_sweep PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/sweep
