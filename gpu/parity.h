@@ -28,16 +28,15 @@ namespace vs::gpu {
 // march, a mesh hit's Phong shading (pow(x, shininess) multiplies x's relative error by the
 // exponent, so it counts as 1 + shininess samples) and the final composite
 // (kEnvelopeFixedSamples).
-// Measured with this count on the current shaders (llvmpipe, 2026-12-14; `volshadow parity
+// kParityNoiseMeasuredUlps is the worst measured with this count on llvmpipe (`volshadow parity
 // builtin:S --technique T --set parity.noise_ulps_per_sample=1e9 --json`, field `noise`): 0 on
 // every technique of every built-in at 32x32 and 64x64 default settings (the feeler caches'
-// cells at 32^3), and on `mixed` at 96x96 (all) and 128x128 (six): every pixel off the discrete
-// events is bitwise equal, so kParityNoiseMeasuredUlps is 0. Three times the worst measured
-// would then allow no difference at all, which no driver with its own division could meet, so
-// the envelope is the larger of that and kParityNoiseFloorUlps: one ulp per sample, the envelope
-// of the shaders before the own transcendentals (worst measured then 0.31, with llvmpipe's
-// exp2/log2/pow), kept as a floor rather than derived from today's zero. A planted error of 1e-4
-// in one pixel is caught up to 1,600 samples.
+// cells at 32^3), and on `mixed` at 96x96 (all) and 128x128 (six), where every pixel off the
+// discrete events is bitwise equal. Three times that would allow no difference at all, which no
+// driver with its own division could meet, so the envelope is the larger of that and
+// kParityNoiseFloorUlps: one ulp per sample, a floor that also covers a driver's own
+// transcendentals (0.31 ulps per sample with llvmpipe's exp2/log2/pow in place of the
+// project's). A planted error of 1e-4 in one pixel is caught up to 1,600 samples.
 constexpr double kEnvelopeFixedSamples = 2;
 constexpr double kParityNoiseMeasuredUlps = 0.0;
 constexpr double kParityNoiseMarginFactor = 3.0;
@@ -156,7 +155,7 @@ void checkShadowDataEvents(ParityReport& r, const ParityTolerance& tol);
 // not: each is its upstream slice's bilinear value times the segment's 0/1 test, and the offset's
 // gather interpolates those, a continuous field compared as values, as the transmittance
 // sweep's is. (On engine the two sides' opaque fields differ only where products approach the
-// smallest normal float, by at most 4.8e-35; counted as outcomes they failed 3.37% of cells.)
+// smallest normal float, by at most 4.8e-35; counted as outcomes they would fail 3.37% of cells.)
 bool shadowVolumeCellsAreOutcomes(Technique technique, const std::string& build);
 
 // Pixels whose march (or mesh hit) asked for a shadow that depends on shadow data whose

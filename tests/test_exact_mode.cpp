@@ -232,9 +232,8 @@ TEST(ExactTransmittance, ALowerOrderRuleWithTheSameEstimateIsCaught) {
 // Cost on stiff media: as alpha -> 1 the work stays within a few times alpha = 0.5's, for a
 // light path (the step of the test above: ramp and plateau) and for a primary ray (the shaded,
 // shadowed slab), and the error stays within the estimate. Measured: the light path's worst is
-// 4.4 times the mild case at alpha 0.99 (the steepest ramp below the near-1 treatment; under 4
-// before the transfer table's entries moved to j / (N - 1)), and 2.3 at 1 - 1e-9; the stiff
-// integrator this replaced took about 125 times as many steps at alpha 0.97 as at 0.95 (issue 8).
+// 4.4 times the mild case at alpha 0.99 (the steepest ramp below the near-1 treatment), and 2.3
+// at 1 - 1e-9.
 constexpr double kFewTimes = 5;
 
 TEST(ExactStiffness, LightPathCostIsBoundedAsAlphaGoesToOne) {

@@ -1,4 +1,4 @@
-// What the render plan leaves out (issue 14): each skip is decided in the plan, counted in the
+// What the render plan leaves out: each skip is decided in the plan, counted in the
 // frame's counters, and changes no output byte against `render.leave_out=false`, which runs
 // every stage the scene names.
 #include <cstring>
@@ -272,7 +272,7 @@ TEST(PlanSkips, TheGpuPlanRunsNoShadowPassWhenNothingItScalesIsLit) {
   EXPECT_NE(plan.stage("gpu_pass:raycast")->reason.find("raycast/none"), std::string::npos);
 }
 
-// The tau-testing light rays (issue 14): the opaque feelers and the maps' texel rays jump the
+// The tau-testing light rays: the opaque feelers and the maps' texel rays jump the
 // blocks no sample of which reaches tau (the deep shadow map's: and of alpha 0, up to the first
 // hit), with every output byte unchanged.
 constexpr const char* kThresholdTechniques[] = {"rays-opaque", "rays-opaque-cached", "shadow-map",

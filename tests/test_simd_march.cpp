@@ -107,9 +107,8 @@ void expectSimdMatchesScalar(const PreparedScene& p, const std::string& name) {
 class SimdMarchOnBuiltin : public ::testing::TestWithParam<const char*> {};
 
 // Every built-in with every technique (smallBuiltin: 16x16), post-classified and pre-integrated,
-// at every target: 8 s in the Release pass on the 2-core machine (2026-12-23; it was disabled
-// while it took 112 s) for each classification. The sanitizer pass leaves it out: SimdMarch.*
-// run the same code there.
+// at every target: about 8 s per classification in the Release pass on two cores. The sanitizer
+// pass leaves it out: SimdMarch.* run the same code there.
 void expectEveryTechniqueMatches(const std::string& name, bool preintegrated) {
   PreparedScene p = smallBuiltin(name, preintegrated);
   for (const TechniqueInfo& row : kTechniques) {

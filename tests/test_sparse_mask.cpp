@@ -1,8 +1,9 @@
-// The sparse shadow volume's cell mask (cellsAlphaSamplesRead, issue 12's "nothing slower"): the
-// fast build (one pass over planes, rows along x, an O(1) alpha query) is bitwise the mask of
-// the readable reference below (the straightforward build it replaced: whole-volume min/max
-// filters along each axis, maxAlphaOver per texel, one dilation per axis) and of a brute force
-// per cell from the header's contract, on random volumes, crops, tables, resolutions and reaches.
+// The sparse shadow volume's cell mask (cellsAlphaSamplesRead, cheap enough that a sparse build
+// is never slower than a full one): the fast build (one pass over planes, rows along x, an O(1)
+// alpha query) is bitwise the mask of the readable reference below (the straightforward build:
+// whole-volume min/max filters along each axis, maxAlphaOver per texel, one dilation per axis)
+// and of a brute force per cell from the header's contract, on random volumes, crops, tables,
+// resolutions and reaches.
 // A reference with a deliberate off-by-one differs on the same cases, so the comparison can fail.
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>

@@ -1,4 +1,4 @@
-// Sparse shadow volumes (issue 14): a cached technique computes only the cells a sample that
+// Sparse shadow volumes: a cached technique computes only the cells a sample that
 // asks for S can fetch. Every output byte matches `render.leave_out=false`, which builds every
 // cell; a mask without the trilinear reach, or without a pre-integrated segment's reach,
 // fetches a cell never built.

@@ -70,8 +70,8 @@ struct RenderDesc {
   double exactError = 1e-5;
   glm::dvec4 background{0.0, 0.0, 0.0, 1.0};  // premultiplied-over background, RGBA
   bool emptySpaceSkipping = true;             // skip blocks whose transfer-function alpha is 0
-  // The render plan leaves out work that cannot change a pixel (issue 14); false runs every stage
-  // the scene names, the debug switch the identity tests compare against.
+  // The render plan leaves out work that cannot change a pixel; false runs every stage the
+  // scene names, the debug switch the identity tests compare against.
   bool leaveOut = true;
   int tileSize = 16;  // pixels per tile side for the thread scheduler
   // The CPU's primary march in SIMD lanes (reference/simd/simd_march.h) where it can take the

@@ -1,4 +1,4 @@
-// @brief Sparse shadow volumes (issue 14): a cached technique computes only the cells a primary
+// @brief Sparse shadow volumes: a cached technique computes only the cells a primary
 // sample that asks for its shadow factor can fetch. A post-classified sample asks only when its
 // transfer-function alpha is non-zero, and a sample between 8 texels can have non-zero alpha only
 // where the table's alpha over their value range is; a pre-integrated sample asks when its
