@@ -1,6 +1,6 @@
 // A copy of the project's shaders with one planted difference, for tests that need the GPU's
 // images to differ from the CPU's: since both run the reference's own exp2/log2/pow, the two
-// agree to the bit on the built-ins, so a tolerance can no longer be shown failing on noise.
+// agree to the bit on the built-ins, so no tolerance can be shown failing on noise alone.
 #pragma once
 
 #include <gtest/gtest.h>

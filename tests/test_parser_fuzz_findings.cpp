@@ -88,7 +88,7 @@ TEST(VolumeErrors, NrrdGzipSizesBeyondWhatTheBodyCanHoldAllocateNothing) {
   EXPECT_LT(peakResidentBytes() - before, kClaimedBytes / 4);
 }
 
-// The output buffer now grows as data arrives: a body past its first 16 MiB still decodes to the
+// The output buffer grows as data arrives: a body past its first 16 MiB still decodes to the
 // exact voxels.
 TEST(VolumeRoundTrip, NrrdGzipBodyPastTheFirstOutputBufferDecodesExactly) {
   const fs::path dir = findingDir("nrrd_gzip_growth");
@@ -222,7 +222,7 @@ TEST(MeshFiles, PlyAsciiRowsMustBeOneLineEachAsAssimpReadsThem) {
 // Found by fuzz_ply after the fixes above, in its first minute: assimp read the digit-led
 // element name of "element 5555...5vertex 3" as the element's count and allocated 92 GB (the
 // pre-check had read a name and the count 3); after 139k more executions, a count running into
-// the next word hung it. Element and property lines are now exactly their words, names do not
+// the next word hung it. Element and property lines are exactly their words, names do not
 // start with a digit and counts are plain digits ("1e3" is 1 for assimp).
 TEST(MeshFiles, PlyElementAndPropertyLinesAreReadAsAssimpReadsThem) {
   const fs::path dir = findingDir("ply_header_words");

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <random>
 
+#include "base/clock.h"
 #include "frame/render_plan.h"
 #include "techniques/shadow_volume_sparse.h"
 #include "test_util.h"
@@ -317,10 +318,6 @@ TEST(SparseMask, TheNonZeroAlphaQueryIsMaxAlphaOverAboveZero) {
   }
 }
 
-double msSince(std::chrono::steady_clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-}
-
 // The figures README "Sparse shadow volumes" quotes (heavy: run by hand with
 // --gtest_also_run_disabled_tests --gtest_filter='SparseMask.DISABLED_*'): the mask of
 // deep-shadow-map-cached on builtin:engine (its plan's resolution), timed three times, then the
@@ -335,11 +332,11 @@ TEST(SparseMask, DISABLED_EngineMaskTimeAndTheReferencesMask) {
     std::vector<double> fastMs;
     std::vector<uint8_t> fast;
     for (int run = 0; run < 3; ++run) {
-      const auto t0 = std::chrono::steady_clock::now();
+      const auto t0 = Clock::now();
       fast = cellsAlphaSamplesRead(p.volume, p.table, res, w);
       fastMs.push_back(msSince(t0));
     }
-    const auto t0 = std::chrono::steady_clock::now();
+    const auto t0 = Clock::now();
     const std::vector<uint8_t> reference =
         referenceMask(p.volume, p.table, res, w, kTrilinearReachCells);
     const double referenceMs = msSince(t0);
