@@ -1,8 +1,8 @@
 // @brief The GPU path: the reference's frame, drawn with GLSL. Per frame the technique's
 // light-space pass (shadow map, deep shadow map) and shadow-volume compute pass run, then the
 // raycast pass draws the volume box's back faces into three RGBA32F targets; they are read back
-// into the frame channels renderFrame() writes (frame/frame_channels.h). One GL context per GpuRenderer, made
-// current by each call: use a GpuRenderer from the thread that created it.
+// into the frame channels renderFrame() writes (frame/frame_channels.h). One GL context per
+// GpuRenderer, made current by each call: use a GpuRenderer from the thread that created it.
 #pragma once
 
 #include <map>
